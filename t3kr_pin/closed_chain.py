@@ -1,0 +1,202 @@
+"""Loop closure of a closed-chain model: position, velocity and acceleration level.
+
+With tree coordinates ``Q`` (all joints, passive included) and actuated coordinates
+``q``, the loops impose ``Φ(Q) = 0`` and, differentiated, ``K(Q) Q̇ = 0`` with the
+constraint Jacobian ``K``. Splitting ``K = [K_a K_p]`` into actuated and passive
+columns, every admissible velocity is ``Q̇ = S q̇`` with
+
+    S = [I ; −K_p⁻¹ K_a]                      (rows ordered as the tree's velocity vector)
+
+and every admissible acceleration ``Q̈ = S q̈ + c`` with ``c = [0 ; −K_p⁻¹ K̇ Q̇]``.
+All vectors are expressed in the base (world) frame: loop rows compare the two frames'
+positions (and, for ``6d`` loops, orientations) in ``LOCAL_WORLD_ALIGNED`` axes.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import LoopClosureError
+from .loader import ClosedChainModel
+
+__all__ = ["ClosedChain"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class ClosedChain:
+    """Closure solver and velocity/acceleration maps of a :class:`ClosedChainModel`.
+
+    Args:
+        chain: The loaded model.
+        seed: Optional ``seed(q) -> Q`` giving a tree configuration close to (or on) the
+            closure of actuated angles ``q`` [rad]; without it, Newton starts from the
+            last solution (warm start).
+    """
+
+    def __init__(self, chain: ClosedChainModel, seed: Callable[[np.ndarray], np.ndarray] | None = None):
+        self.chain = chain
+        self.model = chain.model
+        self.data = self.model.createData()
+        self.seed = seed
+        nv = self.model.nv
+        self.idx_v_act = chain.idx_v
+        self.idx_q_act = chain.idx_q
+        self.idx_v_pas = np.setdiff1d(np.arange(nv), chain.idx_v)
+        self.n_act = len(chain.idx_v)
+        self._Q_last = pin.neutral(self.model)
+        self._Q_last[self.idx_q_act] = chain.home
+        self._rows = []
+        r = 0
+        for lp in chain.loops:
+            self._rows.append((lp, slice(r, r + lp.size)))
+            r += lp.size
+        self.nc = r
+        self._zero_v = np.zeros(nv)
+        self._S = np.zeros((nv, self.n_act))
+        self._S[self.idx_v_act, np.arange(self.n_act)] = 1.0
+
+    # ---- position level --------------------------------------------------------------
+    def residual(self, Q: np.ndarray) -> np.ndarray:
+        """Loop-closure residual ``Φ(Q)`` [m, rad], shape ``(nc,)``."""
+        pin.framesForwardKinematics(self.model, self.data, Q)
+        return self._residual_from_frames()
+
+    def _residual_from_frames(self) -> np.ndarray:
+        out = np.empty(self.nc)
+        for lp, sl in self._rows:
+            M1, M2 = self.data.oMf[lp.frame1_id], self.data.oMf[lp.frame2_id]
+            out[sl.start : sl.start + 3] = M1.translation - M2.translation
+            if lp.size == 6:
+                out[sl.start + 3 : sl.stop] = pin.log3(M1.rotation @ M2.rotation.T)
+        return out
+
+    def closure(self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+        """Tree configuration ``Q`` closing every loop for actuated angles ``q`` [rad].
+
+        Newton's method on the passive coordinates, from ``seed(q)`` if a seed was given,
+        else from the last solution. The returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m].
+
+        Raises:
+            LoopClosureError: no closure was found (names ``q`` and the residual).
+        """
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n_act,) or not np.all(np.isfinite(q)):
+            raise LoopClosureError(
+                f"{self.chain.source}: closure expects {self.n_act} finite actuated values, got {q!r}"
+            )
+        Q = self.seed(q) if self.seed is not None else self._Q_last.copy()
+        Q[self.idx_q_act] = q
+        if self.nc == 0:
+            return Q
+        r = self.residual(Q)
+        err = np.max(np.abs(r))
+        for _ in range(max_iter):
+            if err < tol:
+                self._Q_last = Q
+                return Q
+            K = self._jacobian_computed(Q)
+            Kp = K[:, self.idx_v_pas]
+            step, *_ = np.linalg.lstsq(Kp, -r, rcond=None)
+            dv = self._zero_v.copy()
+            dv[self.idx_v_pas] = step
+            alpha = 1.0
+            while True:  # backtracking keeps Newton from jumping to another assembly mode
+                Qn = pin.integrate(self.model, Q, alpha * dv)
+                rn = self.residual(Qn)
+                en = np.max(np.abs(rn))
+                if en < err or alpha < 1e-3:
+                    break
+                alpha *= 0.5
+            Q, r, err = Qn, rn, en
+        raise LoopClosureError(
+            f"{self.chain.source}: the loops cannot be closed for actuated q = "
+            f"{np.array2string(q, precision=5)} (residual {err:.3e} after {max_iter} Newton steps); "
+            "the configuration is unreachable or the loop frames do not match"
+        )
+
+    # ---- velocity level ---------------------------------------------------------------
+    def constraint_jacobian(self, Q: np.ndarray) -> np.ndarray:
+        """``K(Q)``, shape ``(nc, nv)``: loop-row velocities in base-frame axes."""
+        return self._jacobian_computed(Q)
+
+    def _jacobian_computed(self, Q: np.ndarray) -> np.ndarray:
+        pin.computeJointJacobians(self.model, self.data, Q)
+        K = np.empty((self.nc, self.model.nv))
+        for lp, sl in self._rows:
+            J1 = pin.getFrameJacobian(self.model, self.data, lp.frame1_id, _LWA)
+            J2 = pin.getFrameJacobian(self.model, self.data, lp.frame2_id, _LWA)
+            K[sl] = J1[: lp.size] - J2[: lp.size]
+        return K
+
+    def projection(self, Q: np.ndarray) -> np.ndarray:
+        """``S(Q)`` with ``Q̇ = S q̇``, shape ``(nv, n_act)`` (leaves joint Jacobians in ``data``)."""
+        if self.nc == 0:
+            pin.computeJointJacobians(self.model, self.data, Q)
+            return self._S.copy()
+        K = self._jacobian_computed(Q)
+        S = self._S.copy()
+        Kp = K[:, self.idx_v_pas]
+        Ka = K[:, self.idx_v_act]
+        if Kp.shape[0] == Kp.shape[1]:
+            S[self.idx_v_pas] = -np.linalg.solve(Kp, Ka)
+        else:
+            S[self.idx_v_pas] = -np.linalg.lstsq(Kp, Ka, rcond=None)[0]
+        self._Kp = Kp
+        return S
+
+    # ---- acceleration level -------------------------------------------------------------
+    def drift(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+        """``K̇ Q̇`` [m/s², rad/s²]: loop-row accelerations at zero tree acceleration."""
+        pin.forwardKinematics(self.model, self.data, Q, Qd, self._zero_v)
+        out = np.empty(self.nc)
+        for lp, sl in self._rows:
+            a1 = pin.getFrameClassicalAcceleration(self.model, self.data, lp.frame1_id, _LWA)
+            a2 = pin.getFrameClassicalAcceleration(self.model, self.data, lp.frame2_id, _LWA)
+            out[sl.start : sl.start + 3] = a1.linear - a2.linear
+            if lp.size == 6:
+                out[sl.start + 3 : sl.stop] = a1.angular - a2.angular
+        return out
+
+    def acceleration_correction(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+        """``c`` with ``Q̈ = S q̈ + c`` (zero on actuated rows), shape ``(nv,)``.
+
+        Call :meth:`projection` at ``Q`` first (it factors the passive block).
+        """
+        c = self._zero_v.copy()
+        if self.nc == 0:
+            return c
+        g = self.drift(Q, Qd)
+        Kp = self._Kp
+        if Kp.shape[0] == Kp.shape[1]:
+            c[self.idx_v_pas] = -np.linalg.solve(Kp, g)
+        else:
+            c[self.idx_v_pas] = -np.linalg.lstsq(Kp, g, rcond=None)[0]
+        return c
+
+    def jacobian_time_variation(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
+        """``K̇(Q, Q̇)``, shape ``(nc, nv)``."""
+        Kd = np.empty((self.nc, self.model.nv))
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, Q, Qd)
+        for lp, sl in self._rows:
+            d1 = pin.getFrameJacobianTimeVariation(self.model, self.data, lp.frame1_id, _LWA)
+            d2 = pin.getFrameJacobianTimeVariation(self.model, self.data, lp.frame2_id, _LWA)
+            Kd[sl] = d1[: lp.size] - d2[: lp.size]
+        return Kd
+
+    def projection_derivative(self, Q: np.ndarray, Qd: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """``Ṡ`` (time derivative of :meth:`projection` along ``Q̇ = S q̇``), shape ``(nv, n_act)``."""
+        Sd = np.zeros_like(S)
+        if self.nc == 0:
+            return Sd
+        Kd = self.jacobian_time_variation(Q, Qd)
+        rhs = Kd @ S
+        Kp = self._Kp
+        if Kp.shape[0] == Kp.shape[1]:
+            Sd[self.idx_v_pas] = -np.linalg.solve(Kp, rhs)
+        else:
+            Sd[self.idx_v_pas] = -np.linalg.lstsq(Kp, rhs, rcond=None)[0]
+        return Sd

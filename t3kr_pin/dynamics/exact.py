@@ -1,0 +1,162 @@
+"""Exact rigid-body dynamics of a closed chain, by Pinocchio on the spanning tree.
+
+The tree's equations ``M_t Q̈ + h_t = B τ + Kᵀ λ`` are projected onto the actuated
+coordinates with ``Q̇ = S q̇`` and ``Q̈ = S q̈ + c`` (:mod:`t3kr_pin.closed_chain`);
+``Sᵀ Kᵀ = 0`` removes the loop forces:
+
+    M(q) = Sᵀ M_t S,     C q̇ + G = Sᵀ (M_t c + h_t),     G = Sᵀ g_t,
+    C(q, q̇) = Sᵀ C_t S + Sᵀ M_t Ṡ                      (so Ṁ − 2C is skew).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from ..closed_chain import ClosedChain
+from ..errors import ParameterError
+from ..loader import ClosedChainModel
+from .base import Dynamics
+
+__all__ = ["ExactDynamics"]
+
+
+class ExactDynamics(Dynamics):
+    """Exact joint-space dynamics of a :class:`~t3kr_pin.loader.ClosedChainModel`.
+
+    Args:
+        chain: The loaded closed chain (works unchanged for a serial robot without loops).
+        payload: Point mass [kg] at the chain's ``payload_frame``.
+        arm_inertia_error: Relative error on the joint inertia, see :class:`Dynamics`.
+        arm_inertia_reference: The I_arm [kg·m²] that ``arm_inertia_error`` multiplies.
+        seed: ``seed(q) -> Q``, a tree configuration near the closure (robot-specific
+            closed form); without it the closure is warm-started.
+        recipe: ``(callable, args)`` rebuilding this object, the last two arguments being
+            ``payload`` and ``arm_inertia_error`` (used for pickling and :meth:`with_payload`).
+    """
+
+    name = "exact"
+
+    def __init__(
+        self,
+        chain: ClosedChainModel,
+        payload: float = 0.0,
+        arm_inertia_error: float = 0.0,
+        arm_inertia_reference: float = 0.0,
+        seed: Callable[[np.ndarray], np.ndarray] | None = None,
+        recipe: tuple | None = None,
+    ):
+        if not (np.isfinite(payload) and payload >= 0):
+            raise ParameterError(f"payload = {payload!r} kg; expected a finite mass >= 0")
+        if not np.isfinite(arm_inertia_error) or arm_inertia_error <= -1:
+            raise ParameterError(f"arm_inertia_error = {arm_inertia_error!r}; expected a finite number > -1")
+        if payload > 0 and chain.payload_frame is None:
+            raise ParameterError(f"{chain.source} declares no payload_frame, so payload = {payload} kg has nowhere to go")
+        self.base_chain = chain
+        self.payload = float(payload)
+        self.arm_inertia_error = float(arm_inertia_error)
+        self.arm_inertia_reference = float(arm_inertia_reference)
+        self._seed = seed
+        self._recipe = recipe
+        model = pin.Model(chain.model)
+        if payload > 0:
+            frame = model.frames[model.getFrameId(chain.payload_frame)]
+            point = pin.Inertia(self.payload, frame.placement.translation, np.zeros((3, 3)))
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + point
+        self.chain = ClosedChain(_with_model(chain, model), seed=seed)
+        self.model = model
+        self.data = self.chain.data
+        self._dI = self.arm_inertia_error * self.arm_inertia_reference
+        self._n = self.chain.n_act
+
+    @property
+    def n(self) -> int:
+        return self._n
+
+    def __reduce__(self):
+        if self._recipe is None:
+            raise TypeError("this ExactDynamics was built without a recipe and cannot be pickled")
+        return self._recipe
+
+    def with_payload(self, payload: float) -> "ExactDynamics":
+        if self._recipe is not None:
+            fn, args = self._recipe
+            return fn(*args[:-2], float(payload), args[-1])
+        return ExactDynamics(self.base_chain, payload, self.arm_inertia_error, self.arm_inertia_reference, self._seed)
+
+    # ---- core -----------------------------------------------------------------------
+    def _state(self, q, qd):
+        Q = self.chain.closure(np.asarray(q, dtype=float))
+        S = self.chain.projection(Q)
+        Qd = S @ np.asarray(qd, dtype=float)
+        return Q, S, Qd
+
+    @staticmethod
+    def _project(Mt, S):
+        M = S.T @ Mt @ S
+        return 0.5 * (M + M.T)  # exactly symmetric, not just to rounding
+
+    def _tree_mass(self, Q):
+        Mt = pin.crba(self.model, self.data, Q)
+        return np.triu(Mt) + np.triu(Mt, 1).T  # crba fills the upper triangle only
+
+    def mass_and_bias(self, q, qd):
+        Q, S, Qd = self._state(q, qd)
+        c = self.chain.acceleration_correction(Q, Qd)
+        h = S.T @ pin.rnea(self.model, self.data, Q, Qd, c)
+        M = self._project(self._tree_mass(Q), S)
+        if self._dI:
+            M[np.diag_indices(self._n)] += self._dI
+        return M, h
+
+    def terms(self, q, qd):
+        Q, S, Qd = self._state(q, qd)
+        Sd = self.chain.projection_derivative(Q, Qd, S)
+        Mt = self._tree_mass(Q)
+        Ct = pin.computeCoriolisMatrix(self.model, self.data, Q, Qd)
+        g = pin.computeGeneralizedGravity(self.model, self.data, Q)
+        M = self._project(Mt, S)
+        if self._dI:
+            M[np.diag_indices(self._n)] += self._dI
+        C = S.T @ (Ct @ S + Mt @ Sd)
+        return M, C, S.T @ g
+
+    def gravity(self, q):
+        Q = self.chain.closure(np.asarray(q, dtype=float))
+        S = self.chain.projection(Q)
+        return S.T @ pin.computeGeneralizedGravity(self.model, self.data, Q)
+
+    # ---- energies (for tests and diagnostics) ----------------------------------------------
+    def kinetic_energy(self, q, qd) -> float:
+        """Kinetic energy [J] of the closed chain (rotors and inertia error included)."""
+        M = self.mass_and_bias(q, qd)[0]
+        qd = np.asarray(qd, dtype=float)
+        return 0.5 * float(qd @ M @ qd)
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy [J], zero with every body at the base plane's height."""
+        Q = self.chain.closure(np.asarray(q, dtype=float))
+        return float(pin.computePotentialEnergy(self.model, self.data, Q))
+
+    def tree_configuration(self, q) -> np.ndarray:
+        """Closed tree configuration ``Q`` of actuated angles ``q`` [rad]."""
+        return self.chain.closure(np.asarray(q, dtype=float))
+
+
+def _with_model(chain: ClosedChainModel, model: pin.Model) -> ClosedChainModel:
+    return ClosedChainModel(
+        model=model,
+        loops=chain.loops,
+        constraint_models=chain.constraint_models,
+        actuated=chain.actuated,
+        idx_q=chain.idx_q,
+        idx_v=chain.idx_v,
+        home=chain.home,
+        gear_ratio=chain.gear_ratio,
+        rotor_inertia=chain.rotor_inertia,
+        motor_torque_limit=chain.motor_torque_limit,
+        payload_frame=chain.payload_frame,
+        source=chain.source,
+    )

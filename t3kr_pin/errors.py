@@ -1,0 +1,73 @@
+"""Exception hierarchy of t3kr-pin.
+
+Every error the project raises on bad input derives from :class:`T3KRError`, so a
+caller can catch one type. Messages name the file, element or value at fault and
+what was expected.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "T3KRError",
+    "ModelFileError",
+    "LoopClosureError",
+    "WorkspaceError",
+    "ParameterError",
+    "GainError",
+    "TrajectoryError",
+    "SimulationError",
+    "ScenarioError",
+]
+
+
+class T3KRError(Exception):
+    """Base class of every error raised by t3kr-pin."""
+
+
+class ModelFileError(T3KRError):
+    """A URDF or loop-closure YAML file is missing, malformed or inconsistent."""
+
+
+class LoopClosureError(T3KRError):
+    """The loop-closure equations could not be solved for a configuration."""
+
+
+class WorkspaceError(T3KRError):
+    """A pose or joint configuration is unreachable or too close to a singularity.
+
+    Attributes:
+        chain: Index (0-based) of the kinematic chain at fault, or ``None`` when
+            the whole mechanism is concerned (e.g. a parallel singularity).
+    """
+
+    def __init__(self, message: str, chain: int | None = None):
+        super().__init__(message)
+        self.chain = chain
+
+
+class ParameterError(T3KRError):
+    """A model parameter is out of its admissible range."""
+
+
+class GainError(T3KRError):
+    """A controller gain is negative, non-finite or wrongly shaped."""
+
+
+class TrajectoryError(T3KRError):
+    """A trajectory cannot be planned with the given points and limits."""
+
+
+class SimulationError(T3KRError):
+    """A closed-loop simulation diverged or left the workspace.
+
+    Attributes:
+        time: Simulated time [s] at which the run was stopped.
+    """
+
+    def __init__(self, message: str, time: float | None = None):
+        super().__init__(message)
+        self.time = time
+
+
+class ScenarioError(T3KRError):
+    """A scenario file is malformed (the message names the offending key)."""

@@ -1,0 +1,259 @@
+"""Generic loader: a spanning-tree URDF plus a loop-closure YAML → a closed-chain model.
+
+The YAML follows the convention of Gepetto's example-parallel-robots (``robot.yaml``)::
+
+    closed_loop:            # pairs of frame names that coincide
+      - [forearm_1_end, plate_a_att_1]
+    type: [3d]              # one per pair: 3d (point) or 6d (rigid)
+    name_mot: [mot_1, ...]  # actuated joints, in the order of q
+
+and, optionally, ``home`` (actuated angles [rad] by joint name, the pose where the loops
+are first closed), ``motors`` (``gear_ratio``, ``rotor_inertia`` [kg·m²] motor side,
+``torque_limit`` [N·m] motor side) and ``payload_frame`` (where a carried payload sits).
+
+Nothing here is T3KR-specific: any robot written this way loads, and a URDF without a
+YAML loads as a serial robot whose every 1-DoF joint is actuated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import yaml as _yaml
+
+from .errors import ModelFileError
+
+__all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
+
+_LOOP_TYPES = {"3d": 3, "6d": 6}
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One loop closure: frames ``frame1`` and ``frame2`` coincide (``kind`` '3d') or are rigidly joined ('6d')."""
+
+    frame1: str
+    frame2: str
+    kind: str
+    frame1_id: int
+    frame2_id: int
+
+    @property
+    def size(self) -> int:
+        """Number of constraint rows."""
+        return _LOOP_TYPES[self.kind]
+
+
+@dataclass
+class ClosedChainModel:
+    """A Pinocchio spanning tree with its loops and actuation (what the loader returns).
+
+    Attributes:
+        model: The spanning tree (``pinocchio.Model``), armature set to the reflected rotor inertia.
+        loops: The loop closures.
+        constraint_models: The same loops as Pinocchio ``RigidConstraintModel`` objects
+            (``StdVec_RigidConstraintModel``), for use with Pinocchio's constraint algorithms.
+        actuated: Names of the actuated joints, in the order of ``q``.
+        idx_q, idx_v: Their indices in the tree's configuration and velocity vectors.
+        home: Actuated angles [rad] of the home pose.
+        gear_ratio: Joint torque / motor torque [-].
+        rotor_inertia: Motor-side rotor inertia [kg·m²].
+        motor_torque_limit: Motor-side torque limit [N·m] (``inf`` if not given).
+        payload_frame: Frame carrying the payload, or ``None``.
+        source: Description of the files, for messages.
+    """
+
+    model: pin.Model
+    loops: list[Loop]
+    constraint_models: object
+    actuated: list[str]
+    idx_q: np.ndarray
+    idx_v: np.ndarray
+    home: np.ndarray
+    gear_ratio: float = 1.0
+    rotor_inertia: float = 0.0
+    motor_torque_limit: float = float("inf")
+    payload_frame: str | None = None
+    source: str = "<memory>"
+    n_constraints: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.n_constraints = sum(lp.size for lp in self.loops)
+
+
+def _read(path: Path, what: str) -> str:
+    try:
+        return Path(path).read_text()
+    except FileNotFoundError:
+        raise ModelFileError(f"{what} file '{path}' does not exist") from None
+    except OSError as err:
+        raise ModelFileError(f"{what} file '{path}' cannot be read: {err}") from None
+
+
+def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None) -> ClosedChainModel:
+    """Load ``urdf`` (spanning tree) and ``yaml`` (loops, actuation) from files.
+
+    Args:
+        urdf: Path of the URDF file.
+        yaml: Path of the loop-closure YAML; ``None`` for a serial robot.
+
+    Raises:
+        ModelFileError: a file is missing or malformed, a loop names a frame that does
+            not exist, ``name_mot`` names an unknown or multi-DoF joint, or the mobility
+            differs from the number of actuators.
+        LoopClosureError: the loops cannot be closed at the home pose.
+    """
+    urdf_text = _read(Path(urdf), "URDF")
+    yaml_text = None if yaml is None else _read(Path(yaml), "loop-closure YAML")
+    return build_closed_chain(urdf_text, yaml_text, urdf_name=str(urdf), yaml_name=str(yaml))
+
+
+def build_closed_chain(
+    urdf_text: str, yaml_text: str | None = None, urdf_name: str = "<urdf>", yaml_name: str = "<yaml>"
+) -> ClosedChainModel:
+    """Same as :func:`load_closed_chain` from the files' contents (names used in messages)."""
+    try:
+        model = pin.buildModelFromXML(urdf_text)
+    except (RuntimeError, ValueError) as err:
+        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: {err}") from None
+
+    if yaml_text is None:
+        names = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nv == 1]
+        spec: dict = {"closed_loop": [], "type": [], "name_mot": names}
+        yaml_name = "<none: serial robot>"
+    else:
+        try:
+            spec = _yaml.safe_load(yaml_text)
+        except _yaml.YAMLError as err:
+            raise ModelFileError(f"loop-closure YAML '{yaml_name}' is malformed: {err}") from None
+        if not isinstance(spec, dict):
+            raise ModelFileError(
+                f"loop-closure YAML '{yaml_name}' must be a mapping with keys 'closed_loop', 'type', 'name_mot'"
+            )
+    where = f"'{yaml_name}'"
+    for key in ("closed_loop", "type", "name_mot"):
+        if key not in spec:
+            raise ModelFileError(f"loop-closure YAML {where} has no key '{key}' (required: closed_loop, type, name_mot)")
+    pairs, kinds, motors = spec["closed_loop"] or [], spec["type"] or [], spec["name_mot"] or []
+    if not isinstance(pairs, list) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs):
+        raise ModelFileError(f"{where}: 'closed_loop' must be a list of [frame1, frame2] pairs, got {pairs!r}")
+    if not isinstance(kinds, list) or len(kinds) != len(pairs):
+        raise ModelFileError(
+            f"{where}: 'type' must list one entry per closed_loop pair ({len(pairs)}), got {kinds!r}"
+        )
+    if not isinstance(motors, list) or not motors:
+        raise ModelFileError(f"{where}: 'name_mot' must be a non-empty list of joint names, got {motors!r}")
+
+    frames = [model.frames[i].name for i in range(model.nframes)]
+    loops = []
+    for k, ((f1, f2), kind) in enumerate(zip(pairs, kinds)):
+        kind_l = str(kind).lower()
+        if kind_l not in _LOOP_TYPES:
+            raise ModelFileError(
+                f"{where}: closed_loop[{k}] has type {kind!r}; expected one of {sorted(_LOOP_TYPES)}"
+            )
+        for f in (f1, f2):
+            if not model.existFrame(str(f)):
+                raise ModelFileError(
+                    f"{where}: closed_loop[{k}] names frame '{f}', which URDF '{urdf_name}' does not have"
+                    f" (it has {len(frames)} frames, e.g. {frames[1:6]})"
+                )
+        loops.append(Loop(str(f1), str(f2), kind_l, model.getFrameId(str(f1)), model.getFrameId(str(f2))))
+
+    idx_q, idx_v = [], []
+    for name in motors:
+        if not model.existJointName(str(name)):
+            joints = [model.names[j] for j in range(1, model.njoints)]
+            raise ModelFileError(
+                f"{where}: name_mot names joint '{name}', which URDF '{urdf_name}' does not have; joints: {joints}"
+            )
+        j = model.getJointId(str(name))
+        if model.joints[j].nv != 1 or model.joints[j].nq != 1:
+            raise ModelFileError(f"{where}: actuated joint '{name}' must have one degree of freedom (revolute or prismatic)")
+        idx_q.append(model.joints[j].idx_q)
+        idx_v.append(model.joints[j].idx_v)
+
+    home_spec = spec.get("home") or {}
+    if not isinstance(home_spec, dict):
+        raise ModelFileError(f"{where}: 'home' must map actuated joint names to angles [rad], got {home_spec!r}")
+    unknown = sorted(set(home_spec) - set(motors))
+    if unknown:
+        raise ModelFileError(f"{where}: 'home' names {unknown}, which are not in name_mot {motors}")
+    try:
+        home = np.array([float(home_spec.get(n, 0.0)) for n in motors])
+    except (TypeError, ValueError):
+        raise ModelFileError(f"{where}: 'home' values must be numbers [rad], got {home_spec!r}") from None
+
+    drive = spec.get("motors") or {}
+    if not isinstance(drive, dict):
+        raise ModelFileError(f"{where}: 'motors' must be a mapping, got {drive!r}")
+    allowed = {"gear_ratio", "rotor_inertia", "torque_limit"}
+    if set(drive) - allowed:
+        raise ModelFileError(f"{where}: 'motors' has unknown keys {sorted(set(drive) - allowed)}; allowed: {sorted(allowed)}")
+    try:
+        gear = float(drive.get("gear_ratio", 1.0))
+        rotor = float(drive.get("rotor_inertia", 0.0))
+        tlim = float(drive.get("torque_limit", float("inf")))
+    except (TypeError, ValueError):
+        raise ModelFileError(f"{where}: 'motors' values must be numbers, got {drive!r}") from None
+    if not (gear > 0 and rotor >= 0 and tlim > 0):
+        raise ModelFileError(f"{where}: 'motors' needs gear_ratio > 0, rotor_inertia >= 0, torque_limit > 0; got {drive!r}")
+    payload_frame = spec.get("payload_frame")
+    if payload_frame is not None and not model.existFrame(str(payload_frame)):
+        raise ModelFileError(f"{where}: payload_frame '{payload_frame}' is not a frame of URDF '{urdf_name}'")
+
+    armature = np.array(model.armature)
+    armature[idx_v] += gear**2 * rotor
+    model.armature = armature
+
+    cmodels = pin.StdVec_RigidConstraintModel()
+    for lp in loops:
+        fr1, fr2 = model.frames[lp.frame1_id], model.frames[lp.frame2_id]
+        ctype = pin.ContactType.CONTACT_3D if lp.kind == "3d" else pin.ContactType.CONTACT_6D
+        cm = pin.RigidConstraintModel(
+            ctype, model, fr1.parentJoint, fr1.placement, fr2.parentJoint, fr2.placement, pin.ReferenceFrame.LOCAL
+        )
+        cm.name = f"{lp.frame1}={lp.frame2}"
+        cmodels.append(cm)
+
+    chain = ClosedChainModel(
+        model=model,
+        loops=loops,
+        constraint_models=cmodels,
+        actuated=[str(n) for n in motors],
+        idx_q=np.array(idx_q, dtype=int),
+        idx_v=np.array(idx_v, dtype=int),
+        home=home,
+        gear_ratio=gear,
+        rotor_inertia=rotor,
+        motor_torque_limit=tlim,
+        payload_frame=None if payload_frame is None else str(payload_frame),
+        source=f"URDF '{urdf_name}' + YAML '{yaml_name}'",
+    )
+    _check_mobility(chain)
+    return chain
+
+
+def _check_mobility(chain: ClosedChainModel) -> None:
+    """Close the loops at home and compare the mobility with the number of actuators."""
+    from .closed_chain import ClosedChain  # local import: closed_chain imports this module
+
+    cc = ClosedChain(chain)
+    Q = cc.closure(chain.home)  # raises LoopClosureError naming the files
+    K = cc.constraint_jacobian(Q)
+    rank = np.linalg.matrix_rank(K, tol=1e-9 * max(1.0, np.abs(K).max())) if K.size else 0
+    mobility = chain.model.nv - rank
+    if mobility != len(chain.actuated):
+        raise ModelFileError(
+            f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, "
+            f"independent loop constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints"
+        )
+    Kp = np.delete(K, chain.idx_v, axis=1) if K.size else K
+    if K.size and np.linalg.matrix_rank(Kp, tol=1e-9 * max(1.0, np.abs(K).max())) != rank:
+        raise ModelFileError(
+            f"{chain.source}: the actuated joints {chain.actuated} do not determine the passive joints at home "
+            "(actuation singularity); choose other name_mot or another home"
+        )

@@ -1,0 +1,275 @@
+"""Every numerical value of the T3KR model and of the simulated plant, in one place.
+
+Values come in two kinds, and each field says which in its ``reason``:
+
+* **Table 1** — fixed by the paper (Table 1 and section 5 of
+  ``erise-pick-and-throw-paper.md``). Never changed by defaults.
+* **assumed** — the paper does not give it; the reason for the chosen value is
+  written next to it. These are the knobs a user may want to question.
+
+All quantities are SI (m, kg, s, N·m, rad). The base frame has its origin at the
+centre of the actuator circle, ``z`` pointing up (gravity along ``-z``), chain 1's
+actuator on the ``+x`` axis and the chains numbered counter-clockwise seen from
+above.
+
+Use :func:`describe` to list every value with its reason (the CLI prints it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["T3KRParams", "PlantParams", "describe"]
+
+
+def _f(value: Any, unit: str, reason: str) -> Any:
+    return field(default=value, metadata={"unit": unit, "reason": reason})
+
+
+@dataclass(frozen=True)
+class T3KRParams:
+    """Geometry, masses and drive of the T3KR robot (SI units).
+
+    Build a variant with :func:`dataclasses.replace`, e.g.
+    ``dataclasses.replace(T3KRParams(), gear_ratio=20.0)``.
+    """
+
+    # ---- Table 1 -----------------------------------------------------------
+    rear_arm_length: float = _f(0.400, "m", "Table 1: L (reararm length)")
+    forearm_length: float = _f(0.900, "m", "Table 1: l (forearm length)")
+    rear_arm_mass: float = _f(3.28, "kg", "Table 1: m_r")
+    forearm_mass: float = _f(0.8, "kg", "Table 1: m_f (both rods of one parallelogram)")
+    nacelle_mass: float = _f(5.68, "kg", "Table 1: m_n (both half-plates and the psi link)")
+    actuator_inertia: float = _f(0.000969, "kg*m^2", "Table 1: I_act, motor-side rotor inertia")
+    rear_arm_inertia: float = _f(0.173723, "kg*m^2", "Table 1: I_r, about the actuator axis")
+    motor_torque_limit: float = _f(28.9, "N*m", "Section 5.5: maximum torque of the T3KR actuators (motor side)")
+    gravity: float = _f(9.81, "m/s^2", "Section 2.2: g")
+
+    # ---- drive -------------------------------------------------------------
+    gear_ratio: float = _f(
+        10.0,
+        "-",
+        "assumed: joint torque = N * motor torque. Direct drive (N = 1) would need ~117 N*m "
+        "at 4.2 G and ~220 N*m at 9 G, far above the 28.9 N*m the paper says is never "
+        "exceeded; I_act = 0.000969 kg*m^2 is a servo-rotor inertia. N = 10 keeps both "
+        "scenarios' peaks below 28.9 N*m at the motor (feasible range measured ~8..130).",
+    )
+
+    # ---- rear arm (Table 1 leaves the centre of mass open) -------------------
+    rear_arm_com: float = _f(
+        0.200,
+        "m",
+        "assumed: l_rG = L/2. I_r = 0.1737 is within 0.7 % of m_r*L^2/3 = 0.1749, the "
+        "inertia of a uniform rod about its end, whose centre of mass is at L/2.",
+    )
+    rear_arm_radius: float = _f(0.03, "m", "assumed: visual radius and the small inertia about the arm's own axis")
+
+    # ---- base and nacelle (the paper omits them; Par4/Quattro-like layout) ----
+    base_radius: float = _f(
+        0.25, "m", "assumed: actuator axes tangent to a circle of radius R, one every 90 deg (Par4/Quattro layout)"
+    )
+    plate_radius: float = _f(
+        0.08, "m", "assumed: forearm attachment points at r from their half-plate's centre, along the chain's radial direction"
+    )
+    psi_link_length: float = _f(
+        0.10, "m", "assumed: length m of the link joining the half-plates; the TCP is on its midpoint"
+    )
+    psi_link_angle: float = _f(
+        math.pi / 4,
+        "rad",
+        "assumed: direction of the psi link (from half-plate B to A) at psi = 0, seen from above. "
+        "45 deg puts each half-plate between its two chains, so that all four chains carry "
+        "the nacelle at the centre; along one chain's direction J splits into blocks there.",
+    )
+    plate_mass_fraction: float = _f(
+        0.44,
+        "-",
+        "assumed: each half-plate carries 44 % of m_n and the psi link (with the tool) the "
+        "remaining 12 %. Equal half-plates make the nacelle's kinetic energy exactly "
+        "1/2 m_tp |v|^2 + 1/2 i_tp psi_dot^2, the Codourey form.",
+    )
+    home_height: float = _f(
+        -0.74,
+        "m",
+        "assumed: TCP height of the workspace centre below the base plane; the best-conditioned "
+        "working height of this layout.",
+    )
+
+    # ---- forearm model --------------------------------------------------------
+    forearm_model: str = _f(
+        "rod",
+        "-",
+        "'rod': each parallelogram is one equivalent uniform rod (mass m_f, inertia "
+        "m_f*l^2/12, no axial inertia) -- exact, because both rods of a parallelogram keep a "
+        "constant offset. 'dumbbell': half of m_f at each end (inertia m_f*l^2/4 about the "
+        "centre), the Codourey assumption 2, used to cross-check the two models.",
+    )
+
+    # ---- workspace -------------------------------------------------------------
+    workspace_half_width: float = _f(0.30, "m", "assumed: |x|, |y| <= 0.3 m, typical for this size")
+    workspace_height: float = _f(0.20, "m", "assumed: z within home_height +- 0.1 m")
+    workspace_psi: float = _f(0.30, "rad", "assumed: |psi| <= 0.3 rad")
+    max_condition_number: float = _f(
+        200.0,
+        "-",
+        "assumed: a pose whose J (dX = J dq) has a 2-norm condition number above this is refused "
+        "as near-singular; the workspace box stays below ~50.",
+    )
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "forearm_model":
+                if value not in ("rod", "dumbbell"):
+                    raise ParameterError(
+                        f"T3KRParams.forearm_model = {value!r}; expected one of ['rod', 'dumbbell']"
+                    )
+                continue
+            if f.name in ("psi_link_angle", "home_height"):
+                ok = math.isfinite(value)
+            elif f.name == "plate_mass_fraction":
+                ok = math.isfinite(value) and 0.0 < value < 0.5
+            else:
+                ok = math.isfinite(value) and value > 0.0
+            if not ok:
+                raise ParameterError(
+                    f"T3KRParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; "
+                    "expected a finite positive number"
+                    + (" below 0.5" if f.name == "plate_mass_fraction" else "")
+                )
+
+    # ---- derived quantities (paper notation) ---------------------------------
+    @property
+    def plate_mass(self) -> float:
+        """Mass of one half-plate [kg]."""
+        return self.plate_mass_fraction * self.nacelle_mass
+
+    @property
+    def psi_link_mass(self) -> float:
+        """Mass of the psi link with the tool [kg]."""
+        return self.nacelle_mass - 2.0 * self.plate_mass
+
+    @property
+    def psi_link_inertia(self) -> float:
+        """Inertia of the psi link about the vertical axis through the TCP [kg·m²] (thin bar)."""
+        return self.psi_link_mass * self.psi_link_length**2 / 12.0
+
+    @property
+    def reflected_rotor_inertia(self) -> float:
+        """Rotor inertia seen at the joint, N²·I_act [kg·m²].
+
+        The paper's I_arm = I_act + I_r + L²m_f/2 is the direct-drive case N = 1; behind
+        a reduction gear the rotor spins N times faster than the arm, so its inertia
+        enters the joint-side equations multiplied by N².
+        """
+        return self.gear_ratio**2 * self.actuator_inertia
+
+    @property
+    def m_tp(self) -> float:
+        """Codourey platform mass m_tp = m_n + 4·m_f/2 [kg] (eq. 1), without payload."""
+        return self.nacelle_mass + 2.0 * self.forearm_mass
+
+    @property
+    def i_tp(self) -> float:
+        """Codourey platform inertia i_tp about the TCP's vertical axis [kg·m²].
+
+        Follows from the articulated nacelle: both half-plates (with the forearm halves
+        riding on them) swing at m/2 from the TCP, plus the psi link's own inertia.
+        """
+        half = 0.5 * self.psi_link_length
+        return (2.0 * self.plate_mass + 2.0 * self.forearm_mass) * half**2 + self.psi_link_inertia
+
+    @property
+    def i_arm(self) -> float:
+        """Codourey I_arm = N²·I_act + I_r + L²·m_f/2 [kg·m²] (eq. 3, joint side)."""
+        return self.reflected_rotor_inertia + self.rear_arm_inertia + self.rear_arm_length**2 * self.forearm_mass / 2
+
+    @property
+    def m_req(self) -> float:
+        """Codourey m_req = m_r·l_rG + L·m_f/2 [kg·m] (eq. 3)."""
+        return self.rear_arm_mass * self.rear_arm_com + self.rear_arm_length * self.forearm_mass / 2
+
+    @property
+    def joint_torque_limit(self) -> float:
+        """Largest joint-side torque N·τ_max,motor [N·m]."""
+        return self.gear_ratio * self.motor_torque_limit
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Perturbations of the simulated plant ("for more realistic simulations", section 5.5).
+
+    All torques are joint side [N·m]; positions are joint angles [rad].
+    """
+
+    coulomb_friction: float = _f(
+        0.5,
+        "N*m",
+        "assumed: joint-side Coulomb friction; ~1.7 % of the 28.9 N*m motor limit times N = 10, "
+        "the order of a servo gearbox's no-load torque.",
+    )
+    viscous_friction: float = _f(
+        0.2, "N*m*s/rad", "assumed: joint-side viscous friction; 1 N*m at 5 rad/s, the cycle's top joint speed"
+    )
+    friction_velocity_scale: float = _f(
+        1e-3,
+        "rad/s",
+        "assumed: Coulomb friction is tau_c*tanh(qd/v_s). A smooth sign keeps the plant's "
+        "integration convergent; v_s is far below the cycle's speeds.",
+    )
+    noise_std: float = _f(
+        1e-6,
+        "rad",
+        "assumed: white noise on each measured joint position (sigma). A 20-bit encoder on the "
+        "motor behind N = 10 resolves 6e-7 rad at the joint.",
+    )
+    velocity_filter_cutoff: float = _f(
+        400.0,
+        "Hz",
+        "assumed: the controller's velocity is the backward difference of the noisy positions "
+        "through a first-order low-pass filter of this cut-off (lag 0.4 ms, noise gain ~0.5).",
+    )
+    arm_inertia_error: float = _f(
+        0.25, "-", "Section 5.5: the controller's model has I_arm * (1 + 0.25); the plant keeps the true value"
+    )
+    control_period: float = _f(0.4e-3, "s", "Section 5.5: sampling time 0.4 ms, zero-order hold")
+    substeps: int = _f(
+        2,
+        "-",
+        "assumed: RK4 steps of the plant per control period; halving the step changes RMSE "
+        "by far less than 1 % (benchmarks/simulation.py prints the figure).",
+    )
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "substeps":
+                ok = isinstance(value, int) and value >= 1
+            elif f.name in ("control_period", "velocity_filter_cutoff", "friction_velocity_scale"):
+                ok = math.isfinite(value) and value > 0
+            else:
+                ok = math.isfinite(value) and value >= 0
+            if not ok:
+                raise ParameterError(
+                    f"PlantParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected "
+                    + ("an integer >= 1" if f.name == "substeps" else "a finite number >= 0")
+                )
+
+    def nominal(self) -> "PlantParams":
+        """The same timing with every perturbation switched off."""
+        return dataclasses.replace(
+            self, coulomb_friction=0.0, viscous_friction=0.0, noise_std=0.0, arm_inertia_error=0.0
+        )
+
+
+def describe(params: T3KRParams | PlantParams) -> list[tuple[str, Any, str, str]]:
+    """Rows ``(name, value, unit, reason)`` for every field of a parameter set."""
+    return [
+        (f.name, getattr(params, f.name), f.metadata["unit"], f.metadata["reason"])
+        for f in dataclasses.fields(params)
+    ]

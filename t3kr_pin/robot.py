@@ -1,0 +1,220 @@
+"""The T3KR robot: its closed-chain model, closed-form kinematics and dynamics models."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .closed_chain import ClosedChain
+from .dynamics import MODELS, CodoureyDynamics, Dynamics, ExactDynamics
+from .errors import ModelFileError, ParameterError
+from .kinematics import T3KRKinematics
+from .loader import ClosedChainModel, build_closed_chain, load_closed_chain
+from .params import T3KRParams
+from .urdf_gen import urdf_text, yaml_text
+
+__all__ = ["T3KR"]
+
+
+class T3KR:
+    """The T3KR parallel robot.
+
+    Build it with :meth:`load`. Poses are ``X = (x, y, z, ψ)`` of the TCP in the base frame
+    [m, m, m, rad]; actuated angles ``q`` [rad] (see :mod:`t3kr_pin.kinematics`).
+
+    Attributes:
+        params: The parameter set (geometry used by the closed-form kinematics).
+        kinematics: Closed-form :class:`~t3kr_pin.kinematics.T3KRKinematics`.
+        chain: The loaded :class:`~t3kr_pin.loader.ClosedChainModel`.
+    """
+
+    def __init__(self, chain: ClosedChainModel, params: T3KRParams):
+        self.params = params
+        self.chain = chain
+        self.kinematics = T3KRKinematics(params)
+        model = chain.model
+        try:
+            self._idx = {
+                "mot": chain.idx_q,
+                "ea": np.array([model.joints[model.getJointId(f"elbow_{n}_a")].idx_q for n in range(1, 5)]),
+                "eb": np.array([model.joints[model.getJointId(f"elbow_{n}_b")].idx_q for n in range(1, 5)]),
+                "pa": np.array([model.joints[model.getJointId(f"plate_a_{a}")].idx_q for a in "xyz"]),
+                "pb": np.array([model.joints[model.getJointId(f"plate_b_{a}")].idx_q for a in "xyz"]),
+                "psi": model.joints[model.getJointId("psi")].idx_q,
+            }
+        except (IndexError, RuntimeError):
+            raise ModelFileError(
+                f"{chain.source} does not follow the T3KR joint naming (mot_n, elbow_n_a/b, plate_a/b_x/y/z, psi); "
+                "load other robots with t3kr_pin.load_closed_chain"
+            ) from None
+        if chain.idx_q.shape != (4,) or any(model.joints[model.getJointId(n)].idx_q == -1 for n in chain.actuated):
+            raise ModelFileError(f"{chain.source}: the T3KR needs exactly 4 actuated joints, got {chain.actuated}")
+        self._home_plates = self.kinematics.plate_centres(self.kinematics.home)
+        self._closed = ClosedChain(chain, seed=self._make_seed(T3KRKinematics(params)))
+        q0 = self.kinematics.inverse_kinematics(self.kinematics.home)
+        r = np.max(np.abs(self._closed.residual(self._make_seed(T3KRKinematics(params))(q0))))
+        if r > 1e-9:
+            raise ModelFileError(
+                f"{chain.source} does not match the geometry of the given T3KRParams: the closed-form "
+                f"closure of the home pose leaves a loop residual of {r:.3e} m"
+            )
+
+    # ---- construction ------------------------------------------------------------------
+    @classmethod
+    def load(cls, urdf: str | Path | None = None, yaml: str | Path | None = None, params: T3KRParams | None = None) -> "T3KR":
+        """Load the robot.
+
+        Args:
+            urdf: Spanning-tree URDF file; ``None`` for the packaged default, generated
+                from ``params`` (identical to ``urdf/t3kr.urdf`` for the defaults).
+            yaml: Loop-closure YAML beside it (required with ``urdf``).
+            params: Parameters whose geometry the files follow (defaults: Table 1 +
+                :mod:`t3kr_pin.params` assumptions).
+
+        Raises:
+            ModelFileError: bad files, or files that do not match ``params``.
+        """
+        params = params or T3KRParams()
+        if urdf is None and yaml is None:
+            return _from_params(params)
+        if urdf is None or yaml is None:
+            raise ModelFileError("T3KR.load needs both the URDF and its loop-closure YAML (or neither)")
+        return cls(load_closed_chain(urdf, yaml), params)
+
+    @classmethod
+    def from_params(cls, params: T3KRParams) -> "T3KR":
+        """The robot generated from ``params`` (e.g. a variant with another gear ratio)."""
+        return _from_params(params)
+
+    def _make_seed(self, kin: T3KRKinematics):
+        idx, home_plates = self._idx, self._home_plates
+        template = pin.neutral(self.chain.model)
+        l = self.params.forearm_length
+        e, a = kin.e, kin.a
+
+        def seed(q: np.ndarray) -> np.ndarray:
+            X = kin.forward_kinematics(q)
+            w = (kin.attachment_points(X) - kin.elbow_points(q)) / l
+            c, s = np.cos(q)[:, None], np.sin(q)[:, None]
+            ux = np.einsum("ij,ij->i", w, c * e + s * np.array([0.0, 0.0, 1.0]))
+            uy = np.einsum("ij,ij->i", w, -s * e + c * np.array([0.0, 0.0, 1.0]))
+            uz = np.einsum("ij,ij->i", w, a)
+            Q = template.copy()
+            Q[idx["mot"]] = q
+            Q[idx["ea"]] = np.arctan2(ux, -uy)
+            Q[idx["eb"]] = np.arcsin(np.clip(-uz, -1.0, 1.0))
+            plates = kin.plate_centres(X) - home_plates
+            Q[idx["pa"]] = plates[0]
+            Q[idx["pb"]] = plates[1]
+            Q[idx["psi"]] = X[3]
+            return Q
+
+        return seed
+
+    # ---- model access -------------------------------------------------------------------
+    @property
+    def pinocchio_model(self) -> pin.Model:
+        """The spanning tree (19 coordinates) as a ``pinocchio.Model``."""
+        return self.chain.model
+
+    @property
+    def constraint_models(self):
+        """The 5 loop closures as Pinocchio ``StdVec_RigidConstraintModel``."""
+        return self.chain.constraint_models
+
+    @property
+    def closed_chain(self) -> ClosedChain:
+        """The generic closure solver bound to this robot (S, c, K, ...)."""
+        return self._closed
+
+    # ---- kinematics -----------------------------------------------------------------------
+    def inverse_kinematics(self, X) -> np.ndarray:
+        """Actuated angles [rad] of pose(s) ``X`` ``(..., 4)`` [m, rad]; elbow-out branch.
+
+        Raises:
+            WorkspaceError: unreachable pose (names the chain and the distance).
+        """
+        return self.kinematics.inverse_kinematics(X)
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """Pose ``X = (x, y, z, ψ)`` [m, rad] of actuated angles ``q`` (4,) [rad]."""
+        return self.kinematics.forward_kinematics(q)
+
+    def jacobian(self, q) -> np.ndarray:
+        """``J`` (4×4) with ``Ẋ = J q̇``; rows x, y, z [m/rad] and ψ [rad/rad].
+
+        Raises:
+            WorkspaceError: ``cond(J)`` exceeds ``params.max_condition_number``.
+        """
+        X = self.kinematics.forward_kinematics(q)
+        J = self.kinematics.jacobian(q, X)
+        cond = np.linalg.cond(J)
+        if not cond <= self.params.max_condition_number:
+            from .errors import WorkspaceError
+
+            raise WorkspaceError(
+                f"q = {np.array2string(np.asarray(q), precision=4)} rad is near a singularity: cond(J) = {cond:.1f} "
+                f"> max_condition_number = {self.params.max_condition_number:g}"
+            )
+        return J
+
+    def acceleration_bias(self, q, qd) -> np.ndarray:
+        """``J̇ q̇`` [m/s², rad/s²] so that ``Ẍ = J q̈ + J̇ q̇``."""
+        return self.kinematics.acceleration_bias(q, qd)
+
+    def closure(self, q) -> np.ndarray:
+        """Configuration ``Q`` (19,) of every tree joint for actuated angles ``q`` [rad].
+
+        Tree order is the Pinocchio model's; the loop residual is below 1e-12 m.
+        """
+        return self._closed.closure(np.asarray(q, dtype=float))
+
+    def closure_velocity(self, q, qd) -> np.ndarray:
+        """Tree velocity ``Q̇ = S(q) q̇`` (19,) for actuated rates ``q̇`` [rad/s]."""
+        Q = self.closure(q)
+        return self._closed.projection(Q) @ np.asarray(qd, dtype=float)
+
+    def closure_acceleration(self, q, qd, qdd) -> np.ndarray:
+        """Tree acceleration ``Q̈ = S q̈ + c`` (19,) for actuated accelerations [rad/s²]."""
+        Q = self.closure(q)
+        S = self._closed.projection(Q)
+        Qd = S @ np.asarray(qd, dtype=float)
+        return S @ np.asarray(qdd, dtype=float) + self._closed.acceleration_correction(Q, Qd)
+
+    # ---- dynamics ----------------------------------------------------------------------------
+    def dynamics(self, name: str = "exact", payload: float = 0.0, arm_inertia_error: float = 0.0) -> Dynamics:
+        """A joint-space dynamics model of this robot.
+
+        Args:
+            name: ``"exact"`` (Pinocchio on the closed chain) or ``"codourey"`` (paper, eqs. 1–4).
+            payload: Mass [kg] carried at the TCP.
+            arm_inertia_error: Relative error on I_arm in the model (0.25 = +25 %).
+
+        Raises:
+            ParameterError: unknown name (lists the valid ones) or bad payload/error.
+        """
+        if name == "exact":
+            return ExactDynamics(
+                self.chain,
+                payload,
+                arm_inertia_error,
+                self.params.i_arm,
+                seed=self._make_seed(T3KRKinematics(self.params)),
+                recipe=(_rebuild_dynamics, (self.params, name, float(payload), float(arm_inertia_error))),
+            )
+        if name == "codourey":
+            return CodoureyDynamics(self.params, payload, arm_inertia_error)
+        raise ParameterError(f"unknown dynamics model {name!r}; valid models: {list(MODELS)}")
+
+
+@functools.lru_cache(maxsize=16)
+def _from_params(params: T3KRParams) -> T3KR:
+    chain = build_closed_chain(urdf_text(params), yaml_text(params), "<generated t3kr.urdf>", "<generated t3kr.yaml>")
+    return T3KR(chain, params)
+
+
+def _rebuild_dynamics(params: T3KRParams, name: str, payload: float, arm_inertia_error: float) -> Dynamics:
+    return _from_params(params).dynamics(name, payload, arm_inertia_error)

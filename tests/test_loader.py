@@ -1,0 +1,144 @@
+"""The generic loader: committed files, a serial robot, and every bad input's message."""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from t3kr_pin import T3KR, ExactDynamics, LoopClosureError, ModelFileError, load_closed_chain
+from t3kr_pin.urdf_gen import urdf_text, yaml_text
+
+ROOT = Path(__file__).resolve().parents[1]
+URDF = ROOT / "urdf" / "t3kr.urdf"
+YAML = ROOT / "urdf" / "t3kr.yaml"
+
+
+def test_committed_files_equal_generator_output():
+    assert URDF.read_text() == urdf_text()
+    assert YAML.read_text() == yaml_text()
+
+
+def test_loading_the_files_equals_the_packaged_default(robot):
+    from_files = T3KR.load(URDF, YAML)
+    assert from_files.pinocchio_model.nq == 19 and from_files.pinocchio_model.nv == 19
+    assert len(from_files.constraint_models) == 5
+    q = robot.inverse_kinematics([0.1, 0.2, -0.7, 0.1])
+    a, b = from_files.dynamics("exact"), robot.dynamics("exact")
+    np.testing.assert_array_equal(a.mass_matrix(q), b.mass_matrix(q))
+    # the rotor inertia from the yaml's motors section sits on the actuated joints
+    arm = np.array(from_files.pinocchio_model.armature)
+    np.testing.assert_allclose(arm[from_files.chain.idx_v], 10.0**2 * 0.000969)
+    assert np.count_nonzero(arm) == 4
+
+
+def _serial_urdf():
+    import importlib.metadata as md  # example-robot-data 6 ships the files but no Python module
+
+    dist = md.distribution("example-robot-data")
+    for f in dist.files:
+        if str(f).endswith("ur_description/urdf/ur5_robot.urdf"):
+            return Path(dist.locate_file(f))
+    raise FileNotFoundError("ur5_robot.urdf not found in example-robot-data")
+
+
+def test_interface_on_a_serial_robot_matches_pinocchio():
+    path = _serial_urdf()
+    chain = load_closed_chain(path)
+    assert chain.loops == [] and len(chain.actuated) == 6
+    dyn = ExactDynamics(chain)
+    model, data = pin.buildModelFromUrdf(str(path)), None
+    data = model.createData()
+    rng = np.random.default_rng(20)
+    for _ in range(10):
+        q, v, a = rng.uniform(-3, 3, 6), rng.uniform(-2, 2, 6), rng.uniform(-5, 5, 6)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(dyn.mass_matrix(q), M, atol=1e-12)
+        np.testing.assert_allclose(dyn.inverse_dynamics(q, v, a), pin.rnea(model, data, q, v, a), atol=1e-10)
+        np.testing.assert_allclose(dyn.gravity(q), pin.computeGeneralizedGravity(model, data, q), atol=1e-12)
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+        np.testing.assert_allclose(dyn.coriolis(q, v), C, atol=1e-12)
+
+
+# ---- bad input ----------------------------------------------------------------------------
+@pytest.fixture()
+def files(tmp_path):
+    u, y = tmp_path / "r.urdf", tmp_path / "r.yaml"
+    u.write_text(URDF.read_text())
+    y.write_text(YAML.read_text())
+    return u, y
+
+
+def test_missing_urdf(tmp_path):
+    with pytest.raises(ModelFileError, match=r"URDF file '.*nothere.urdf' does not exist"):
+        load_closed_chain(tmp_path / "nothere.urdf", YAML)
+
+
+def test_malformed_urdf(files):
+    u, y = files
+    u.write_text("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(ModelFileError, match=r"URDF file '.*r.urdf' could not be parsed"):
+        load_closed_chain(u, y)
+
+
+def test_missing_yaml(files):
+    u, y = files
+    with pytest.raises(ModelFileError, match=r"loop-closure YAML file '.*none.yaml' does not exist"):
+        load_closed_chain(u, y.parent / "none.yaml")
+
+
+def test_malformed_yaml(files):
+    u, y = files
+    y.write_text("closed_loop: [[a, b]\n type: :")
+    with pytest.raises(ModelFileError, match=r"loop-closure YAML '.*r.yaml' is malformed"):
+        load_closed_chain(u, y)
+
+
+def test_yaml_without_required_key(files):
+    u, y = files
+    y.write_text(YAML.read_text().replace("name_mot:", "motors_list:"))
+    with pytest.raises(ModelFileError, match=r"has no key 'name_mot'"):
+        load_closed_chain(u, y)
+
+
+def test_loop_frame_that_does_not_exist(files):
+    u, y = files
+    y.write_text(YAML.read_text().replace("[forearm_2_end, plate_a_att_2]", "[forearm_2_tip, plate_a_att_2]"))
+    with pytest.raises(ModelFileError, match=r"closed_loop\[1\] names frame 'forearm_2_tip', which URDF '.*r.urdf' does not have"):
+        load_closed_chain(u, y)
+
+
+def test_unknown_loop_type(files):
+    u, y = files
+    y.write_text(YAML.read_text().replace("type: [3d, 3d, 3d, 3d, 3d]", "type: [3d, 3d, ball, 3d, 3d]"))
+    with pytest.raises(ModelFileError, match=r"closed_loop\[2\] has type 'ball'; expected one of \['3d', '6d'\]"):
+        load_closed_chain(u, y)
+
+
+def test_unknown_actuated_joint(files):
+    u, y = files
+    y.write_text(YAML.read_text().replace("name_mot: [mot_1, mot_2, mot_3, mot_4]", "name_mot: [mot_1, mot_2, mot_3, mot_5]"))
+    with pytest.raises(ModelFileError, match=r"name_mot names joint 'mot_5', which URDF .* does not have"):
+        load_closed_chain(u, y)
+
+
+def test_mobility_differs_from_actuators(files):
+    u, y = files
+    # without the psi-link closure the nacelle has 7 DOF for 4 actuators
+    text = YAML.read_text().replace("  - [psi_link_end, plate_b]\n", "").replace("[3d, 3d, 3d, 3d, 3d]", "[3d, 3d, 3d, 3d]")
+    y.write_text(text)
+    with pytest.raises(ModelFileError, match=r"mobility 7 .* name_mot lists 4 actuated joints"):
+        load_closed_chain(u, y)
+
+
+def test_home_pose_where_loops_cannot_close(files):
+    u, y = files
+    y.write_text(YAML.read_text().replace("mot_3: -0.04156916800762023", "mot_3: 1.4"))
+    with pytest.raises(LoopClosureError, match=r"the loops cannot be closed for actuated q = .*1\.4"):
+        load_closed_chain(u, y)
+
+
+def test_t3kr_load_needs_both_files():
+    with pytest.raises(ModelFileError, match="needs both the URDF and its loop-closure YAML"):
+        T3KR.load(URDF)
