@@ -77,8 +77,16 @@ class CodoureyDynamics(Dynamics):
         """``(M, C q̇ + G)``; ``X`` [m, rad] skips forward kinematics when the pose is known."""
         if X is None:
             q, X = self._pose(q)
+        qd = np.asarray(qd, dtype=float)
+        if q.ndim == 1:  # fast path for one configuration
+            J, Jdqd = self.kin.velocity_terms(q, qd, X)
+            MJ = self.Mtp[:, None] * J
+            M = J.T @ MJ
+            M[np.diag_indices(4)] += self.i_arm
+            h = MJ.T @ Jdqd + self._gm_req * np.cos(q) + self._gm_tp * J[2]
+            return M, h
         J, Jd = self.kin.jacobian_derivative(q, qd, X)
-        Jdqd = np.einsum("...ij,...j->...i", Jd, np.asarray(qd, dtype=float))
+        Jdqd = np.einsum("...ij,...j->...i", Jd, qd)
         h = np.einsum("...ki,...k->...i", J, self.Mtp * Jdqd) + self._gravity(q, J)
         return self._mass(J), h
 

@@ -1,0 +1,88 @@
+"""Per-call cost of the model layer, and the exact-vs-Codourey figures.
+
+Run: ``python benchmarks/model.py``. Prints medians over repeated timings (µs per call)
+and the machine it ran on. Not a test: numbers depend on the machine.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import timeit
+
+import numpy as np
+import pinocchio as pin
+
+from t3kr_pin import T3KR
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, pin {pin.__version__}"
+
+
+def median_us(fn, number=2000, repeat=7) -> float:
+    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+
+
+def main() -> None:
+    robot = T3KR.load()
+    rng = np.random.default_rng(0)
+    lo, hi = robot.kinematics.workspace_box()
+    X = lo + (hi - lo) * rng.random(4)
+    q = robot.inverse_kinematics(X)
+    qd = rng.uniform(-2, 2, 4)
+    tau = rng.uniform(-5, 5, 4)
+    qw = q + 1e-4  # a nearby configuration: warm-started as in a simulation
+    exact, cod = robot.dynamics("exact"), robot.dynamics("codourey")
+    print(f"machine: {machine()}")
+    print("median µs per call (one core):")
+    rows = [
+        ("inverse kinematics", lambda: robot.inverse_kinematics(X)),
+        ("forward kinematics (warm)", lambda: robot.kinematics.forward_kinematics(qw)),
+        ("jacobian J (closed form)", lambda: robot.kinematics.jacobian(q, X)),
+        ("closure q -> Q (19 coords)", lambda: robot.closure(qw)),
+    ]
+    for name, dyn in (("exact", exact), ("codourey", cod)):
+        rows += [
+            (f"{name}: mass matrix M", lambda d=dyn: d.mass_matrix(qw)),
+            (f"{name}: M, C, G (terms)", lambda d=dyn: d.terms(qw, qd)),
+            (f"{name}: gravity G", lambda d=dyn: d.gravity(qw)),
+            (f"{name}: forward dynamics", lambda d=dyn: d.forward_dynamics(qw, qd, tau)),
+        ]
+    for name, fn in rows:
+        print(f"  {name:32s} {median_us(fn):8.1f}")
+
+    # exact (uniform-rod forearms) vs Codourey over the workspace
+    n = 400
+    Xs = lo + (hi - lo) * rng.random((n, 4))
+    qs = robot.inverse_kinematics(Xs)
+    gap = [np.abs(cod.mass_matrix(qq) - exact.mass_matrix(qq)).max() / np.abs(exact.mass_matrix(qq)).max() for qq in qs]
+    print(f"\nCodourey vs exact M, max-entry relative difference over {n} workspace poses: "
+          f"median {100 * np.median(gap):.2f} %, max {100 * np.max(gap):.2f} %")
+    # RMS torque along a 3.7 G test motion (a sinusoid through the workspace)
+    t = np.linspace(0, 0.5, 501)
+    w = 2 * np.pi * 2.0
+    amp = np.array([0.15, 0.15, 0.05, 0.1])
+    Xt = np.array([0, 0, robot.params.home_height, 0]) + np.outer(np.sin(w * t), amp)
+    acc_peak = np.linalg.norm(amp[:3]) * w**2 / 9.81
+    qt = robot.inverse_kinematics(Xt)
+    qdt = np.gradient(qt, t, axis=0)
+    qddt = np.gradient(qdt, t, axis=0)
+    te = np.array([exact.inverse_dynamics(a, b, c) for a, b, c in zip(qt, qdt, qddt)])
+    tc = np.array([cod.inverse_dynamics(a, b, c) for a, b, c in zip(qt, qdt, qddt)])
+    rms = lambda x: np.sqrt(np.mean(x**2))
+    print(f"test motion with {acc_peak:.1f} G peak: RMS joint torque exact {rms(te):.2f} N m, Codourey {rms(tc):.2f} N m, "
+          f"RMS difference {rms(tc - te):.3f} N m ({100 * rms(tc - te) / rms(te):.1f} % of exact)")
+
+
+if __name__ == "__main__":
+    main()
