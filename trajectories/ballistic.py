@@ -1,0 +1,64 @@
+"""Free flight of a released object (gravity only; optional quadratic drag)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from t3kr_pin.errors import TrajectoryError
+
+__all__ = ["Flight", "fly", "release_velocity"]
+
+
+def release_velocity(release_point, target, flight_time: float, gravity: float = 9.81) -> np.ndarray:
+    """Velocity [m/s] that carries an object from ``release_point`` to ``target`` [m] in ``flight_time`` [s] (no drag)."""
+    if not flight_time > 0:
+        raise TrajectoryError(f"flight_time = {flight_time!r} s; expected > 0")
+    g = np.array([0.0, 0.0, -gravity])
+    return (np.asarray(target, float) - np.asarray(release_point, float) - 0.5 * g * flight_time**2) / flight_time
+
+
+@dataclass
+class Flight:
+    """A ballistic flight: landing point [m] (where it crosses the target's height, descending), time of flight [s], miss [m]."""
+
+    release_point: np.ndarray
+    release_velocity: np.ndarray
+    landing_point: np.ndarray
+    time_of_flight: float
+    miss: float
+    path: np.ndarray  # (n, 3) positions for display
+
+
+def fly(release_point, velocity, target, gravity: float = 9.81, drag: float = 0.0, n_path: int = 50) -> Flight:
+    """Integrate the object's flight until it descends through the target's height.
+
+    Args:
+        release_point: Position at release [m]; velocity: at release [m/s].
+        target: The target point [m]; the landing plane is ``z = target_z``.
+        gravity: [m/s²]. drag: quadratic drag coefficient per unit mass [1/m] (0: none).
+        n_path: Number of points of the returned path.
+
+    The integration (adaptive RK45, 1e-12 tolerances) is independent of the closed form
+    used by the planner.
+    """
+    p0, v0, pf = (np.asarray(x, dtype=float) for x in (release_point, velocity, target))
+
+    def f(t, s):
+        v = s[3:]
+        a = np.array([0.0, 0.0, -gravity]) - drag * np.linalg.norm(v) * v
+        return np.concatenate([v, a])
+
+    def hit(t, s):
+        return s[2] - pf[2]
+
+    hit.terminal, hit.direction = True, -1
+    sol = solve_ivp(f, (0.0, 10.0), np.concatenate([p0, v0]), events=hit, rtol=1e-12, atol=1e-12, dense_output=True)
+    if not sol.t_events[0].size:
+        raise TrajectoryError(f"the object released at {p0} with {v0} m/s never descends to z = {pf[2]} m within 10 s")
+    T = float(sol.t_events[0][0])
+    land = sol.y_events[0][0][:3]
+    path = sol.sol(np.linspace(0, T, n_path))[:3].T
+    return Flight(p0, v0, land, T, float(np.linalg.norm(land - pf)), path)

@@ -1,0 +1,178 @@
+"""The paper's pick-and-throw cycle (section 5.2, Fig. 2) as jerk-limited Cartesian segments.
+
+From the central position ``P0`` the TCP goes to pick 1 (at rest, dwell while the gripper
+closes), accelerates to release point 1 and lets go with the planned velocity, brakes and
+goes to pick 2, and so on; after the last throw it returns to ``P0``. ψ stays 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from t3kr_pin.errors import TrajectoryError, WorkspaceError
+from t3kr_pin.kinematics import T3KRKinematics
+
+from .limits import Limits
+from .release import Release, plan_release
+from .scurve import Segment, plan_segment
+
+__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "CartesianSamples"]
+
+
+@dataclass(frozen=True)
+class CycleSpec:
+    """What to throw where (positions [m] in the base frame, masses [kg]).
+
+    Attributes:
+        home: Central position ``P0``.
+        picks: Pick positions ``P1..Pn``.
+        masses: Mass of each object [kg].
+        target: Landing target ``Pf`` (outside the workspace).
+        limits: TCP limits.
+        dwell: Time at rest on each pick while the gripper closes [s] (assumed 50 ms).
+        path_margin: How far beyond the workspace box [m] the braking after a throw may go.
+    """
+
+    home: tuple = (0.0, 0.0, -0.74)
+    picks: tuple = ((-0.20, -0.20, -0.80), (-0.15, 0.20, -0.80), (0.10, -0.15, -0.80))
+    masses: tuple = (0.05, 0.10, 0.15)
+    target: tuple = (0.90, 0.10, -0.80)
+    limits: Limits = field(default_factory=Limits)
+    dwell: float = 0.05
+    path_margin: float = 0.10
+
+    def __post_init__(self) -> None:
+        if len(self.picks) != len(self.masses) or not self.picks:
+            raise TrajectoryError(f"CycleSpec: {len(self.picks)} picks but {len(self.masses)} masses; expected one mass per pick")
+        if any(not (np.isfinite(m) and m >= 0) for m in self.masses):
+            raise TrajectoryError(f"CycleSpec.masses = {self.masses}; expected finite masses >= 0 kg")
+        if not (np.isfinite(self.dwell) and self.dwell >= 0):
+            raise TrajectoryError(f"CycleSpec.dwell = {self.dwell!r} s; expected >= 0")
+        if not (np.isfinite(self.path_margin) and self.path_margin >= 0):
+            raise TrajectoryError(f"CycleSpec.path_margin = {self.path_margin!r} m; expected >= 0")
+
+
+@dataclass(frozen=True)
+class Event:
+    """A payload event: ``kind`` 'pick' or 'release' of object ``index`` (mass [kg]) at ``time`` [s]."""
+
+    kind: str
+    index: int
+    time: float
+    mass: float
+
+
+@dataclass
+class CartesianSamples:
+    """The plan sampled on a grid: time [s], pose X, Ẋ, Ẍ (n, 4) [m, rad], carried payload [kg]."""
+
+    t: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    Xdd: np.ndarray
+    payload: np.ndarray
+
+
+class _Hold:
+    def __init__(self, p, duration):
+        self.p, self.duration = np.asarray(p, float), float(duration)
+
+    def sample(self, t):
+        n = np.atleast_1d(t).size
+        return np.tile(self.p, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
+
+
+@dataclass
+class PickAndThrowPlan:
+    """A planned cycle: pieces (segments and holds) with start times, payload events, releases."""
+
+    spec: CycleSpec
+    pieces: list
+    start_times: np.ndarray
+    events: list[Event]
+    releases: list[Release]
+
+    @property
+    def duration(self) -> float:
+        """Cycle time [s]."""
+        return float(self.start_times[-1] + self.pieces[-1].duration)
+
+    @property
+    def release_times(self) -> list[float]:
+        return [e.time for e in self.events if e.kind == "release"]
+
+    def payload_at(self, t) -> np.ndarray:
+        """Payload mass [kg] carried at times ``t`` [s] (picked at arrival, released at the release instant)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        m = np.zeros_like(t)
+        picks = {e.index: e for e in self.events if e.kind == "pick"}
+        for e in self.events:
+            if e.kind == "release":
+                p = picks[e.index]
+                m[(t >= p.time) & (t < e.time)] = e.mass
+        return m
+
+    def sample(self, dt: float) -> CartesianSamples:
+        """Sample the plan every ``dt`` [s] from 0 until the first sample at or after the cycle's end (at rest there)."""
+        if not dt > 0:
+            raise TrajectoryError(f"sampling period dt = {dt!r} s; expected > 0")
+        n = int(np.ceil(self.duration / dt - 1e-9)) + 1
+        t = np.arange(n) * dt
+        X = np.zeros((n, 4))
+        Xd = np.zeros((n, 4))
+        Xdd = np.zeros((n, 4))
+        idx = np.clip(np.searchsorted(self.start_times, t, side="right") - 1, 0, len(self.pieces) - 1)
+        for k, piece in enumerate(self.pieces):
+            sel = idx == k
+            if np.any(sel):
+                p, v, a = piece.sample(t[sel] - self.start_times[k])
+                X[sel, :3], Xd[sel, :3], Xdd[sel, :3] = p, v, a
+        return CartesianSamples(t, X, Xd, Xdd, self.payload_at(t))
+
+
+def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None) -> PickAndThrowPlan:
+    """Plan the pick-and-throw cycle of ``spec`` for the robot of ``kinematics``.
+
+    Raises:
+        WorkspaceError: the home or a pick pose is unreachable or near-singular.
+        TrajectoryError: a target is out of throwing range, or limits are contradictory.
+    """
+    spec = spec or CycleSpec()
+    lo, hi = kinematics.workspace_box()
+    margin = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+    path_box = (lo[:3] - margin, hi[:3] + margin)
+    home = np.asarray(spec.home, dtype=float)
+    picks = [np.asarray(p, dtype=float) for p in spec.picks]
+    for name, p in [("home P0", home)] + [(f"pick P{k + 1}", p) for k, p in enumerate(picks)]:
+        kinematics.check_pose(np.append(p, 0.0), what=name)
+        if np.any(p < lo[:3] - 1e-12) or np.any(p > hi[:3] + 1e-12):
+            raise WorkspaceError(
+                f"{name} = {np.array2string(p, precision=3)} m is outside the workspace box "
+                f"{np.array2string(lo[:3], precision=3)} .. {np.array2string(hi[:3], precision=3)} m"
+            )
+    zero = np.zeros(3)
+    pieces, events, releases = [], [], []
+    t = 0.0
+
+    def add(piece):
+        nonlocal t
+        pieces.append(piece)
+        t_start = t
+        t += piece.duration
+        return t_start
+
+    add(plan_segment(home, zero, picks[0], zero, spec.limits))
+    for k, P in enumerate(picks):
+        events.append(Event("pick", k, t, float(spec.masses[k])))
+        if spec.dwell > 0:
+            add(_Hold(P, spec.dwell))
+        N = picks[k + 1] if k + 1 < len(picks) else home
+        rel = plan_release(P, N, spec.target, spec.limits, (lo[:3], hi[:3]), path_box, gravity=9.81)
+        releases.append(rel)
+        add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits))
+        events.append(Event("release", k, t, float(spec.masses[k])))
+        add(plan_segment(rel.point, rel.velocity, N, zero, spec.limits))
+    starts = np.cumsum([0.0] + [p.duration for p in pieces[:-1]])
+    return PickAndThrowPlan(spec, pieces, starts, events, releases)

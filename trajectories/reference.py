@@ -1,0 +1,66 @@
+"""Joint references from a Cartesian plan: q_d, q̇_d, q̈_d through IK, J and J̇."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from t3kr_pin.errors import WorkspaceError
+from t3kr_pin.kinematics import T3KRKinematics
+
+__all__ = ["JointReference", "joint_reference"]
+
+
+@dataclass
+class JointReference:
+    """A reference sampled on the control grid (what the simulator consumes).
+
+    Attributes:
+        t: Sample times (n,) [s], uniform.
+        q, qd, qdd: Desired actuated angles [rad], rates [rad/s], accelerations [rad/s²], (n, 4).
+        X, Xd, Xdd: Desired TCP pose and its derivatives (n, 4) [m, rad] in the base frame.
+        payload: Mass carried by the plan at each sample (n,) [kg].
+        events: Payload events (``kind``, ``index``, ``time``, ``mass``), picks and releases.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    X: np.ndarray
+    Xd: np.ndarray
+    Xdd: np.ndarray
+    payload: np.ndarray
+    events: list = field(default_factory=list)
+
+    @property
+    def dt(self) -> float:
+        """Sampling period [s]."""
+        return float(self.t[1] - self.t[0])
+
+    def __len__(self) -> int:
+        return self.t.size
+
+
+def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointReference:
+    """Map Cartesian samples (``t, X, Xd, Xdd, payload``) to joint space.
+
+    ``q_d = IK(X)``, ``q̇_d = J⁻¹ Ẋ``, ``q̈_d = J⁻¹ (Ẍ − J̇ q̇_d)``.
+
+    Raises:
+        WorkspaceError: a sample is unreachable or ``cond(J)`` exceeds the limit (names its time).
+    """
+    X, Xd, Xdd = samples.X, samples.Xd, samples.Xdd
+    q = kinematics.inverse_kinematics(X)
+    AX, b, *_ = kinematics._velocity_matrices(q, X)
+    J = np.linalg.solve(AX, b[..., None, :] * np.eye(4))
+    cond = np.linalg.cond(J)
+    cmax = kinematics.params.max_condition_number
+    if not np.all(cond <= cmax):
+        k = int(np.argmax(cond))
+        raise WorkspaceError(f"reference at t = {samples.t[k]:.4f} s: cond(J) = {cond[k]:.1f} > {cmax:g} at X = {X[k]}")
+    qd = np.linalg.solve(J, Xd[..., None])[..., 0]
+    bias = kinematics.acceleration_bias(q, qd, X)
+    qdd = np.linalg.solve(J, (Xdd - bias)[..., None])[..., 0]
+    return JointReference(samples.t, q, qd, qdd, X, Xd, Xdd, samples.payload, list(events))

@@ -1,0 +1,144 @@
+"""Release planning: where and how fast to let go so that the object lands on the target.
+
+For a pick point ``P`` (at rest), the next point ``N`` (at rest) and a target ``F``, the
+release is the point ``P_r`` and flight time ``T`` minimising the time of the two
+jerk-limited segments ``P → P_r`` and ``P_r → N``, with the release velocity given by the
+ballistic closed form ``v_r = (F − P_r − ½ g⃗ T²) / T`` (so every candidate hits ``F``).
+Constraints: ``P_r`` in the workspace box, ``|v_r|`` within the per-axis velocity limit,
+``v_r`` pointing away from the pick (``v_r·(P_r − P) > 0``) and both segments' position
+extrema inside the path box. This follows the minimum-time throw idea of Hassan et al.
+(2022): a 4-variable problem solved by Nelder–Mead from several starts on an exact
+(ruckig) objective with a penalty for the constraints.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from t3kr_pin.errors import TrajectoryError
+
+from .ballistic import release_velocity
+from .limits import Limits
+from .scurve import plan_segment
+
+__all__ = ["Release", "plan_release"]
+
+
+@dataclass(frozen=True)
+class Release:
+    """A planned release: point [m], velocity [m/s] and flight time [s] to the target, base frame."""
+
+    point: np.ndarray
+    velocity: np.ndarray
+    flight_time: float
+    throw_duration: float  # pick -> release [s]
+    brake_duration: float  # release -> next point [s]
+
+
+def _violation(lo, hi, x):
+    return float(np.sum(np.maximum(lo - x, 0.0)) + np.sum(np.maximum(x - hi, 0.0)))
+
+
+def plan_release(
+    pick,
+    next_point,
+    target,
+    limits: Limits,
+    release_box: tuple[np.ndarray, np.ndarray],
+    path_box: tuple[np.ndarray, np.ndarray],
+    gravity: float = 9.81,
+    starts: int = 4,
+) -> Release:
+    """Minimum-time release for one object (see the module docstring).
+
+    Args:
+        pick, next_point, target: Positions (3,) [m] in the base frame.
+        limits: TCP limits.
+        release_box: ``(lower, upper)`` (3,) bounds [m] of admissible release points.
+        path_box: ``(lower, upper)`` bounds [m] the segments must stay in.
+        gravity: [m/s²]. starts: number of Nelder–Mead starts.
+
+    Raises:
+        TrajectoryError: no admissible release (the message gives the farthest distance
+            reachable from the release box at the velocity limit).
+    """
+    P, N, F = (np.asarray(x, dtype=float).reshape(3) for x in (pick, next_point, target))
+    rlo, rhi = (np.asarray(b, dtype=float)[:3] for b in release_box)
+    plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
+    vmax = limits.velocity * 0.999
+    zero = np.zeros(3)
+
+    def evaluate(y):
+        Pr, T = y[:3], y[3]
+        if not T > 1e-3:
+            return 1e3 + (1e-3 - T), None
+        v = release_velocity(Pr, F, T, gravity)
+        pen = _violation(rlo, rhi, Pr) + float(np.sum(np.maximum(np.abs(v) - vmax, 0.0)))
+        pen += max(0.0, 1e-3 - float(v @ (Pr - P)))
+        if pen > 0:
+            return 100.0 + 10.0 * pen, None
+        try:
+            s1 = plan_segment(P, zero, Pr, v, limits)
+            s2 = plan_segment(Pr, v, N, zero, limits)
+        except TrajectoryError:
+            return 100.0 + 1.0, None
+        ext = 0.0
+        for seg in (s1, s2):
+            for k, e in enumerate(seg._traj.position_extrema):
+                ext += max(0.0, plo[k] - e.min) + max(0.0, e.max - phi[k])
+        if ext > 0:
+            return 50.0 + 10.0 * ext, None
+        return s1.duration + s2.duration, (Pr, v, T, s1, s2)
+
+    # starts: points of the release box towards the target, flight times around the range
+    towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
+    towards[2] = np.clip(max(P[2], N[2]) + 0.05, rlo[2], rhi[2])
+    x0s = []
+    for k in range(starts):
+        frac = 0.4 + 0.6 * k / max(1, starts - 1)
+        p0 = P + frac * (towards - P)
+        d = np.linalg.norm((F - p0)[:2])
+        x0s.append(np.concatenate([p0, [max(0.1, d / (0.8 * limits.velocity))]]))
+    best = (np.inf, None, None)
+
+    def run(x0, simplex_scale):
+        nonlocal best
+        simplex = x0 + np.vstack([np.zeros(4), np.diag(np.full(4, simplex_scale))])
+        res = minimize(lambda y: evaluate(y)[0], x0, method="Nelder-Mead",
+                       options={"xatol": 1e-7, "fatol": 1e-8, "maxiter": 1500, "initial_simplex": simplex})
+        val, sol = evaluate(res.x)
+        if sol is not None and val < best[0]:
+            best = (val, sol, res.x)
+
+    for x0 in x0s:
+        run(x0, 0.05)
+    for scale in (0.02, 0.005):  # restarts from the best point: Nelder-Mead stalls on kinks
+        if best[2] is not None:
+            run(best[2], scale)
+    if best[1] is None:
+        reach = _farthest_reach(rlo, rhi, F, limits.velocity, gravity)
+        raise TrajectoryError(
+            f"no admissible release for target {np.array2string(F, precision=3)} m from pick "
+            f"{np.array2string(P, precision=3)} m: it is {np.linalg.norm((F - (rlo + rhi) / 2)[:2]):.3f} m "
+            f"(horizontally) from the workspace centre, and the farthest reachable at {limits.velocity} m/s per axis "
+            f"is at most about {reach:.3f} m"
+        )
+    Pr, v, T, s1, s2 = best[1]
+    return Release(Pr, v, float(T), s1.duration, s2.duration)
+
+
+def _farthest_reach(rlo, rhi, F, vmax, g):
+    """Horizontal distance from the box centre to the farthest landing at the target's height."""
+    centre = (rlo + rhi) / 2
+    u = (F - centre)[:2]
+    u = u / max(np.linalg.norm(u), 1e-12)
+    # release on the box edge towards the target, at the top of the box, at full speed
+    scale = min(1.0 / max(abs(u[0]), 1e-12), 1.0 / max(abs(u[1]), 1e-12))
+    edge = min((rhi[0] - centre[0]) * scale, (rhi[1] - centre[1]) * scale)
+    vh, vz = vmax * scale, vmax
+    h = rhi[2] - F[2]
+    T = (vz + np.sqrt(max(vz * vz + 2 * g * h, 0.0))) / g
+    return float(edge + vh * T)

@@ -1,0 +1,89 @@
+"""Jerk-limited (third-order, "S-curve") Cartesian segments between states, with ruckig.
+
+A segment goes from a position/velocity (acceleration zero) to another position/velocity
+in minimum time under per-axis velocity, acceleration and jerk limits; the three axes are
+time-synchronised by ruckig. Non-zero boundary velocities are what a throw needs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from t3kr_pin.errors import TrajectoryError
+
+from .limits import Limits
+
+__all__ = ["Segment", "plan_segment"]
+
+
+@dataclass
+class Segment:
+    """One jerk-limited segment of the TCP (positions [m] in the base frame).
+
+    Attributes:
+        start, end: Positions (3,) [m]; start_velocity, end_velocity: (3,) [m/s].
+        duration: [s]. limits: the limits it was planned with.
+    """
+
+    start: np.ndarray
+    start_velocity: np.ndarray
+    end: np.ndarray
+    end_velocity: np.ndarray
+    limits: Limits
+    duration: float
+    _traj: Trajectory = field(repr=False, default=None)
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position [m], velocity [m/s], acceleration [m/s²] at times ``t`` [s] (from the segment's start), each ``(n, 3)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((3, t.size, 3))
+        for k, tk in enumerate(np.clip(t, 0.0, self.duration)):
+            p, v, a = self._traj.at_time(float(tk))
+            out[0, k], out[1, k], out[2, k] = p, v, a
+        return out[0], out[1], out[2]
+
+    def __getstate__(self):
+        s = dict(self.__dict__)
+        s["_traj"] = None
+        return s
+
+    def __setstate__(self, s):
+        self.__dict__.update(s)
+        self._traj = plan_segment(self.start, self.start_velocity, self.end, self.end_velocity, self.limits)._traj
+
+
+_OTG = Ruckig(3)
+
+
+def plan_segment(start, start_velocity, end, end_velocity, limits: Limits) -> Segment:
+    """Minimum-time jerk-limited segment between two states (zero boundary accelerations).
+
+    Args:
+        start, end: Positions (3,) [m] in the base frame.
+        start_velocity, end_velocity: Velocities (3,) [m/s].
+        limits: Per-axis limits.
+
+    Raises:
+        TrajectoryError: a boundary velocity exceeds the velocity limit, or ruckig finds no
+            profile.
+    """
+    arrays = [np.asarray(x, dtype=float).reshape(3) for x in (start, start_velocity, end, end_velocity)]
+    for name, v in (("start_velocity", arrays[1]), ("end_velocity", arrays[3])):
+        if np.abs(v).max() > limits.velocity * (1 + 1e-12):
+            raise TrajectoryError(
+                f"{name} {np.array2string(v, precision=3)} m/s exceeds the velocity limit {limits.velocity} m/s per axis"
+            )
+    inp = InputParameter(3)
+    inp.current_position, inp.current_velocity, inp.current_acceleration = arrays[0], arrays[1], [0.0] * 3
+    inp.target_position, inp.target_velocity, inp.target_acceleration = arrays[2], arrays[3], [0.0] * 3
+    inp.max_velocity = [limits.velocity] * 3
+    inp.max_acceleration = [limits.acceleration] * 3
+    inp.max_jerk = [limits.jerk] * 3
+    traj = Trajectory(3)
+    result = _OTG.calculate(inp, traj)
+    if result not in (Result.Working, Result.Finished):
+        raise TrajectoryError(f"ruckig found no jerk-limited profile from {arrays[0]} to {arrays[2]}: {result}")
+    return Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj)
