@@ -43,6 +43,7 @@ def main() -> None:
     tau = rng.uniform(-5, 5, 4)
     qw = q + 1e-4  # a nearby configuration: warm-started as in a simulation
     exact, cod = robot.dynamics("exact"), robot.dynamics("codourey")
+    closed = robot.dynamics("exact", backend="closed_form")
     print(f"machine: {machine()}")
     print("median µs per call (one core):")
     rows = [
@@ -51,7 +52,7 @@ def main() -> None:
         ("jacobian J (closed form)", lambda: robot.kinematics.jacobian(q, X)),
         ("closure q -> Q (19 coords)", lambda: robot.closure(qw)),
     ]
-    for name, dyn in (("exact", exact), ("codourey", cod)):
+    for name, dyn in (("exact pinocchio", exact), ("exact closed form", closed), ("codourey", cod)):
         rows += [
             (f"{name}: mass matrix M", lambda d=dyn: d.mass_matrix(qw)),
             (f"{name}: M, C, G (terms)", lambda d=dyn: d.terms(qw, qd)),
@@ -59,7 +60,7 @@ def main() -> None:
             (f"{name}: forward dynamics", lambda d=dyn: d.forward_dynamics(qw, qd, tau)),
         ]
     for name, fn in rows:
-        print(f"  {name:32s} {median_us(fn):8.1f}")
+        print(f"  {name:40s} {median_us(fn):8.1f}")
 
     # exact (uniform-rod forearms) vs Codourey over the workspace
     n = 400

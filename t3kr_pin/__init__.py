@@ -6,7 +6,7 @@ loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and appl
 """
 
 from .closed_chain import ClosedChain
-from .dynamics import MODELS, CodoureyDynamics, Dynamics, ExactDynamics
+from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
 from .errors import (
     GainError,
     LoopClosureError,
@@ -36,6 +36,7 @@ __all__ = [
     "build_closed_chain",
     "Dynamics",
     "ExactDynamics",
+    "ClosedFormDynamics",
     "CodoureyDynamics",
     "MODELS",
     "T3KRError",

@@ -35,13 +35,21 @@ class ClosedChain:
         seed: Optional ``seed(q) -> Q`` giving a tree configuration close to (or on) the
             closure of actuated angles ``q`` [rad]; without it, Newton starts from the
             last solution (warm start).
+        seed_is_exact: The seed is a closed-form closure (tested to close the loops);
+            :meth:`closure` with ``verify=False`` then returns it without a residual check.
     """
 
-    def __init__(self, chain: ClosedChainModel, seed: Callable[[np.ndarray], np.ndarray] | None = None):
+    def __init__(
+        self,
+        chain: ClosedChainModel,
+        seed: Callable[[np.ndarray], np.ndarray] | None = None,
+        seed_is_exact: bool = False,
+    ):
         self.chain = chain
         self.model = chain.model
         self.data = self.model.createData()
         self.seed = seed
+        self.seed_is_exact = bool(seed_is_exact and seed is not None)
         nv = self.model.nv
         self.idx_v_act = chain.idx_v
         self.idx_q_act = chain.idx_q
@@ -74,11 +82,12 @@ class ClosedChain:
                 out[sl.start + 3 : sl.stop] = pin.log3(M1.rotation @ M2.rotation.T)
         return out
 
-    def closure(self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50) -> np.ndarray:
+    def closure(self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50, verify: bool = True) -> np.ndarray:
         """Tree configuration ``Q`` closing every loop for actuated angles ``q`` [rad].
 
         Newton's method on the passive coordinates, from ``seed(q)`` if a seed was given,
         else from the last solution. The returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m].
+        With ``verify=False`` and an exact seed, the seed is returned unchecked (hot path).
 
         Raises:
             LoopClosureError: no closure was found (names ``q`` and the residual).
@@ -88,6 +97,8 @@ class ClosedChain:
             raise LoopClosureError(
                 f"{self.chain.source}: closure expects {self.n_act} finite actuated values, got {q!r}"
             )
+        if self.seed_is_exact and not verify:
+            return self.seed(q)
         Q = self.seed(q) if self.seed is not None else self._Q_last.copy()
         Q[self.idx_q_act] = q
         if self.nc == 0:
@@ -141,11 +152,9 @@ class ClosedChain:
         S = self._S.copy()
         Kp = K[:, self.idx_v_pas]
         Ka = K[:, self.idx_v_act]
-        if Kp.shape[0] == Kp.shape[1]:
-            S[self.idx_v_pas] = -np.linalg.solve(Kp, Ka)
-        else:
-            S[self.idx_v_pas] = -np.linalg.lstsq(Kp, Ka, rcond=None)[0]
-        self._Kp = Kp
+        # one (pseudo-)inverse serves S here and c in acceleration_correction
+        self._Kp_inv = np.linalg.inv(Kp) if Kp.shape[0] == Kp.shape[1] else np.linalg.pinv(Kp)
+        S[self.idx_v_pas] = -(self._Kp_inv @ Ka)
         return S
 
     # ---- acceleration level -------------------------------------------------------------
@@ -169,12 +178,7 @@ class ClosedChain:
         c = self._zero_v.copy()
         if self.nc == 0:
             return c
-        g = self.drift(Q, Qd)
-        Kp = self._Kp
-        if Kp.shape[0] == Kp.shape[1]:
-            c[self.idx_v_pas] = -np.linalg.solve(Kp, g)
-        else:
-            c[self.idx_v_pas] = -np.linalg.lstsq(Kp, g, rcond=None)[0]
+        c[self.idx_v_pas] = -(self._Kp_inv @ self.drift(Q, Qd))
         return c
 
     def jacobian_time_variation(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
@@ -193,10 +197,5 @@ class ClosedChain:
         if self.nc == 0:
             return Sd
         Kd = self.jacobian_time_variation(Q, Qd)
-        rhs = Kd @ S
-        Kp = self._Kp
-        if Kp.shape[0] == Kp.shape[1]:
-            Sd[self.idx_v_pas] = -np.linalg.solve(Kp, rhs)
-        else:
-            Sd[self.idx_v_pas] = -np.linalg.lstsq(Kp, rhs, rcond=None)[0]
+        Sd[self.idx_v_pas] = -(self._Kp_inv @ (Kd @ S))
         return Sd

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from . import _kernels
 from .errors import WorkspaceError
 from .params import T3KRParams
 
@@ -55,6 +56,7 @@ class T3KRKinematics:
         self.home = np.array([0.0, 0.0, params.home_height, 0.0])
         self._offset_minus_A = self.offset - self.A
         self._side_half = self.side * self._half
+        self.geo = _kernels.geometry_vector(self)
         self._x_guess = self.home.copy()
 
     # ---- points ---------------------------------------------------------------
@@ -94,6 +96,11 @@ class T3KRKinematics:
             WorkspaceError: a chain cannot reach its attachment point, or its rear arm
                 and forearm are aligned (serial singularity).
         """
+        Xa = np.asarray(X, dtype=float)
+        if Xa.shape == (4,):
+            q, bad = _kernels.ik(Xa, self.geo, self.SERIAL_MARGIN)
+            if bad < 0:
+                return q
         C = self.attachment_points(X)
         D = C - self.A
         de = np.einsum("...ij,ij->...i", D, self.e)
@@ -193,43 +200,15 @@ class T3KRKinematics:
         return _jacobian_derivative(self, q, qd, X)
 
     def velocity_terms(self, q, qd, X):
-        """``(J, J̇ q̇)`` for one configuration in one linear solve (the simulator's hot path).
+        """``(J, J̇ q̇)`` for one configuration (compiled; the simulator's hot path).
 
         Args:
             q: Actuated angles (4,) [rad]; qd: rates (4,) [rad/s]; X: the pose of ``q`` [m, rad].
         """
-        c, s = np.cos(q), np.sin(q)
-        ang = self.params.psi_link_angle + X[3]
-        ca, sa = math.cos(ang), math.sin(ang)
-        sh = self._side_half
-        w = self._offset_minus_A - self._L * (c[:, None] * self.e) + X[:3]
-        w[:, 2] -= self._L * s
-        w[:, 0] += sh * ca
-        w[:, 1] += sh * sa
-        wdp = ca * w[:, 1] - sa * w[:, 0]  # w·d'
-        wd_ = ca * w[:, 0] + sa * w[:, 1]  # w·d
-        AX = np.empty((4, 4))
-        AX[:, :3] = w
-        AX[:, 3] = sh * wdp
-        # b' = L(-s e + c z):  w·b' = -L s (w·e) + L c w_z
-        we = (w * self.e).sum(axis=1)
-        b = self._L * (c * w[:, 2] - s * we)
-        AXinv = np.linalg.inv(AX)  # one factorisation serves J and J̇q̇
-        J = AXinv * b
-        Xd = J @ qd
-        psid = Xd[3]
-        # ẇ = Ẋ_p + sh ψ̇ d' − b' q̇
-        wd = np.empty((4, 3))
-        wd[:] = Xd[:3]
-        wd[:, 0] += -sh * psid * sa
-        wd[:, 1] += sh * psid * ca
-        lq = self._L * qd
-        wd -= (-(lq * s))[:, None] * self.e
-        wd[:, 2] -= lq * c
-        # w·b'' = L(-c (w·e) - s w_z)
-        wb2 = self._L * (-c * we - s * w[:, 2])
-        r = -(wd * wd).sum(axis=1) + sh * psid * psid * wd_ + qd * qd * wb2
-        return J, AXinv @ r
+        J, Jdqd, *_ = _kernels.velocity_terms(
+            np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.geo, False
+        )
+        return J, Jdqd
 
     # ---- forward kinematics -------------------------------------------------------
     def forward_kinematics(self, q, X0=None, tol=1e-13, max_iter=30):
@@ -249,39 +228,15 @@ class T3KRKinematics:
         q = np.asarray(q, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise WorkspaceError(f"forward_kinematics expects 4 finite joint angles, got {q!r}")
-        X = (self._x_guess if X0 is None else np.asarray(X0, dtype=float)).copy()
-        # scalar-friendly Newton: everything that depends on q only is computed once
-        base = self._offset_minus_A - self._L * (np.cos(q)[:, None] * self.e)
-        base[:, 2] -= self._L * np.sin(q)
-        l2 = self._l**2
-        sh = self._side_half
-        AX = np.empty((4, 4))
-        psi0 = self.params.psi_link_angle
-        for _ in range(max_iter):
-            ang = psi0 + X[3]
-            ca, sa = math.cos(ang), math.sin(ang)
-            w = base + X[:3]
-            w[:, 0] += sh * ca
-            w[:, 1] += sh * sa
-            r = (w * w).sum(axis=1) - l2
-            err = np.abs(r).max()
-            if err < tol:
-                if X0 is None:
-                    self._x_guess = X
-                return X
-            if not err < 1e3:
-                break
-            AX[:, :3] = w
-            AX[:, 3] = sh * (ca * w[:, 1] - sa * w[:, 0])
-            try:
-                X -= 0.5 * np.linalg.solve(AX, r)
-            except np.linalg.LinAlgError:
-                break
+        X, ok = _kernels.fk(q, self._x_guess if X0 is None else np.asarray(X0, dtype=float), self.geo, tol, max_iter)
+        if ok:
+            if X0 is None:
+                self._x_guess = X
+            return X
         self._x_guess = self.home.copy()
         raise WorkspaceError(
             f"forward kinematics did not converge for q = {np.array2string(q, precision=5)} rad "
-            f"(residual {err:.2e} m^2 after {max_iter} Newton steps): no assembly near "
-            "the guess, or a parallel singularity"
+            f"in {max_iter} Newton steps: no assembly near the guess, or a parallel singularity"
         )
 
     def forward_kinematics_batch(self, q):

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from . import _kernels
 from .closed_chain import ClosedChain
-from .dynamics import MODELS, CodoureyDynamics, Dynamics, ExactDynamics
+from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
 from .errors import ModelFileError, ParameterError
 from .kinematics import T3KRKinematics
 from .loader import ClosedChainModel, build_closed_chain, load_closed_chain
@@ -90,27 +91,18 @@ class T3KR:
         return _from_params(params)
 
     def _make_seed(self, kin: T3KRKinematics):
-        idx, home_plates = self._idx, self._home_plates
+        """``seed(q) -> Q``: closed-form closure (forward kinematics, then each joint's angle)."""
+        idx = self._idx
         template = pin.neutral(self.chain.model)
-        l = self.params.forearm_length
-        e, a = kin.e, kin.a
+        axes = np.stack([np.stack([kin.e[i], [0.0, 0.0, 1.0], kin.a[i]]) for i in range(4)]).astype(float)
+        args = (
+            kin.geo, template, idx["mot"], idx["ea"], idx["eb"], idx["pa"], idx["pb"], int(idx["psi"]),
+            np.ascontiguousarray(self._home_plates), axes,
+        )
+        fk, seed_kernel = kin.forward_kinematics, _kernels.tree_seed
 
         def seed(q: np.ndarray) -> np.ndarray:
-            X = kin.forward_kinematics(q)
-            w = (kin.attachment_points(X) - kin.elbow_points(q)) / l
-            c, s = np.cos(q)[:, None], np.sin(q)[:, None]
-            ux = np.einsum("ij,ij->i", w, c * e + s * np.array([0.0, 0.0, 1.0]))
-            uy = np.einsum("ij,ij->i", w, -s * e + c * np.array([0.0, 0.0, 1.0]))
-            uz = np.einsum("ij,ij->i", w, a)
-            Q = template.copy()
-            Q[idx["mot"]] = q
-            Q[idx["ea"]] = np.arctan2(ux, -uy)
-            Q[idx["eb"]] = np.arcsin(np.clip(-uz, -1.0, 1.0))
-            plates = kin.plate_centres(X) - home_plates
-            Q[idx["pa"]] = plates[0]
-            Q[idx["pb"]] = plates[1]
-            Q[idx["psi"]] = X[3]
-            return Q
+            return seed_kernel(q, fk(q), *args)
 
         return seed
 
@@ -185,17 +177,27 @@ class T3KR:
         return S @ np.asarray(qdd, dtype=float) + self._closed.acceleration_correction(Q, Qd)
 
     # ---- dynamics ----------------------------------------------------------------------------
-    def dynamics(self, name: str = "exact", payload: float = 0.0, arm_inertia_error: float = 0.0) -> Dynamics:
+    def dynamics(
+        self, name: str = "exact", payload: float = 0.0, arm_inertia_error: float = 0.0, backend: str = "pinocchio"
+    ) -> Dynamics:
         """A joint-space dynamics model of this robot.
 
         Args:
-            name: ``"exact"`` (Pinocchio on the closed chain) or ``"codourey"`` (paper, eqs. 1–4).
+            name: ``"exact"`` (the closed chain's rigid-body dynamics) or ``"codourey"``
+                (paper, eqs. 1–4).
             payload: Mass [kg] carried at the TCP.
             arm_inertia_error: Relative error on I_arm in the model (0.25 = +25 %).
+            backend: For ``"exact"``: ``"pinocchio"`` (the URDF tree projected through the
+                loop-closure Jacobian) or ``"closed_form"`` (equivalent point-mass forearms,
+                equal to it to rounding and several times faster; what the simulator uses).
 
         Raises:
-            ParameterError: unknown name (lists the valid ones) or bad payload/error.
+            ParameterError: unknown name or backend (lists the valid ones) or bad payload/error.
         """
+        if backend not in ("pinocchio", "closed_form"):
+            raise ParameterError(f"unknown backend {backend!r}; valid backends: ['pinocchio', 'closed_form']")
+        if name == "exact" and backend == "closed_form":
+            return ClosedFormDynamics(self.params, payload, arm_inertia_error)
         if name == "exact":
             return ExactDynamics(
                 self.chain,
@@ -203,6 +205,7 @@ class T3KR:
                 arm_inertia_error,
                 self.params.i_arm,
                 seed=self._make_seed(T3KRKinematics(self.params)),
+                seed_is_exact=True,
                 recipe=(_rebuild_dynamics, (self.params, name, float(payload), float(arm_inertia_error))),
             )
         if name == "codourey":

@@ -13,6 +13,16 @@ from .conftest import workspace_samples
 MODELS = ("exact", "codourey")
 
 
+def make(robot, name, **kw):
+    """'exact' (Pinocchio), 'closed_form' (exact in closed form) or 'codourey'."""
+    if name == "closed_form":
+        return robot.dynamics("exact", backend="closed_form", **kw)
+    return robot.dynamics(name, **kw)
+
+
+ALL = ("exact", "closed_form", "codourey")
+
+
 def rel(a, b):
     return np.abs(a - b).max() / max(np.abs(b).max(), 1e-300)
 
@@ -31,6 +41,20 @@ def test_lumped_mass_limit_equals_codourey(dumbbell_robot):
         assert rel(Ce @ qd[k], Cc @ qd[k]) < 1e-9
         assert rel(Ge, Gc) < 1e-9
         assert rel(Ce, Cc) < 1e-9  # even the Coriolis matrices coincide
+
+
+@pytest.mark.parametrize("forearm", ["rod", "dumbbell"])
+def test_closed_form_exact_equals_pinocchio(robot, dumbbell_robot, forearm):
+    # two independent derivations of the same rigid-body dynamics: Pinocchio on the URDF tree
+    # projected through the loop Jacobian, and the three-point-mass rod equivalence in closed form
+    r = robot if forearm == "rod" else dumbbell_robot
+    pin_dyn = r.dynamics("exact", payload=0.1, arm_inertia_error=0.25)
+    cf = r.dynamics("exact", payload=0.1, arm_inertia_error=0.25, backend="closed_form")
+    _, q, qd, qdd = workspace_samples(r, 50, seed=9)
+    for k in range(len(q)):
+        for a, b in zip(pin_dyn.terms(q[k], qd[k]), cf.terms(q[k], qd[k])):
+            assert rel(b, a) < 1e-12
+        assert rel(cf.inverse_dynamics(q[k], qd[k], qdd[k]), pin_dyn.inverse_dynamics(q[k], qd[k], qdd[k])) < 1e-12
 
 
 def test_lumped_mass_limit_with_payload(dumbbell_robot):
@@ -66,19 +90,19 @@ def test_realistic_forearm_codourey_overestimates_inertia(robot):
     assert 0.01 < max(gaps) < 0.15
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", ALL)
 def test_mass_matrix_symmetric_positive_definite(robot, name):
-    dyn = robot.dynamics(name, payload=0.05, arm_inertia_error=0.25)
+    dyn = make(robot, name, payload=0.05, arm_inertia_error=0.25)
     _, q, _, _ = workspace_samples(robot, 30, seed=14)
     for k in range(len(q)):
         M = dyn.mass_matrix(q[k])
-        np.testing.assert_array_equal(M, M.T) if name == "exact" else np.testing.assert_allclose(M, M.T, atol=1e-14)
+        np.testing.assert_allclose(M, M.T, atol=1e-14)
         assert np.linalg.eigvalsh(M).min() > 0.1  # >= I_arm ~ 0.33 kg m^2 in this layout
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", ALL)
 def test_coriolis_matrix_makes_mdot_minus_2c_skew(robot, name):
-    dyn = robot.dynamics(name)
+    dyn = make(robot, name)
     _, q, qd, _ = workspace_samples(robot, 15, seed=15)
     h = 1e-6
     for k in range(len(q)):
@@ -104,9 +128,9 @@ def test_gravity_is_gradient_of_pinocchio_potential(robot):
         np.testing.assert_allclose(exact.gravity(q[k]), grad, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", ALL)
 def test_forward_dynamics_inverts_inverse_dynamics(robot, name):
-    dyn = robot.dynamics(name, payload=0.1)
+    dyn = make(robot, name, payload=0.1)
     _, q, qd, qdd = workspace_samples(robot, 10, seed=17)
     for k in range(len(q)):
         tau = dyn.inverse_dynamics(q[k], qd[k], qdd[k])
@@ -153,20 +177,22 @@ def test_exact_model_conserves_energy_under_known_torque(robot):
     assert np.abs(x[4:]).max() > 0.1  # and really moved (peak joint rate ~0.3 rad/s)
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", ALL)
 def test_dynamics_pickle_round_trip(robot, name):
-    dyn = robot.dynamics(name, payload=0.05, arm_inertia_error=0.25)
+    dyn = make(robot, name, payload=0.05, arm_inertia_error=0.25)
     clone = pickle.loads(pickle.dumps(dyn))
     _, q, qd, qdd = workspace_samples(robot, 3, seed=18)
     for k in range(3):
         np.testing.assert_array_equal(clone.inverse_dynamics(q[k], qd[k], qdd[k]), dyn.inverse_dynamics(q[k], qd[k], qdd[k]))
-    assert dyn.with_payload(0.1).payload == 0.1
+    heavier = dyn.with_payload(0.1)
+    assert heavier.payload == 0.1 and type(heavier) is type(dyn)
+    np.testing.assert_allclose(heavier.gravity(q[0]) - dyn.gravity(q[0]), 0.05 * 9.81 * robot.jacobian(q[0])[2], atol=1e-11)
 
 
 def test_arm_inertia_error_adds_to_the_diagonal(robot):
     _, q, _, _ = workspace_samples(robot, 3, seed=19)
-    for name in MODELS:
-        a, b = robot.dynamics(name), robot.dynamics(name, arm_inertia_error=0.25)
+    for name in ALL:
+        a, b = make(robot, name), make(robot, name, arm_inertia_error=0.25)
         for k in range(3):
             np.testing.assert_allclose(b.mass_matrix(q[k]) - a.mass_matrix(q[k]), 0.25 * robot.params.i_arm * np.eye(4), atol=1e-12)
 

@@ -56,9 +56,14 @@ def test_acceleration_bias_matches_finite_differences(robot):
 
 
 def test_batched_ik_matches_single(robot):
-    X, q, _, _ = workspace_samples(robot, 10, seed=4)
-    for k in range(10):
-        np.testing.assert_allclose(robot.inverse_kinematics(X[k]), q[k], atol=0, rtol=0)
+    X, q, qd, _ = workspace_samples(robot, 50, seed=4)
+    kin = robot.kinematics
+    for k in range(50):
+        J, bias = kin.velocity_terms(q[k], qd[k], X[k])  # compiled single-configuration kernel
+        np.testing.assert_allclose(J, kin.jacobian(q[k:k + 1], X[k:k + 1])[0], atol=1e-13)
+        np.testing.assert_allclose(bias, kin.acceleration_bias(q[k:k + 1], qd[k:k + 1], X[k:k + 1])[0], atol=1e-12)
+        # the single-pose (compiled) and batched (NumPy) paths are separate implementations
+        np.testing.assert_allclose(robot.inverse_kinematics(X[k]), q[k], atol=1e-14)
 
 
 def test_closure_closes_the_loops_and_puts_the_tcp_at_fk(robot):

@@ -5,10 +5,10 @@ Models are selected by name through :data:`MODELS` (``"exact"``, ``"codourey"``)
 """
 
 from .base import Dynamics
-from .codourey import CodoureyDynamics
+from .closed_form import ClosedFormDynamics, CodoureyDynamics
 from .exact import ExactDynamics
 
-__all__ = ["Dynamics", "ExactDynamics", "CodoureyDynamics", "MODELS"]
+__all__ = ["Dynamics", "ExactDynamics", "ClosedFormDynamics", "CodoureyDynamics", "MODELS"]
 
 #: Registry of model names (the CLI and scenarios read it).
 MODELS = ("exact", "codourey")

@@ -33,6 +33,7 @@ class ExactDynamics(Dynamics):
         arm_inertia_reference: The I_arm [kg·m²] that ``arm_inertia_error`` multiplies.
         seed: ``seed(q) -> Q``, a tree configuration near the closure (robot-specific
             closed form); without it the closure is warm-started.
+        seed_is_exact: The seed closes the loops exactly (skip the residual check).
         recipe: ``(callable, args)`` rebuilding this object, the last two arguments being
             ``payload`` and ``arm_inertia_error`` (used for pickling and :meth:`with_payload`).
     """
@@ -47,6 +48,7 @@ class ExactDynamics(Dynamics):
         arm_inertia_reference: float = 0.0,
         seed: Callable[[np.ndarray], np.ndarray] | None = None,
         recipe: tuple | None = None,
+        seed_is_exact: bool = False,
     ):
         if not (np.isfinite(payload) and payload >= 0):
             raise ParameterError(f"payload = {payload!r} kg; expected a finite mass >= 0")
@@ -65,7 +67,8 @@ class ExactDynamics(Dynamics):
             frame = model.frames[model.getFrameId(chain.payload_frame)]
             point = pin.Inertia(self.payload, frame.placement.translation, np.zeros((3, 3)))
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + point
-        self.chain = ClosedChain(_with_model(chain, model), seed=seed)
+        self.chain = ClosedChain(_with_model(chain, model), seed=seed, seed_is_exact=seed_is_exact)
+        self._il = np.tril_indices(model.nv, -1)
         self.model = model
         self.data = self.chain.data
         self._dI = self.arm_inertia_error * self.arm_inertia_reference
@@ -84,11 +87,14 @@ class ExactDynamics(Dynamics):
         if self._recipe is not None:
             fn, args = self._recipe
             return fn(*args[:-2], float(payload), args[-1])
-        return ExactDynamics(self.base_chain, payload, self.arm_inertia_error, self.arm_inertia_reference, self._seed)
+        return ExactDynamics(
+            self.base_chain, payload, self.arm_inertia_error, self.arm_inertia_reference, self._seed,
+            seed_is_exact=self.chain.seed_is_exact,
+        )
 
     # ---- core -----------------------------------------------------------------------
     def _state(self, q, qd):
-        Q = self.chain.closure(np.asarray(q, dtype=float))
+        Q = self.chain.closure(np.asarray(q, dtype=float), verify=False)
         S = self.chain.projection(Q)
         Qd = S @ np.asarray(qd, dtype=float)
         return Q, S, Qd
@@ -99,8 +105,9 @@ class ExactDynamics(Dynamics):
         return 0.5 * (M + M.T)  # exactly symmetric, not just to rounding
 
     def _tree_mass(self, Q):
-        Mt = pin.crba(self.model, self.data, Q)
-        return np.triu(Mt) + np.triu(Mt, 1).T  # crba fills the upper triangle only
+        Mt = np.array(pin.crba(self.model, self.data, Q))
+        Mt[self._il] = Mt.T[self._il]  # crba fills the upper triangle only
+        return Mt
 
     def mass_and_bias(self, q, qd):
         Q, S, Qd = self._state(q, qd)
@@ -124,7 +131,7 @@ class ExactDynamics(Dynamics):
         return M, C, S.T @ g
 
     def gravity(self, q):
-        Q = self.chain.closure(np.asarray(q, dtype=float))
+        Q = self.chain.closure(np.asarray(q, dtype=float), verify=False)
         S = self.chain.projection(Q)
         return S.T @ pin.computeGeneralizedGravity(self.model, self.data, Q)
 
