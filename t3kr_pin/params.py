@@ -229,10 +229,12 @@ class PlantParams:
         "motor behind N = 10 resolves 6e-7 rad at the joint.",
     )
     velocity_filter_cutoff: float = _f(
-        400.0,
+        0.0,
         "Hz",
-        "assumed: the controller's velocity is the backward difference of the noisy positions "
-        "through a first-order low-pass filter of this cut-off (lag 0.4 ms, noise gain ~0.5).",
+        "assumed: the controller's velocity is the three-point backward difference of the noisy "
+        "positions (exact for quadratic motion, noise 2.55*sigma/T = 6e-3 rad/s here), unfiltered "
+        "(0 = no filter). A 400 Hz first-order filter would add ~0.6 ms of lag, which at these "
+        "speeds costs more tracking error than the noise it removes.",
     )
     arm_inertia_error: float = _f(
         0.25, "-", "Section 5.5: the controller's model has I_arm * (1 + 0.25); the plant keeps the true value"
@@ -250,7 +252,7 @@ class PlantParams:
             value = getattr(self, f.name)
             if f.name == "substeps":
                 ok = isinstance(value, int) and value >= 1
-            elif f.name in ("control_period", "velocity_filter_cutoff", "friction_velocity_scale"):
+            elif f.name in ("control_period", "friction_velocity_scale"):
                 ok = math.isfinite(value) and value > 0
             else:
                 ok = math.isfinite(value) and value >= 0

@@ -1,0 +1,57 @@
+"""Joint-space controllers behind one interface (:class:`Controller`).
+
+Layer 1: imports the model layer's dynamics interface only. Add a controller with one
+module, one test module and one line in :data:`CONTROLLERS`.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+from t3kr_pin.dynamics import Dynamics
+from t3kr_pin.errors import GainError
+
+from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
+from .model_based import ComputedTorque, PDPlus
+from .pd import FFPD, PD
+from .rise import ERISEPlus, RISE
+
+__all__ = [
+    "Controller",
+    "ModelBasedController",
+    "Measurement",
+    "Setpoint",
+    "gain",
+    "PD",
+    "FFPD",
+    "PDPlus",
+    "ComputedTorque",
+    "RISE",
+    "ERISEPlus",
+    "CONTROLLERS",
+    "make_controller",
+]
+
+#: Registry: name -> controller class (the CLI and scenario files read it).
+CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus)}
+
+
+def make_controller(name: str, model: Dynamics | None = None, **gains) -> Controller:
+    """Build controller ``name`` with its gains (defaults: Table 2) and, if model-based, ``model``.
+
+    Raises:
+        GainError: unknown name (lists the valid ones), missing model, or a bad gain.
+    """
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+    valid = [p for p in inspect.signature(cls).parameters if p != "model"]
+    unknown = sorted(set(gains) - set(valid))
+    if unknown:
+        raise GainError(f"controller {name!r} has no gain {unknown}; its gains: {valid}")
+    if cls.model_based:
+        if model is None:
+            raise GainError(f"controller {name!r} is model-based and needs a dynamics model")
+        return cls(model, **gains)
+    return cls(**gains)
