@@ -36,7 +36,18 @@ def gain(owner: str, name: str, value, n: int = 4, allow_zero: bool = True) -> n
 
 
 class Controller(ABC):
-    """Base class: gains are fixed at construction, the internal state is reset explicitly."""
+    """Base class: gains are fixed at construction, the internal state is reset explicitly.
+
+    ``feedback_scale`` (where a controller takes it) multiplies its feedback torque, not its
+    model-based terms. Table 2's gains act on the *motor* side when ``feedback_scale`` equals
+    the gear ratio N: the feedback then produces a motor torque from joint errors, as the
+    paper's Γ (plotted within the 28.9 N·m motor limit) does; with 1 they act on the joint side.
+    """
+
+    scale = 1.0
+
+    def _set_scale(self, owner: str, value) -> None:
+        self.scale = float(gain(owner, "feedback_scale", value, n=1, allow_zero=False)[0])
 
     #: Registry name (see :data:`control.CONTROLLERS`).
     name = "controller"

@@ -18,21 +18,28 @@ class PDPlus(ModelBasedController):
         model: Dynamics model, evaluated at the measured state.
         kp: [N·m/rad]; default 3300 = (Ks + 1)·Λ1 of ERISE+ (Table 2), the paper's tuning step (ii).
         kd: [N·m·s/rad], > 0; default 22 = Ks + 1.
+        feedback_scale: Factor on the PD torque ``Kp e + Kd ė`` (α = Kd⁻¹Kp is unchanged).
     """
 
     name = "pd+"
 
-    def __init__(self, model: Dynamics, kp=3300.0, kd=22.0):
+    def __init__(self, model: Dynamics, kp=3300.0, kd=22.0, feedback_scale=1.0):
         super().__init__(model)
         self._g_kp = gain("PD+", "kp", kp)
         self._g_kd = gain("PD+", "kd", kd, allow_zero=False)
         self._alpha = self._g_kp / self._g_kd
+        self._set_scale("PD+", feedback_scale)
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         e = setpoint.q - measurement.q
         ed = setpoint.qd - measurement.qd
         M, C, G = self.model.terms(measurement.q, measurement.qd)
-        return M @ (setpoint.qdd + self._alpha * ed) + C @ (setpoint.qd + self._alpha * e) + G + self._g_kp * e + self._g_kd * ed
+        return (
+            M @ (setpoint.qdd + self._alpha * ed)
+            + C @ (setpoint.qd + self._alpha * e)
+            + G
+            + self.scale * (self._g_kp * e + self._g_kd * ed)
+        )
 
 
 class ComputedTorque(ModelBasedController):
@@ -42,7 +49,8 @@ class ComputedTorque(ModelBasedController):
         model: Dynamics model, evaluated at the measured state.
         kp: [1/s²]; default 3600 (ω = 60 rad/s). kd: [1/s]; default 120 (critical damping).
             Assumed: the paper does not use computed torque; these give a stiffness
-            M·kp ≈ 1.2–7·10³ N·m/rad, between FFPD's and RISE's.
+            M·kp ≈ 1.2–7·10³ N·m/rad, between FFPD's and RISE's. They are acceleration
+            gains, so no feedback scale applies.
     """
 
     name = "ct"

@@ -17,16 +17,18 @@ class PD(Controller):
     Args:
         kp: Proportional gain [N·m/rad] (scalar or per joint); default Table 2's FFPD value.
         kd: Derivative gain [N·m·s/rad]; default Table 2's FFPD value.
+        feedback_scale: Factor on the feedback torque (see :class:`~control.base.Controller`).
     """
 
     name = "pd"
 
-    def __init__(self, kp=2863.0, kd=22.0):
+    def __init__(self, kp=2863.0, kd=22.0, feedback_scale=1.0):
         self._g_kp = gain("PD", "kp", kp)
         self._g_kd = gain("PD", "kd", kd)
+        self._set_scale("PD", feedback_scale)
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        return self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd)
+        return self.scale * (self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd))
 
 
 class FFPD(ModelBasedController):
@@ -35,22 +37,22 @@ class FFPD(ModelBasedController):
     Args:
         model: Dynamics model (evaluated on the desired trajectory only).
         kp: [N·m/rad], default 2863 (Table 2). kd: [N·m·s/rad], default 22 (Table 2).
+        feedback_scale: Factor on the feedback torque (see :class:`~control.base.Controller`).
     """
 
     name = "ffpd"
 
-    def __init__(self, model: Dynamics, kp=2863.0, kd=22.0):
+    def __init__(self, model: Dynamics, kp=2863.0, kd=22.0, feedback_scale=1.0):
         super().__init__(model)
         self._g_kp = gain("FFPD", "kp", kp)
         self._g_kd = gain("FFPD", "kd", kd)
+        self._set_scale("FFPD", feedback_scale)
 
     def feedforward(self, setpoint: Setpoint) -> np.ndarray:
         """The model's inverse dynamics on the desired trajectory [N·m]."""
         return self.model.inverse_dynamics(setpoint.q, setpoint.qd, setpoint.qdd)
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        return (
-            self.feedforward(setpoint)
-            + self._g_kp * (setpoint.q - measurement.q)
-            + self._g_kd * (setpoint.qd - measurement.qd)
+        return self.feedforward(setpoint) + self.scale * (
+            self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd)
         )

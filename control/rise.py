@@ -54,12 +54,14 @@ class RISE(Controller):
     Args:
         lambda1: Λ1 [1/s] (> 0) in ``e2 = ė + Λ1 e``; default 674 (Table 2).
         lambda2: Λ2 [1/s]; default 7.2. ks: Ks [N·m·s/rad]; default 21. beta: β [N·m/s]; default 2.5.
+        feedback_scale: Factor on the whole RISE torque (see :class:`~control.base.Controller`).
     """
 
     name = "rise"
 
-    def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5):
+    def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5, feedback_scale=1.0):
         self._fb = _RiseFeedback("RISE", lambda1, lambda2, ks, beta, 0.0)
+        self._set_scale("RISE", feedback_scale)
 
     def gains(self):
         fb = self._fb
@@ -73,7 +75,7 @@ class RISE(Controller):
         self._fb.reset(t0, *self._errors(measurement, setpoint))
 
     def __call__(self, t, measurement, setpoint):
-        return self._fb(t, *self._errors(measurement, setpoint))
+        return self.scale * self._fb(t, *self._errors(measurement, setpoint))
 
 
 class ERISEPlus(ModelBasedController):
@@ -86,16 +88,20 @@ class ERISEPlus(ModelBasedController):
         model: Dynamics model, evaluated at the measured state.
         lambda1: Λ1 [1/s]; default 150 (Table 2). lambda2: Λ2; default 1.5. ks: default 21.
         beta: default 2.5. delta: δ [N·m/(rad³·s)]; the paper gives no value: the default
-            is the one tuned by its procedure (step v), see ``benchmarks/tune_delta.py``.
+            is the one tuned by its procedure (step v), see :data:`DEFAULT_DELTA`.
+        feedback_scale: Factor on the RISE and δ terms (the compensation is joint side already).
     """
 
     name = "erise+"
-    #: δ tuned by the paper's step (v) on scenario 1 (see the README and benchmarks/tune_delta.py).
-    DEFAULT_DELTA = 0.0
+    #: δ tuned by the paper's step (v) on both paper scenarios with motor-side gains
+    #: (t3kr_pin.experiments.tuning; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
+    #: admissible, 5e12 diverges at 9 G.
+    DEFAULT_DELTA = 1e12
 
-    def __init__(self, model: Dynamics, lambda1=150.0, lambda2=1.5, ks=21.0, beta=2.5, delta=None):
+    def __init__(self, model: Dynamics, lambda1=150.0, lambda2=1.5, ks=21.0, beta=2.5, delta=None, feedback_scale=1.0):
         super().__init__(model)
         self._fb = _RiseFeedback("ERISE+", lambda1, lambda2, ks, beta, self.DEFAULT_DELTA if delta is None else delta)
+        self._set_scale("ERISE+", feedback_scale)
 
     def gains(self):
         fb = self._fb
@@ -119,4 +125,4 @@ class ERISEPlus(ModelBasedController):
 
     def __call__(self, t, measurement, setpoint):
         e, _, e2 = self._errors(measurement, setpoint)
-        return self.compensation(measurement, setpoint) + self._fb(t, e, e2)
+        return self.compensation(measurement, setpoint) + self.scale * self._fb(t, e, e2)

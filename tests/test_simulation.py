@@ -25,8 +25,11 @@ def ref42(robot, plan42):
 
 
 def controller(robot, name, model="codourey", err=0.25):
+    """Controller ``name`` with Table 2 gains on the motor side (the project's default reading)."""
     needs = name not in ("pd", "rise")
-    return make_controller(name, robot.dynamics(model, arm_inertia_error=err, backend="closed_form" if model == "exact" else "pinocchio") if needs else None)
+    dyn = robot.dynamics(model, arm_inertia_error=err, backend="closed_form" if model == "exact" else "pinocchio")
+    gains = {} if name == "ct" else {"feedback_scale": robot.params.gear_ratio}
+    return make_controller(name, dyn if needs else None, **gains)
 
 
 @pytest.mark.parametrize("name", ["pd", "ffpd", "pd+", "ct", "rise", "erise+"])

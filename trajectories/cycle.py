@@ -104,14 +104,18 @@ class PickAndThrowPlan:
         return [e.time for e in self.events if e.kind == "release"]
 
     def payload_at(self, t) -> np.ndarray:
-        """Payload mass [kg] carried at times ``t`` [s] (picked at arrival, released at the release instant)."""
+        """Payload mass [kg] carried at times ``t`` [s] (picked at arrival, released at the release instant).
+
+        Event times are compared with a tolerance of 1e-9 s, so that a sample on an event
+        instant counts as after it.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         m = np.zeros_like(t)
         picks = {e.index: e for e in self.events if e.kind == "pick"}
         for e in self.events:
             if e.kind == "release":
                 p = picks[e.index]
-                m[(t >= p.time) & (t < e.time)] = e.mass
+                m[(t >= p.time - 1e-9) & (t < e.time - 1e-9)] = e.mass
         return m
 
     def sample(self, dt: float) -> CartesianSamples:
@@ -132,8 +136,14 @@ class PickAndThrowPlan:
         return CartesianSamples(t, X, Xd, Xdd, self.payload_at(t))
 
 
-def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None) -> PickAndThrowPlan:
+def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_step: float | None = None) -> PickAndThrowPlan:
     """Plan the pick-and-throw cycle of ``spec`` for the robot of ``kinematics``.
+
+    Args:
+        kinematics: The robot's closed-form kinematics (workspace and reachability checks).
+        spec: What to throw where; defaults to :class:`CycleSpec`.
+        time_step: If given [s] (the control period), every segment and dwell lasts a whole
+            number of steps, so picks and releases fall exactly on sampling instants.
 
     Raises:
         WorkspaceError: the home or a pick pose is unreachable or near-singular.
@@ -163,16 +173,18 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None) -> Pic
         t += piece.duration
         return t_start
 
-    add(plan_segment(home, zero, picks[0], zero, spec.limits))
+    ts = time_step
+    add(plan_segment(home, zero, picks[0], zero, spec.limits, ts))
+    dwell = spec.dwell if not ts else float(np.ceil(spec.dwell / ts - 1e-9) * ts)
     for k, P in enumerate(picks):
         events.append(Event("pick", k, t, float(spec.masses[k])))
-        if spec.dwell > 0:
-            add(_Hold(P, spec.dwell))
+        if dwell > 0:
+            add(_Hold(P, dwell))
         N = picks[k + 1] if k + 1 < len(picks) else home
         rel = plan_release(P, N, spec.target, spec.limits, (lo[:3], hi[:3]), path_box, gravity=9.81)
         releases.append(rel)
-        add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits))
+        add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits, ts))
         events.append(Event("release", k, t, float(spec.masses[k])))
-        add(plan_segment(rel.point, rel.velocity, N, zero, spec.limits))
+        add(plan_segment(rel.point, rel.velocity, N, zero, spec.limits, ts))
     starts = np.cumsum([0.0] + [p.duration for p in pieces[:-1]])
     return PickAndThrowPlan(spec, pieces, starts, events, releases)

@@ -35,6 +35,7 @@ class Segment:
     limits: Limits
     duration: float
     _traj: Trajectory = field(repr=False, default=None)
+    time_step: float | None = None
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [m], velocity [m/s], acceleration [m/s²] at times ``t`` [s] (from the segment's start), each ``(n, 3)``."""
@@ -52,19 +53,23 @@ class Segment:
 
     def __setstate__(self, s):
         self.__dict__.update(s)
-        self._traj = plan_segment(self.start, self.start_velocity, self.end, self.end_velocity, self.limits)._traj
+        self._traj = plan_segment(
+            self.start, self.start_velocity, self.end, self.end_velocity, self.limits, self.time_step
+        )._traj
 
 
 _OTG = Ruckig(3)
 
 
-def plan_segment(start, start_velocity, end, end_velocity, limits: Limits) -> Segment:
+def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_step: float | None = None) -> Segment:
     """Minimum-time jerk-limited segment between two states (zero boundary accelerations).
 
     Args:
         start, end: Positions (3,) [m] in the base frame.
         start_velocity, end_velocity: Velocities (3,) [m/s].
         limits: Per-axis limits.
+        time_step: If given [s], the duration is rounded up to a multiple of it (ruckig's
+            minimum duration), so that the segment ends on a sampling instant.
 
     Raises:
         TrajectoryError: a boundary velocity exceeds the velocity limit, or ruckig finds no
@@ -84,6 +89,12 @@ def plan_segment(start, start_velocity, end, end_velocity, limits: Limits) -> Se
     inp.max_jerk = [limits.jerk] * 3
     traj = Trajectory(3)
     result = _OTG.calculate(inp, traj)
+    if result in (Result.Working, Result.Finished) and time_step:
+        steps = np.ceil(traj.duration / time_step - 1e-9)
+        inp.minimum_duration = float(steps * time_step)
+        result = _OTG.calculate(inp, traj)
     if result not in (Result.Working, Result.Finished):
         raise TrajectoryError(f"ruckig found no jerk-limited profile from {arrays[0]} to {arrays[2]}: {result}")
-    return Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj)
+    seg = Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj)
+    seg.time_step = time_step
+    return seg

@@ -1,0 +1,184 @@
+"""Run scenarios: plan the cycle, build the controllers, simulate, fly the thrown objects.
+
+Everything here is a pure function of its inputs (scenario, controller name, seed), and
+returns plain picklable records, so runs can be fanned out over processes.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..params import T3KRParams
+from ..robot import T3KR
+from ..sim import Metrics, SimResult, simulate
+from .scenario import Scenario
+
+__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many"]
+
+
+@dataclass
+class Throw:
+    """One thrown object: planned and simulated release states (base frame) and where each lands.
+
+    Attributes:
+        index, mass: Object number (0-based) and mass [kg].
+        time: Release instant [s].
+        planned_X, planned_Xd: Planned TCP position [m] and velocity [m/s] at release.
+        simulated_X, simulated_Xd: The plant's true TCP state at that instant.
+        planned_landing, simulated_landing: Landing points [m] at the target's height.
+        planned_miss, simulated_miss: Distances [m] from the target.
+    """
+
+    index: int
+    mass: float
+    time: float
+    planned_X: np.ndarray
+    planned_Xd: np.ndarray
+    simulated_X: np.ndarray
+    simulated_Xd: np.ndarray
+    planned_landing: np.ndarray
+    simulated_landing: np.ndarray
+    planned_miss: float
+    simulated_miss: float
+
+
+@dataclass
+class RunRecord:
+    """The outcome of one (scenario, controller) run."""
+
+    scenario: str
+    controller: str
+    plant_model: str
+    metrics: Metrics
+    throws: list[Throw]
+    cycle_time: float
+    wall_time: float
+    result: SimResult | None = field(default=None, repr=False)
+
+
+def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
+    """``(plan, reference)`` of a scenario's cycle, events on the control grid."""
+    from trajectories import CycleSpec, Limits, joint_reference, plan_cycle  # noqa: PLC0415
+
+    robot = T3KR.from_params(params or T3KRParams())
+    spec = CycleSpec(
+        home=scenario.home,
+        picks=scenario.picks,
+        masses=scenario.masses,
+        target=scenario.target,
+        limits=Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time),
+        dwell=scenario.dwell,
+    )
+    T = scenario.plant.control_period
+    plan = plan_cycle(robot.kinematics, spec, time_step=T)
+    return plan, joint_reference(robot.kinematics, plan.sample(T), plan.events)
+
+
+def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
+    """Controller ``name`` as the scenario sets it up (model, its I_arm error, gain side, overrides)."""
+    from control import CONTROLLERS, make_controller  # noqa: PLC0415
+
+    params = params or T3KRParams()
+    robot = T3KR.from_params(params)
+    gains = dict(scenario.gains.get(name, {}))
+    cls = CONTROLLERS.get(name)
+    if cls is not None and "feedback_scale" not in gains and "feedback_scale" in cls.__init__.__code__.co_varnames:
+        gains["feedback_scale"] = params.gear_ratio if scenario.gain_side == "motor" else 1.0
+    model = None
+    if cls is not None and cls.model_based:
+        backend = "closed_form" if scenario.controller_model == "exact" else "pinocchio"
+        model = robot.dynamics(scenario.controller_model, arm_inertia_error=scenario.plant.arm_inertia_error, backend=backend)
+    return make_controller(name, model, **gains)
+
+
+def run(
+    scenario: Scenario,
+    controller: str,
+    params: T3KRParams | None = None,
+    planned=None,
+    keep_result: bool = True,
+    progress: bool = False,
+) -> RunRecord:
+    """Simulate one controller on one scenario.
+
+    Args:
+        scenario: The scenario.
+        controller: Controller name (see :data:`control.CONTROLLERS`).
+        params: Robot parameters (default :class:`T3KRParams`).
+        planned: ``(plan, reference)`` from :func:`plan_scenario`, to avoid re-planning.
+        keep_result: Keep the full :class:`SimResult` time series in the record.
+        progress: Show a progress bar.
+    """
+    from trajectories import fly  # noqa: PLC0415
+
+    params = params or T3KRParams()
+    t0 = time.perf_counter()
+    plan, ref = planned if planned is not None else plan_scenario(scenario, params)
+    ctrl = build_controller(scenario, controller, params)
+    res = simulate(
+        ref,
+        ctrl,
+        params=params,
+        plant=scenario.plant,
+        model=scenario.plant_model,
+        seed=scenario.seed,
+        inform_payload=scenario.inform_payload,
+        progress=progress,
+    )
+    target = np.asarray(scenario.target, dtype=float)
+    throws = []
+    for rel, sim_rel, ev in zip(plan.releases, res.releases, [e for e in plan.events if e.kind == "release"]):
+        fp = fly(rel.point, rel.velocity, target, gravity=params.gravity)
+        fs = fly(sim_rel["X"][:3], sim_rel["Xd"][:3], target, gravity=params.gravity)
+        throws.append(
+            Throw(
+                ev.index, ev.mass, ev.time, rel.point, rel.velocity, sim_rel["X"][:3], sim_rel["Xd"][:3],
+                fp.landing_point, fs.landing_point, fp.miss, fs.miss,
+            )
+        )
+    return RunRecord(
+        scenario.name, controller, res.plant_model, res.metrics(), throws, plan.duration, time.perf_counter() - t0,
+        res if keep_result else None,
+    )
+
+
+def _job(args):
+    scenario, controller, params, planned, keep = args
+    return run(scenario, controller, params, planned, keep)
+
+
+def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None, keep_result: bool = True, progress: bool = False):
+    """Run ``jobs`` (pairs ``(scenario, controller)``) on ``workers`` processes (default: all cores).
+
+    Each scenario is planned once, here; results come back in the order of ``jobs``.
+    """
+    jobs = list(jobs)
+    plans = {}
+    for sc, _ in jobs:
+        if id(sc) not in plans:
+            plans[id(sc)] = plan_scenario(sc, params)
+    tasks = [(sc, name, params, plans[id(sc)], keep_result) for sc, name in jobs]
+    workers = workers or min(len(tasks), os.cpu_count() or 1)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(tasks), desc="runs", unit="run")
+    out = []
+    if workers <= 1:
+        for task in tasks:
+            out.append(_job(task))
+            bar and bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for rec in pool.map(_job, tasks):
+                out.append(rec)
+                bar and bar.update()
+    if bar is not None:
+        bar.close()
+    return out

@@ -1,0 +1,69 @@
+"""Scenario files, the run records and the δ tuning rule."""
+
+import numpy as np
+import pytest
+
+from control import ERISEPlus
+from t3kr_pin import ScenarioError
+from t3kr_pin.experiments import load_scenario, plan_scenario, run
+from t3kr_pin.experiments.tuning import tune_delta
+
+
+def test_shipped_scenarios_are_the_paper_s():
+    s1, s2 = load_scenario("scenario1"), load_scenario("scenario2")
+    assert (s1.acceleration_g, s2.acceleration_g) == (4.2, 9.0)
+    assert s1.masses == s2.masses == (0.05, 0.10, 0.15)
+    assert s1.plant.arm_inertia_error == 0.25 and s1.plant.control_period == 4e-4
+    assert s1.controller_model == "codourey" and s1.plant_model == "exact" and not s1.inform_payload
+
+
+def test_default_delta_follows_the_tuning_rule():
+    # δ is admissible (both scenarios, no divergence, no saturation), so is the next grid value,
+    # and the one after is not, so the rule picks exactly the default
+    scenarios = [load_scenario("scenario1"), load_scenario("scenario2")]
+    d = ERISEPlus.DEFAULT_DELTA
+    t = tune_delta(scenarios, grid=(d, 2 * d, 5 * d))
+    assert t.chosen == d
+    (_, r1), (_, r2), (_, r5) = t.rows
+    assert all(sat == 0 for _, sat in r1.values()) and all(sat == 0 for _, sat in r2.values())
+    assert any(sat != 0 for _, sat in r5.values())
+
+
+def test_run_records_landing_of_every_throw():
+    sc = load_scenario("scenario1")
+    planned = plan_scenario(sc)
+    rec = run(sc, "erise+", planned=planned)
+    assert len(rec.throws) == 3
+    for th in rec.throws:
+        assert th.planned_miss < 1e-3  # the plan hits the target
+        # the simulated release differs from the plan by the tracking error at that instant
+        k = int(round(th.time / sc.plant.control_period))
+        np.testing.assert_allclose(th.simulated_X, rec.result.X[k, :3])
+        assert 0 < th.simulated_miss < 0.05
+
+
+@pytest.mark.parametrize(
+    "text,pattern",
+    [
+        ("[motion]\nacceleration_g = -1\n", r"motion.acceleration_g = -1; expected a positive number"),
+        ("[motion]\npicks = [[0, 0]]\n", r"motion.picks\[0\] = \[0, 0\]; expected a list of 3 numbers"),
+        ("[motion]\nspeed = 2\n", r"motion.speed is not a motion key"),
+        ("[plant]\nmodel = 'mujoco'\n", r"plant.model = 'mujoco'; expected one of \['exact', 'codourey'\]"),
+        ("[plant]\nnoise = 1e-6\n", r"plant.noise is not a plant parameter"),
+        ("[plant]\nnoise_std = -1.0\n", r"\[plant\]: PlantParams.noise_std = -1.0"),
+        ("[controllers]\ngain_side = 'both'\n", r"controllers.gain_side = 'both'"),
+        ("[gains.lqr]\nk = 1\n", r"gains.lqr names no controller"),
+        ("[motion\n", r"malformed TOML"),
+        ("color = 'red'\n", r"unknown key 'color'"),
+    ],
+)
+def test_malformed_scenarios_name_the_key(tmp_path, text, pattern):
+    f = tmp_path / "s.toml"
+    f.write_text(text)
+    with pytest.raises(ScenarioError, match=pattern):
+        load_scenario(f)
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ScenarioError, match=r"does not exist \(shipped scenarios: \['scenario1', 'scenario2'\]\)"):
+        load_scenario(tmp_path / "nope.toml")
