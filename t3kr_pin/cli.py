@@ -1,9 +1,12 @@
-"""The ``t3kr`` command line: presents what the library computes (no computing here)."""
+"""The ``t3kr`` command line: runs the library's experiments and presents what they return."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -13,28 +16,139 @@ __all__ = ["main"]
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
+    from .params import PlantParams
+
     robot = T3KR.load()
     p = robot.params
-    print("T3KR model parameters (SI units)")
-    for name, value, unit, reason in describe(p):
-        print(f"  {name:24s} {value!s:>10} {unit:9s} {reason}")
+    for title, ps in (("T3KR model parameters (SI units)", p), ("Plant perturbations and timing", PlantParams())):
+        print(title)
+        for name, value, unit, reason in describe(ps):
+            print(f"  {name:24s} {value!s:>10} {unit:9s} {reason}")
+        print()
     lo, hi = robot.kinematics.workspace_box()
     rng = np.random.default_rng(0)
     X = lo + (hi - lo) * rng.random((20000, 4))
     cond = robot.kinematics.condition_number(robot.inverse_kinematics(X), X)
-    print(f"\nworst cond(J) over the workspace box ({lo} .. {hi}), 20000 samples: {cond.max():.1f}")
+    print(f"worst cond(J) over the workspace box ({lo} .. {hi}), 20000 samples: {cond.max():.1f}")
     print(f"Codourey: m_tp = {p.m_tp:.4f} kg, i_tp = {p.i_tp:.6f} kg m^2, I_arm = {p.i_arm:.6f} kg m^2, m_req = {p.m_req:.4f} kg m")
+    return 0
+
+
+def _save(fig, path: Path, written: list) -> None:
+    fig.savefig(path, dpi=110)
+    written.append(path)
+
+
+def _figures(rep, out: Path, written: list) -> None:
+    from . import plots
+    from .experiments import plan_scenario
+    from trajectories import fly
+
+    robot = T3KR.load()
+    limit = robot.params.motor_torque_limit
+    v = rep.variants[0]
+    for k, (name, sc) in enumerate(rep.scenarios.items()):
+        recs = [rep.records[v, name, c] for c in ("rise", "ffpd", "erise+")]
+        if k == 0:
+            plan, ref = plan_scenario(sc)
+            flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
+            _save(plots.trajectory_3d(ref, flights, sc.target, robot.kinematics.workspace_box()), out / "fig2_trajectory.png", written)
+        fe, ft = (3, 4) if k == 0 else (5, 6)
+        _save(plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. {fe})"), out / f"fig{fe}_errors_{name}.png", written)
+        _save(plots.torques(recs, limit, f"{sc.description}: motor torques (Fig. {ft})"), out / f"fig{ft}_torques_{name}.png", written)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .experiments.report import ordering_text, reproduction_json, table3_csv, table3_text
+    from .experiments.reproduce import reproduce
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    variants = ("exact",) if args.quick else ("exact", "codourey")
+    t0 = time.perf_counter()
+    rep = reproduce(variants=variants, workers=args.workers, progress=not args.no_progress)
+    t_runs = time.perf_counter() - t0
+    print(table3_text(rep))
+    print(ordering_text(rep))
+    written = [out / "table3.csv", out / "table3.json"]
+    (out / "table3.csv").write_text(table3_csv(rep))
+    (out / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
+    if not args.no_figures:
+        _figures(rep, out, written)
+    print(f"\n{len(rep.records)} runs in {t_runs:.1f} s; wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def _cmd_budget(args: argparse.Namespace) -> int:
+    from .experiments.report import budget_text
+    from .experiments.reproduce import error_budget
+
+    rows = error_budget(workers=args.workers, progress=not args.no_progress)
+    print(budget_text(rows))
+    if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "error_budget.json").write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .experiments import load_scenario, run
+
+    sc = load_scenario(args.scenario)
+    if args.model:
+        sc = sc.replace(plant_model=args.model)
+    rec = run(sc, args.controller, progress=not args.no_progress)
+    m = rec.metrics
+    print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant: cycle {rec.cycle_time:.3f} s")
+    print(f"  RMSE_x = {m.rmse_x_mm:.4f} mm, RMSE_q = {m.rmse_q_deg:.5f} deg, max |e_x| = {m.max_x_mm:.4f} mm")
+    print(f"  motor torque RMS {m.torque_rms_motor:.2f} N m, peak {m.torque_peak_motor:.2f} N m, saturated samples {m.saturations}, energy {m.energy:.1f} J")
+    for t in rec.throws:
+        print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
+    return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .experiments import load_scenario
+    from .experiments.tuning import tune_delta
+
+    t = tune_delta([load_scenario("scenario1"), load_scenario("scenario2")], workers=args.workers)
+    names = list(t.rows[0][1])
+    print(f"{'delta':>8s}" + "".join(f"{n + ' RMSE_x [mm] (sat)':>30s}" for n in names))
+    for d, row in t.rows:
+        cells = [("diverged" if sat < 0 else f"{r:.4f} ({sat})") for r, sat in row.values()]
+        print(f"{d:8.0e}" + "".join(f"{c:>30s}" for c in cells))
+    print(f"rule: {t.rule}\nchosen delta = {t.chosen:.0e}")
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``t3kr`` console script; returns the exit code."""
+    from control import CONTROLLERS
+
     parser = argparse.ArgumentParser(prog="t3kr", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("model", help="print the model's parameters, with the reason for every assumed value")
+    sub.add_parser("model", help="print every parameter, with the reason for every assumed value")
+    p = sub.add_parser("reproduce", help="reproduce Table 3 and Figures 2-6 of the paper")
+    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--quick", action="store_true", help="the default (exact-plant) variant only")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn")
+    p.add_argument("--out", default=None, help="also write error_budget.json here")
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("simulate", help="run one controller on a scenario file")
+    p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
+    p.add_argument("--controller", required=True, help=f"one of {sorted(CONTROLLERS)}")
+    p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
+    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
+    p.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
+    commands = {"model": _cmd_model, "reproduce": _cmd_reproduce, "budget": _cmd_budget, "simulate": _cmd_simulate, "tune-delta": _cmd_tune}
     try:
-        return {"model": _cmd_model}[args.command](args)
+        return commands[args.command](args)
     except T3KRError as err:
         print(f"t3kr: error: {err}", file=sys.stderr)
         return 2

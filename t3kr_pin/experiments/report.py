@@ -1,0 +1,130 @@
+"""Text and data renderings of experiment results (strings and JSON-ready dicts; nothing printed)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+
+import numpy as np
+
+from ..params import T3KRParams, describe
+from .reproduce import CONTROLLERS, Reproduction, table_rows
+
+__all__ = ["table3_text", "table3_csv", "reproduction_json", "budget_text", "ordering_text"]
+
+_NAMES = {"rise": "RISE", "ffpd": "FFPD", "erise+": "Proposed ERISE+"}
+_VARIANTS = {"exact": "exact plant (default)", "codourey": "Codourey plant (paper-faithful)"}
+
+
+def table3_text(rep: Reproduction) -> str:
+    """Table 3, ours beside the paper's, with ratios and improvements."""
+    out = []
+    head = (
+        f"{'':28s} {'RMSE_x [mm]':>11s} {'paper':>8s} {'ratio':>6s}   {'RMSE_q [deg]':>12s} {'paper':>8s} {'ratio':>6s}"
+        f"   {'peak [N m]':>10s} {'sat':>4s} {'miss [mm]':>9s}"
+    )
+    for v in rep.variants:
+        out.append(f"== {_VARIANTS.get(v, v)} ==")
+        out.append(head)
+        for r in (r for r in table_rows(rep) if r["variant"] == v):
+            label = f"{r['scenario']} {_NAMES.get(r['row'], r['row'])}"
+            if "rmse_x_mm" in r:
+                out.append(
+                    f"{label:28s} {r['rmse_x_mm']:11.4f} {r['paper_rmse_x_mm']:8.4f} {r['ratio_x']:6.2f}   "
+                    f"{r['rmse_q_deg']:12.5f} {r['paper_rmse_q_deg']:8.4f} {r['ratio_q']:6.2f}   "
+                    f"{r['torque_peak_motor']:10.2f} {r['saturations']:4d} {r['mean_miss_mm']:9.2f}"
+                )
+            else:
+                out.append(
+                    f"{label:28s} {r['imp_x_pct']:10.1f}% {r['paper_imp_x_pct']:7.1f}%          "
+                    f"{r['imp_q_pct']:11.1f}% {r['paper_imp_q_pct']:7.1f}%"
+                )
+        out.append("")
+    return "\n".join(out)
+
+
+def ordering_text(rep: Reproduction) -> str:
+    """One line per (variant, scenario, space): does ERISE+ < FFPD < RISE hold?"""
+    lines = []
+    for (v, s, space), ok in rep.ordering().items():
+        lines.append(f"ERISE+ < FFPD < RISE, {_VARIANTS.get(v, v)}, {s}, {space} space: {'holds' if ok else 'DOES NOT HOLD'}")
+    return "\n".join(lines)
+
+
+def table3_csv(rep: Reproduction) -> str:
+    """Table 3 rows as CSV."""
+    rows = table_rows(rep)
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    for r in rows:
+        w.writerow(r)
+    return buf.getvalue()
+
+
+def _arr(x):
+    return [float(v) for v in np.asarray(x).ravel()]
+
+
+def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> dict:
+    """Everything a reader needs to check the numbers: table, ordering, each run's metrics and throws, assumptions."""
+    params = params or T3KRParams()
+    runs = []
+    for (v, s, c), rec in rep.records.items():
+        runs.append(
+            {
+                "variant": v,
+                "scenario": s,
+                "controller": c,
+                "metrics": dataclasses.asdict(rec.metrics),
+                "cycle_time_s": rec.cycle_time,
+                "wall_time_s": rec.wall_time,
+                "throws": [
+                    {
+                        "index": t.index,
+                        "mass_kg": t.mass,
+                        "release_time_s": t.time,
+                        "planned": {"position_m": _arr(t.planned_X), "velocity_m_s": _arr(t.planned_Xd)},
+                        "simulated": {"position_m": _arr(t.simulated_X), "velocity_m_s": _arr(t.simulated_Xd)},
+                        "planned_landing_m": _arr(t.planned_landing),
+                        "simulated_landing_m": _arr(t.simulated_landing),
+                        "planned_miss_mm": 1e3 * t.planned_miss,
+                        "simulated_miss_mm": 1e3 * t.simulated_miss,
+                    }
+                    for t in rec.throws
+                ],
+            }
+        )
+    sc = next(iter(rep.scenarios.values()))
+    return {
+        "table3": table_rows(rep),
+        "ordering_erise_lt_ffpd_lt_rise": [
+            {"variant": v, "scenario": s, "space": sp, "holds": ok} for (v, s, sp), ok in rep.ordering().items()
+        ],
+        "runs": runs,
+        "assumptions": {
+            "robot": {n: {"value": val, "unit": u, "reason": r} for n, val, u, r in describe(params)},
+            "plant": {n: {"value": val, "unit": u, "reason": r} for n, val, u, r in describe(sc.plant)},
+            "controllers": {"model": sc.controller_model, "gain_side": sc.gain_side, "inform_payload": sc.inform_payload},
+        },
+    }
+
+
+def budget_text(rows: list[dict]) -> str:
+    """The error budget: RMSE_x per controller with each effect off, and the share it removes."""
+    out = []
+    for s in dict.fromkeys(r["scenario"] for r in rows):
+        out.append(f"== {s}: RMSE_x [mm] (share of the default error removed) ==")
+        out.append(f"{'effect switched off':34s}" + "".join(f"{_NAMES[c]:>26s}" for c in CONTROLLERS))
+        for effect in dict.fromkeys(r["effect"] for r in rows if r["scenario"] == s):
+            cells = []
+            for c in CONTROLLERS:
+                r = next(r for r in rows if r["scenario"] == s and r["effect"] == effect and r["controller"] == c)
+                cells.append(f"{r['rmse_x_mm']:12.4f} ({r['share_x_pct']:+6.1f} %)")
+            out.append(f"{effect:34s}" + "".join(f"{c:>26s}" for c in cells))
+        out.append("")
+    return "\n".join(out)

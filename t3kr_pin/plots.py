@@ -1,0 +1,93 @@
+"""Figures like the paper's (Figs. 2–6). Each function returns a ``matplotlib.figure.Figure``.
+
+No pyplot state and no saving here: the caller (CLI, notebook) shows or saves the figure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["trajectory_3d", "cartesian_errors", "torques"]
+
+_COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
+_LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
+
+
+def trajectory_3d(reference, flights, target, box=None, title="Pick-and-throw reference (Fig. 2)") -> Figure:
+    """3-D view of the TCP reference [m]: carried portions red, free portions green, flights dashed.
+
+    Args:
+        reference: Joint reference with ``X`` (n, 4) [m] and ``payload`` (n,) [kg].
+        flights: Ballistic flights (objects with ``path`` (m, 3) [m]).
+        target: The target point [m].
+        box: Optional workspace bounds ``(lower, upper)`` [m] to draw as a wireframe.
+        title: Figure title.
+    """
+    fig = Figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    X, carried = reference.X[:, :3], reference.payload > 0
+    for mask, color, label in ((carried, "red", "carrying"), (~carried, "green", "free")):
+        seg = np.where(mask, 0.0, np.nan)
+        ax.plot(X[:, 0] + seg, X[:, 1] + seg, X[:, 2] + seg, color=color, lw=1.5, label=label)
+    for f in flights:
+        ax.plot(*f.path.T, "k--", lw=1)
+    ax.scatter(*np.asarray(target)[:, None], color="k", marker="x", s=60, label="target $P_f$")
+    if box is not None:
+        lo, hi = (np.asarray(b)[:3] for b in box)
+        for a in range(3):
+            for u in (0, 1):
+                for w in (0, 1):
+                    p = np.array([lo, hi])
+                    idx = [i for i in range(3) if i != a]
+                    line = np.array([lo, lo], dtype=float)
+                    line[:, a] = p[:, a]
+                    line[:, idx[0]] = (lo, hi)[u][idx[0]]
+                    line[:, idx[1]] = (lo, hi)[w][idx[1]]
+                    ax.plot(*line.T, color="0.7", lw=0.6)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=8)
+    return fig
+
+
+def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
+    """TCP position errors [mm] along x, y, z vs time [s] for each run (Figs. 3 and 5)."""
+    fig = Figure(figsize=(8, 7))
+    axes = fig.subplots(3, 1, sharex=True)
+    for rec in records:
+        r = rec.result
+        ex = 1e3 * r.e_x
+        for a, ax in enumerate(axes):
+            ax.plot(r.t, ex[:, a], lw=0.8, color=_COLORS.get(rec.controller), label=_LABELS.get(rec.controller, rec.controller))
+    for a, ax in enumerate(axes):
+        ax.set_ylabel(f"$e_{'xyz'[a]}$ [mm]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def torques(records, limit: float, title="Control input torques (motor side)") -> Figure:
+    """Applied motor-side torques [N·m] of each joint vs time [s], with the ±limit drawn (Figs. 4 and 6)."""
+    fig = Figure(figsize=(8, 8))
+    axes = fig.subplots(4, 1, sharex=True)
+    for rec in records:
+        r = rec.result
+        motor = r.tau / r.gear_ratio
+        for j, ax in enumerate(axes):
+            ax.plot(r.t, motor[:, j], lw=0.8, color=_COLORS.get(rec.controller), label=_LABELS.get(rec.controller, rec.controller))
+    for j, ax in enumerate(axes):
+        for s in (-1, 1):
+            ax.axhline(s * limit, color="r", ls="--", lw=0.8)
+        ax.set_ylabel(f"$\\Gamma_{j + 1}$ [N m]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(f"{title}; limit ±{limit} N m")
+    fig.tight_layout()
+    return fig

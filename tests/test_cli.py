@@ -1,0 +1,62 @@
+"""The command line end to end: reproduce (short), simulate, and bad input's exit code and message."""
+
+import json
+
+import pytest
+
+from t3kr_pin.cli import main
+
+
+def test_reproduce_quick_writes_the_table_and_figures_with_the_paper_s_ordering(tmp_path, capsys):
+    assert main(["reproduce", "--quick", "--out", str(tmp_path), "--no-progress", "--workers", "2"]) == 0
+    for name in ("table3.csv", "table3.json", "fig2_trajectory.png", "fig3_errors_scenario1.png",
+                 "fig4_torques_scenario1.png", "fig5_errors_scenario2.png", "fig6_torques_scenario2.png"):
+        assert (tmp_path / name).stat().st_size > 1000, name
+    data = json.loads((tmp_path / "table3.json").read_text())
+    # the paper's central claim under the default assumptions: ERISE+ < FFPD < RISE, both spaces
+    assert all(o["holds"] for o in data["ordering_erise_lt_ffpd_lt_rise"])
+    rows = {(r["scenario"], r["row"]): r for r in data["table3"]}
+    for s in ("scenario1", "scenario2"):
+        e, f, r = (rows[s, c]["rmse_x_mm"] for c in ("erise+", "ffpd", "rise"))
+        assert e < f < r
+        assert rows[s, "erise+"]["paper_rmse_x_mm"] in (0.0127, 0.0259)
+    for run in data["runs"]:
+        assert len(run["throws"]) == 3
+        for th in run["throws"]:
+            assert th["planned_miss_mm"] < 1.0 and th["simulated_miss_mm"] > 0
+    out = capsys.readouterr().out
+    assert "Proposed ERISE+" in out and "holds" in out
+
+
+def test_simulate_prints_metrics(capsys):
+    assert main(["simulate", "scenario1", "--controller", "ffpd", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "RMSE_x =" in out and "object 3 (150 g)" in out
+
+
+@pytest.mark.parametrize(
+    "argv,pattern",
+    [
+        (["simulate", "scenario1", "--controller", "lqr", "--no-progress"], "unknown controller 'lqr'; valid controllers"),
+        (["simulate", "nope.toml", "--controller", "pd", "--no-progress"], "scenario file 'nope.toml' does not exist"),
+    ],
+)
+def test_bad_input_exits_nonzero_with_one_line(argv, pattern, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and pattern in err[0]
+
+
+def test_malformed_scenario_names_the_key(tmp_path, capsys):
+    f = tmp_path / "bad.toml"
+    f.write_text("[motion]\nacceleration_g = 'fast'\n")
+    assert main(["simulate", str(f), "--controller", "pd", "--no-progress"]) == 2
+    assert "motion.acceleration_g = 'fast'" in capsys.readouterr().err
+
+
+def test_unreachable_target_is_a_one_line_error(tmp_path, capsys):
+    f = tmp_path / "far.toml"
+    f.write_text("[motion]\ntarget = [4.0, 0.0, -0.8]\n")
+    assert main(["simulate", str(f), "--controller", "pd", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "farthest reachable" in err[0]
