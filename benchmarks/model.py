@@ -6,31 +6,14 @@ and the machine it ran on. Not a test: numbers depend on the machine.
 
 from __future__ import annotations
 
-import os
-import platform
-import timeit
-
 import numpy as np
-import pinocchio as pin
+from _machine import machine, median_s
 
 from t3kr_pin import T3KR
 
 
-def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}, pin {pin.__version__}"
-
-
 def median_us(fn, number=2000, repeat=7) -> float:
-    return float(np.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6)
+    return 1e6 * median_s(fn, number, repeat)
 
 
 def main() -> None:

@@ -114,7 +114,9 @@ class ERISEPlus(ModelBasedController):
 
     def compensation(self, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         """The model-based term ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` [N·m]."""
-        e, ed, _ = self._errors(measurement, setpoint)
+        return self._compensation(measurement, setpoint, *self._errors(measurement, setpoint)[:2])
+
+    def _compensation(self, measurement, setpoint, e, ed):
         M, C, G = self.model.terms(measurement.q, measurement.qd)
         l1 = self._fb.l1
         return M @ (setpoint.qdd + l1 * ed) + C @ (setpoint.qd + l1 * e) + G
@@ -124,5 +126,5 @@ class ERISEPlus(ModelBasedController):
         self._fb.reset(t0, e, e2)
 
     def __call__(self, t, measurement, setpoint):
-        e, _, e2 = self._errors(measurement, setpoint)
-        return self.compensation(measurement, setpoint) + self.scale * self._fb(t, e, e2)
+        e, ed, e2 = self._errors(measurement, setpoint)
+        return self._compensation(measurement, setpoint, e, ed) + self.scale * self._fb(t, e, e2)

@@ -241,10 +241,11 @@ class PlantParams:
     )
     control_period: float = _f(0.4e-3, "s", "Section 5.5: sampling time 0.4 ms, zero-order hold")
     substeps: int = _f(
-        2,
+        1,
         "-",
-        "assumed: RK4 steps of the plant per control period; halving the step changes RMSE "
-        "by far less than 1 % (benchmarks/simulation.py prints the figure).",
+        "assumed: RK4 steps of the plant per control period (step 0.4 ms); halving the step "
+        "changes RMSE by ~0.002 %, far below the 1 % criterion (tests/test_simulation.py, "
+        "benchmarks/simulation.py).",
     )
 
     def __post_init__(self) -> None:

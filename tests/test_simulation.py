@@ -66,7 +66,7 @@ def test_plant_integration_is_converged(robot, ref42):
     # RMSE changes by far less than 1 % when the plant step is halved (the criterion)
     ref = ref42.head(0.6)
     base = simulate(ref, controller(robot, "erise+")).metrics()
-    fine = simulate(ref, controller(robot, "erise+"), plant=dataclasses.replace(PlantParams(), substeps=4)).metrics()
+    fine = simulate(ref, controller(robot, "erise+"), plant=dataclasses.replace(PlantParams(), substeps=2 * PlantParams().substeps)).metrics()
     assert abs(fine.rmse_x_mm - base.rmse_x_mm) < 1e-3 * base.rmse_x_mm
     assert abs(fine.rmse_q_deg - base.rmse_q_deg) < 1e-3 * base.rmse_q_deg
 

@@ -71,7 +71,7 @@ def simulate(
     noise = rng.normal(0.0, plant_p.noise_std, (n, 4)) if plant_p.noise_std > 0 else np.zeros((n, 4))
     est = VelocityEstimator(Tc, plant_p.velocity_filter_cutoff or None)
 
-    rec = {k: np.empty((n, 4)) for k in ("q", "qd", "q_meas", "qd_est", "X", "Xd", "tau_cmd", "tau")}
+    rec = {k: np.empty((n, 4)) for k in ("q", "qd", "q_meas", "qd_est", "X", "tau_cmd", "tau")}
     saturated = np.zeros((n, 4), dtype=bool)
     q, qd = qref[0].copy(), qdref[0].copy()
     X = robot.pose(q, X0=Xref[0])
@@ -83,6 +83,8 @@ def simulate(
 
         steps = tqdm(steps, desc=f"simulate {getattr(ctrl, 'name', '')}", unit="step", leave=False)
     kin = robot._kin
+    step = robot.step
+    sub = plant_p.substeps
     for k in steps:
         q_meas = q + noise[k]
         if k == 0:
@@ -105,11 +107,10 @@ def simulate(
             raise SimulationError(f"t = {t[k]:.4f} s: the controller returned a non-finite torque {tau_cmd}", time=float(t[k]))
         tau, sat = robot.saturate(tau_cmd)
         saturated[k] = sat
-        Xd = kin.velocity_terms(q, qd, X)[0] @ qd
         rec["q"][k], rec["qd"][k], rec["q_meas"][k], rec["qd_est"][k] = q, qd, q_meas, v
-        rec["X"][k], rec["Xd"][k], rec["tau_cmd"][k], rec["tau"][k] = X, Xd, tau_cmd, tau
+        rec["X"][k], rec["tau_cmd"][k], rec["tau"][k] = X, tau_cmd, tau
         if k > 0 and pay[k - 1] > 0 and pay[k] == 0:
-            releases.append({"time": float(t[k]), "X": X.copy(), "Xd": Xd.copy(), "mass": float(pay[k - 1])})
+            releases.append({"time": float(t[k]), "k": k, "mass": float(pay[k - 1])})
         err = np.abs(qref[k] - q).max()
         if not err <= max_error:
             raise SimulationError(
@@ -118,14 +119,18 @@ def simulate(
                 time=float(t[k]),
             )
         if k + 1 < n:
-            q, qd, X, ok = robot.step(q, qd, X, tau, float(pay[k]), Tc, plant_p.substeps)
+            q, qd, X, ok = step(q, qd, X, tau, pay[k], Tc, sub)
             if not ok or not np.all(np.isfinite(qd)):
                 raise SimulationError(
                     f"t = {t[k]:.4f} s: the plant left its assembly (forward kinematics failed at q = {q})",
                     time=float(t[k]),
                 )
+    # true TCP velocity Ẋ = J(q) q̇, for all samples at once
+    J = kin.jacobian(rec["q"], rec["X"])
+    Xd_all = np.einsum("nij,nj->ni", J, rec["qd"])
     for i, r in enumerate(releases):
-        r["index"] = i
+        k = r.pop("k")
+        r.update(index=i, X=rec["X"][k].copy(), Xd=Xd_all[k].copy())
     return SimResult(
         t=t,
         q=rec["q"],
@@ -135,7 +140,7 @@ def simulate(
         q_d=qref,
         X=rec["X"],
         X_d=Xref,
-        Xd=rec["Xd"],
+        Xd=Xd_all,
         tau_cmd=rec["tau_cmd"],
         tau=rec["tau"],
         payload=pay.copy(),
