@@ -74,7 +74,8 @@ def test_release_is_locally_time_optimal(robot):
     plan = plan_cycle(robot.kinematics, spec)
     rel = plan.releases[0]
     P, N = np.array(spec.picks[0]), np.array(spec.picks[1])
-    best = rel.throw_duration + rel.brake_duration
+    w = 1e-3  # the planner's tie-break weight on the release speed [s per m/s]
+    best = rel.throw_duration + rel.brake_duration + w * np.linalg.norm(rel.velocity)
     rng = np.random.default_rng(30)
     lo, hi = robot.kinematics.workspace_box()
     checked = 0
@@ -91,7 +92,7 @@ def test_release_is_locally_time_optimal(robot):
         margin = [0.1, 0.1, 0.05]  # the planner's path box: CycleSpec.path_margin, half of it in z
         if any(e.min < lo[k % 3] - margin[k % 3] or e.max > hi[k % 3] + margin[k % 3] for k, e in enumerate(ext)):
             continue
-        assert s1.duration + s2.duration >= best - 1e-3  # within 1 ms of the optimum
+        assert s1.duration + s2.duration + w * np.linalg.norm(v) >= best - 1e-4  # within 0.1 ms
         checked += 1
         continue
         checked += 1

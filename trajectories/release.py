@@ -4,7 +4,8 @@ For a pick point ``P`` (at rest), the next point ``N`` (at rest) and a target ``
 release is the point ``P_r`` and flight time ``T`` minimising the time of the two
 jerk-limited segments ``P → P_r`` and ``P_r → N``, with the release velocity given by the
 ballistic closed form ``v_r = (F − P_r − ½ g⃗ T²) / T`` (so every candidate hits ``F``).
-Constraints: ``P_r`` in the workspace box, ``|v_r|`` within the per-axis velocity limit,
+A small tie-break on the release speed makes the optimum unique (the time is flat over a
+plateau of releases). Constraints: ``P_r`` in the workspace box, ``|v_r|`` within the per-axis velocity limit,
 ``v_r`` pointing away from the pick (``v_r·(P_r − P) > 0``) and both segments' position
 extrema inside the path box. This follows the minimum-time throw idea of Hassan et al.
 (2022): a 4-variable problem solved by Nelder–Mead from several starts on an exact
@@ -22,7 +23,7 @@ from t3kr_pin.errors import TrajectoryError
 
 from .ballistic import release_velocity
 from .limits import Limits
-from .scurve import plan_segment
+from .scurve import _FastDuration, plan_segment
 
 __all__ = ["Release", "plan_release"]
 
@@ -50,7 +51,8 @@ def plan_release(
     release_box: tuple[np.ndarray, np.ndarray],
     path_box: tuple[np.ndarray, np.ndarray],
     gravity: float = 9.81,
-    starts: int = 4,
+    starts: int = 3,
+    speed_weight: float = 1e-3,
 ) -> Release:
     """Minimum-time release for one object (see the module docstring).
 
@@ -60,6 +62,9 @@ def plan_release(
         release_box: ``(lower, upper)`` (3,) bounds [m] of admissible release points.
         path_box: ``(lower, upper)`` bounds [m] the segments must stay in.
         gravity: [m/s²]. starts: number of Nelder–Mead starts.
+        speed_weight: Tie-break weight [s per m/s] on the release speed: the cycle time is
+            flat over a plateau of releases, so the objective adds ``speed_weight·|v_r|`` to
+            pick the gentlest one (1 ms per m/s changes the cycle time by < 3 ms).
 
     Raises:
         TrajectoryError: no admissible release (the message gives the farthest distance
@@ -70,6 +75,8 @@ def plan_release(
     plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
     vmax = limits.velocity * 0.999
     zero = np.zeros(3)
+    seg = _FastDuration(limits)
+    Pl, Nl, zl = P.tolist(), N.tolist(), [0.0, 0.0, 0.0]
 
     def evaluate(y):
         Pr, T = y[:3], y[3]
@@ -80,18 +87,18 @@ def plan_release(
         pen += max(0.0, 1e-3 - float(v @ (Pr - P)))
         if pen > 0:
             return 100.0 + 10.0 * pen, None
-        try:
-            s1 = plan_segment(P, zero, Pr, v, limits)
-            s2 = plan_segment(Pr, v, N, zero, limits)
-        except TrajectoryError:
+        Prl, vl = Pr.tolist(), v.tolist()
+        a, b = seg(Pl, zl, Prl, vl), seg(Prl, vl, Nl, zl)
+        if a is None or b is None:
             return 100.0 + 1.0, None
         ext = 0.0
-        for seg in (s1, s2):
-            for k, e in enumerate(seg._traj.position_extrema):
-                ext += max(0.0, plo[k] - e.min) + max(0.0, e.max - phi[k])
+        for _, extrema in (a, b):
+            for k, (lo_k, hi_k) in enumerate(extrema):
+                ext += max(0.0, plo[k] - lo_k) + max(0.0, hi_k - phi[k])
         if ext > 0:
             return 50.0 + 10.0 * ext, None
-        return s1.duration + s2.duration, (Pr, v, T, s1, s2)
+        # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
+        return a[0] + b[0] + speed_weight * float(np.sqrt(v @ v)), (Pr, v, T)
 
     # starts: points of the release box towards the target, flight times around the range
     towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
@@ -108,7 +115,7 @@ def plan_release(
         nonlocal best
         simplex = x0 + np.vstack([np.zeros(4), np.diag(np.full(4, simplex_scale))])
         res = minimize(lambda y: evaluate(y)[0], x0, method="Nelder-Mead",
-                       options={"xatol": 1e-7, "fatol": 1e-8, "maxiter": 1500, "initial_simplex": simplex})
+                       options={"xatol": 1e-6, "fatol": 1e-7, "maxiter": 1500, "initial_simplex": simplex})
         val, sol = evaluate(res.x)
         if sol is not None and val < best[0]:
             best = (val, sol, res.x)
@@ -126,7 +133,8 @@ def plan_release(
             f"(horizontally) from the workspace centre, and the farthest reachable at {limits.velocity} m/s per axis "
             f"is at most about {reach:.3f} m"
         )
-    Pr, v, T, s1, s2 = best[1]
+    Pr, v, T = best[1]
+    s1, s2 = plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
     return Release(Pr, v, float(T), s1.duration, s2.duration)
 
 

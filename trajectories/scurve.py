@@ -61,6 +61,28 @@ class Segment:
 _OTG = Ruckig(3)
 
 
+class _FastDuration:
+    """Reusable ruckig objects for the release search: duration and position extrema only."""
+
+    def __init__(self, limits: Limits):
+        self.inp = InputParameter(3)
+        self.inp.current_acceleration = [0.0] * 3
+        self.inp.target_acceleration = [0.0] * 3
+        self.inp.max_velocity = [limits.velocity] * 3
+        self.inp.max_acceleration = [limits.acceleration] * 3
+        self.inp.max_jerk = [limits.jerk] * 3
+        self.traj = Trajectory(3)
+
+    def __call__(self, p0, v0, p1, v1):
+        """``(duration [s], [(min, max)] per axis)``, or ``None`` when ruckig finds no profile."""
+        inp = self.inp
+        inp.current_position, inp.current_velocity = p0, v0
+        inp.target_position, inp.target_velocity = p1, v1
+        if _OTG.calculate(inp, self.traj) not in (Result.Working, Result.Finished):
+            return None
+        return self.traj.duration, [(e.min, e.max) for e in self.traj.position_extrema]
+
+
 def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_step: float | None = None) -> Segment:
     """Minimum-time jerk-limited segment between two states (zero boundary accelerations).
 
