@@ -9,7 +9,7 @@ import numpy as np
 from _machine import machine, median_s
 
 from t3kr_pin import T3KR
-from trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle
+from trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, time_optimal_cycle
 
 
 def main() -> None:
@@ -25,6 +25,13 @@ def main() -> None:
         peak_acc = np.linalg.norm(ref.Xdd[:, :3], axis=1).max() / 9.81
         print(f"{g} G: planned in {wall * 1e3:.0f} ms (median of 5); cycle {plan.duration:.3f} s; peak |Xdd| {peak_acc:.2f} G; "
               f"peak motor torque on the reference (exact model) {np.abs(tau).max() / robot.params.gear_ratio:.2f} N m")
+        dyn_cf = robot.dynamics("exact", backend="closed_form")
+        time_optimal_cycle(robot.kinematics, plan, dyn_cf)  # warm up (compilation)
+        wall_topp = median_s(lambda: time_optimal_cycle(robot.kinematics, plan, dyn_cf), repeat=3)
+        fast = time_optimal_cycle(robot.kinematics, plan, dyn_cf)
+        print(f"   torque-limited time-optimal (toppra, exact model): cycle {fast.duration:.3f} s vs S-curve {plan.duration:.3f} s "
+              f"({100 * (1 - fast.duration / plan.duration):.0f} % faster), peak motor torque {fast.peak_torque / robot.params.gear_ratio:.2f} N m, "
+              f"planned in {wall_topp:.2f} s (median of 3)")
         for k, rel in enumerate(plan.releases):
             f = fly(rel.point, rel.velocity, spec.target)
             print(f"   object {k + 1}: release at {np.round(rel.point, 4)} m with {np.round(rel.velocity, 3)} m/s "

@@ -316,3 +316,20 @@ def tree_seed(q, X, geo, template, i_mot, i_ea, i_eb, i_pa, i_pb, i_psi, home_pl
     Q[i_pb[2]] = X[2] - home_plates[1, 2]
     Q[i_psi] = X[3]
     return Q
+
+
+@njit(cache=True)
+def inverse_dynamics_batch(q, qd, qdd, X0, geo, dyn):
+    """Joint torques of n configurations (n, 4), forward kinematics warm-started along the batch."""
+    n = q.shape[0]
+    out = np.empty((n, 4))
+    X = X0.copy()
+    for k in range(n):
+        X, ok = fk(q[k], X, geo, 1e-13, 30)
+        if not ok:
+            for j in range(4):
+                out[k, j] = np.nan
+            continue
+        M, h = mass_and_bias(q[k], qd[k], X, geo, dyn)
+        out[k] = M @ qdd[k] + h
+    return out

@@ -60,6 +60,19 @@ class T3KRParams:
         "scenarios' peaks below 28.9 N*m at the motor (feasible range measured ~8..130).",
     )
 
+    motor_speed_limit: float = _f(
+        314.16,
+        "rad/s",
+        "assumed: motor-side speed limit (3000 rpm, a common servo rating) used by the "
+        "time-optimal planner; joint side it is 31.4 rad/s with N = 10.",
+    )
+    joint_acceleration_limit: float = _f(
+        2000.0,
+        "rad/s^2",
+        "assumed: joint acceleration limit of the time-optimal planner, generous on purpose so "
+        "that the actuator torque is what binds (the S-curve cycles peak at ~450 rad/s^2).",
+    )
+
     # ---- rear arm (Table 1 leaves the centre of mass open) -------------------
     rear_arm_com: float = _f(
         0.200,

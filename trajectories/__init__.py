@@ -9,6 +9,7 @@ from .limits import Limits
 from .reference import JointReference, joint_reference
 from .release import Release, plan_release
 from .scurve import Segment, plan_segment
+from .topp import TimeOptimalPlan, time_optimal_cycle
 
 __all__ = [
     "Limits",
@@ -24,4 +25,6 @@ __all__ = [
     "plan_cycle",
     "JointReference",
     "joint_reference",
+    "TimeOptimalPlan",
+    "time_optimal_cycle",
 ]

@@ -116,13 +116,19 @@ class ClosedFormDynamics(Dynamics):
         return _kernels.mass_and_bias(q, np.zeros(4), X, self.kin.geo, self.dyn)[1]
 
     def inverse_dynamics(self, q, qd, qdd, X=None):
-        """Joint torque [N·m]; ``q`` may be a batch ``(n, 4)`` (looped), ``X`` an optional known pose."""
+        """Joint torque [N·m]; ``q`` may be a batch ``(n, 4)`` (compiled loop), ``X`` an optional known pose."""
         q = np.asarray(q, dtype=float)
         if q.ndim == 2:
             qd, qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
+            if X is None:
+                out = _kernels.inverse_dynamics_batch(q, qd, qdd, self.kin.forward_kinematics(q[0]), self.kin.geo, self.dyn)
+                if np.isnan(out).any():
+                    k = int(np.argwhere(np.isnan(out))[0, 0])
+                    self.kin.forward_kinematics(q[k])  # raises the WorkspaceError naming q
+                return out
             out = np.empty_like(q)
             for k in range(q.shape[0]):
-                out[k] = self.inverse_dynamics(q[k], qd[k], qdd[k], None if X is None else X[k])
+                out[k] = self.inverse_dynamics(q[k], qd[k], qdd[k], X[k])
             return out
         M, h = self.mass_and_bias(q, qd, X)
         return M @ np.asarray(qdd, dtype=float) + h

@@ -1,0 +1,63 @@
+"""Time-optimal re-timing under torque limits (toppra), checked with the Pinocchio model."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from t3kr_pin import T3KRParams, TrajectoryError
+from trajectories import CycleSpec, Limits, plan_cycle, time_optimal_cycle
+
+
+@pytest.fixture(scope="module")
+def plans(robot):
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
+    fast = time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"))
+    return plan, fast
+
+
+def test_torque_limited_cycle_respects_and_touches_the_motor_limit(robot, plans):
+    plan, fast = plans
+    limit = robot.params.motor_torque_limit
+    N = robot.params.gear_ratio
+    ref = fast.sample(robot.kinematics, 5e-5)
+    pin_dyn = robot.dynamics("exact")  # Pinocchio: independent of the closed form toppra used
+    models = {m: pin_dyn.with_payload(m) for m in np.unique(ref.payload)}
+    tau = np.array([models[m].inverse_dynamics(q, qd, qdd) for q, qd, qdd, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
+    peak = np.abs(tau).max() / N
+    assert peak <= limit * (1 + 1e-9)
+    assert peak >= 0.97 * limit  # no slower than needed: an actuator is at its limit
+    assert fast.duration < plan.duration
+
+
+def test_release_velocity_is_the_planned_one(robot, plans):
+    plan, fast = plans
+    dt = 1e-4
+    ref = fast.sample(robot.kinematics, dt)
+    releases = [e for e in fast.events if e.kind == "release"]
+    assert len(releases) == 3
+    for e, rel in zip(releases, plan.releases):
+        # the throw piece ends at the release with path speed |v_r| along the planned tangent
+        k = int(np.floor(e.time / dt + 1e-9))
+        v = ref.Xd[k, :3]
+        a = ref.Xdd[k, :3]
+        v_at_release = v + a * (e.time - ref.t[k])
+        np.testing.assert_allclose(v_at_release, rel.velocity, rtol=0, atol=0.01 * np.linalg.norm(rel.velocity))
+
+
+def test_time_optimal_plan_keeps_the_path(robot, plans):
+    plan, fast = plans
+    ref = fast.sample(robot.kinematics, 2e-4)
+    s = plan.sample(1e-4)
+    # every re-timed TCP position lies on the S-curve's path (within the spline's error)
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(s.X[:, :3]).query(ref.X[:, :3])
+    assert d.max() < 2e-3
+
+
+def test_torque_limit_below_gravity_is_infeasible(robot):
+    weak = dataclasses.replace(T3KRParams(), motor_torque_limit=5.0)
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
+    with pytest.raises(TrajectoryError, match="toppra found no torque-feasible timing"):
+        time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"), params=weak)

@@ -1,0 +1,241 @@
+"""Time-optimal re-timing of the pick-and-throw cycle under torque limits (toppra).
+
+The geometric path is the S-curve plan's: each segment's joint path ``q(s)`` is a cubic
+spline through the inverse kinematics of its Cartesian samples, parameterised by the
+TCP's arc length ``s`` [m] and clamped to the exact end derivatives ``dq/ds = J⁻¹ u``
+(``u`` the unit tangent). The release velocity is tangent to the path, so the throw's
+boundary condition is the path speed ``ṡ_end = |v_r|`` and the brake segment starts at
+``ṡ = |v_r|`` — the non-zero boundary velocity that toppra users usually miss. toppra (TOPP-RA)
+then finds the fastest ``s(t)`` under joint velocity, joint acceleration and joint torque
+limits, the torque coming from an ``inv_dyn(q, q̇, q̈)`` of the model carrying the
+segment's payload; the joint-side torque limit is ``N × τ_max,motor``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import toppra as ta
+import toppra.algorithm as algo
+import toppra.constraint as constraint
+
+from t3kr_pin.dynamics import Dynamics
+from t3kr_pin.errors import TrajectoryError
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.params import T3KRParams
+
+from .cycle import Event, PickAndThrowPlan, _Hold
+from .reference import JointReference
+
+__all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
+
+ta.setup_logging("WARNING")
+
+
+@dataclass
+class TimedPiece:
+    """One re-timed piece: ``kind`` ('move' / 'throw' / 'brake' / 'hold'), duration [s], payload [kg]."""
+
+    kind: str
+    duration: float
+    payload: float
+    trajectory: object = None  # toppra joint trajectory (None for a hold)
+    q_hold: np.ndarray | None = None
+    scurve_duration: float = 0.0
+
+
+@dataclass
+class TimeOptimalPlan:
+    """The torque-limited cycle: pieces in order, events at their new times."""
+
+    pieces: list[TimedPiece]
+    events: list[Event]
+    scurve_duration: float
+    peak_torque: float = float("nan")  # largest |joint torque| on the check grid [N·m]
+    torque_margin: float = float("nan")  # smallest fraction of the limit toppra was given
+
+    @property
+    def duration(self) -> float:
+        """Cycle time [s]."""
+        return float(sum(p.duration for p in self.pieces))
+
+    def sample(self, kinematics: T3KRKinematics, dt: float) -> JointReference:
+        """Joint reference sampled every ``dt`` [s] (pose, Cartesian rates through FK and J)."""
+        n = int(np.ceil(self.duration / dt - 1e-9)) + 1
+        t = np.arange(n) * dt
+        q, qd, qdd = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
+        pay = np.zeros(n)
+        start = 0.0
+        for k, p in enumerate(self.pieces):
+            last = k == len(self.pieces) - 1
+            sel = (t >= start - 1e-12) & ((t < start + p.duration - 1e-12) | last)
+            tl = np.clip(t[sel] - start, 0.0, p.duration)
+            if p.trajectory is None:
+                q[sel] = p.q_hold
+            else:
+                q[sel], qd[sel], qdd[sel] = p.trajectory(tl), p.trajectory(tl, 1), p.trajectory(tl, 2)
+            pay[sel] = p.payload
+            start += p.duration
+        X = kinematics.forward_kinematics_batch(q)
+        J = kinematics.jacobian(q, X)
+        Xd = np.einsum("nij,nj->ni", J, qd)
+        Xdd = np.einsum("nij,nj->ni", J, qdd) + kinematics.acceleration_bias(q, qd, X)
+        return JointReference(t, q, qd, qdd, X, Xd, Xdd, pay, list(self.events))
+
+
+def _joint_path(kinematics: T3KRKinematics, seg, n: int):
+    """``(path, length)``: the joint spline over the segment's arc length [m]."""
+    t = np.linspace(0.0, seg.duration, 4 * n)
+    p, v, _ = seg.sample(t)
+    ds = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(ds)])
+    keep = np.concatenate([[True], ds > 1e-9 * max(s[-1], 1e-12)])
+    s, p, v = s[keep], p[keep], v[keep]
+    # knots uniform in arc length (uniform in time they bunch at rest ends, s ~ t³, and the
+    # spline rings there)
+    s_knots = np.linspace(0.0, s[-1], n)
+    p_knots = np.column_stack([np.interp(s_knots, s, p[:, a]) for a in range(3)])
+    X = np.zeros((n, 4))
+    X[:, :3] = p_knots
+    p, s = p_knots, s_knots
+    q = kinematics.inverse_kinematics(X)
+    tangents = []
+    t_fine = np.linspace(0.0, seg.duration, 4 * n)
+    p_fine = seg.sample(t_fine)[0]
+    for end, (a, b) in ((0, (0, 1)), (-1, (-2, -1))):
+        vel = v[end]
+        u = vel if np.linalg.norm(vel) > 1e-9 else p_fine[b] - p_fine[a]
+        tangents.append(np.append(u / np.linalg.norm(u), 0.0))
+    J = kinematics.jacobian(q[[0, -1]], X[[0, -1]])
+    dq = np.linalg.solve(J, np.array(tangents)[..., None])[..., 0]
+    return ta.SplineInterpolator(s, q, bc_type=((1, dq[0]), (1, dq[1]))), float(s[-1])
+
+
+def time_optimal_cycle(
+    kinematics: T3KRKinematics,
+    plan: PickAndThrowPlan,
+    dynamics: Dynamics,
+    params: T3KRParams | None = None,
+    gridpoints_per_second: float = 2000.0,
+    torque_margin: float = 0.99,
+    path_points: int = 200,
+    check_step: float = 2e-5,
+    max_rounds: int = 5,
+) -> TimeOptimalPlan:
+    """Re-time ``plan`` along its own geometric path as fast as the limits allow.
+
+    toppra enforces the limits at its gridpoints; between them its constant-acceleration
+    interpolation can exceed the torque limit, most where the path leaves a rest point
+    curving. So each piece is checked on a ``check_step`` time grid and, while its torque
+    exceeds the limit, re-solved with the limit given to toppra lowered by the overshoot
+    (at most ``max_rounds`` times per piece): only the pieces that need it are slowed.
+
+    Args:
+        kinematics: The robot's closed-form kinematics.
+        plan: The S-curve plan (its paths, holds and payload events).
+        dynamics: The model whose ``inverse_dynamics`` gives the torque (with payload 0;
+            each throw uses ``dynamics.with_payload(mass)``).
+        params: Limits (motor torque and speed through the gear ratio, joint acceleration);
+            default :class:`T3KRParams`.
+        gridpoints_per_second: TOPP-RA grid points per second of the segment's S-curve duration.
+        torque_margin: Initial fraction of the torque limit given to toppra (per piece).
+        path_points: Spline knots per segment.
+        check_step: Time step [s] of the torque check (within each piece, ends included).
+        max_rounds: Re-solves allowed before giving up.
+
+    Raises:
+        TrajectoryError: a segment cannot be re-timed (e.g. the release velocity itself
+            is not reachable under the torque limit), or the torque check still fails
+            after ``max_rounds``.
+    """
+    params = params or T3KRParams()
+    return _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds)
+
+
+def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:
+    """Largest |joint torque| [N·m] of a piece on a time grid of ``step`` [s] (ends included)."""
+    if piece.trajectory is None:
+        return float(np.abs(dynamics.with_payload(piece.payload).gravity(piece.q_hold)).max())
+    t = np.linspace(0.0, piece.duration, max(50, int(np.ceil(piece.duration / step))) + 1)
+    tr = piece.trajectory
+    q, qd, qdd = tr(t), tr(t, 1), tr(t, 2)
+    return float(np.abs(dynamics.with_payload(piece.payload).inverse_dynamics(q, qd, qdd)).max())
+
+
+def _retime(
+    kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds
+) -> TimeOptimalPlan:
+    N = params.gear_ratio
+    vlim = np.tile([-1.0, 1.0], (4, 1)) * params.motor_speed_limit / N
+    alim = np.tile([-1.0, 1.0], (4, 1)) * params.joint_acceleration_limit
+    F_w = np.vstack([np.eye(8), -np.eye(8)])
+    limit = params.joint_torque_limit
+    worst, margins = 0.0, []
+    releases = {round(e.time, 9) for e in plan.events if e.kind == "release"}
+    picks = {round(e.time, 9): e for e in plan.events if e.kind == "pick"}
+    pieces, events, t_new, carried = [], [], 0.0, 0.0
+    for k, piece in enumerate(plan.pieces):
+        t_old = float(plan.start_times[k])
+        if round(t_old, 9) in picks:
+            e = picks[round(t_old, 9)]
+            events.append(Event("pick", e.index, t_new, e.mass))
+            carried = e.mass
+        if isinstance(piece, _Hold):
+            q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
+            pieces.append(TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration))
+            t_new += piece.duration
+            continue
+        end_is_release = round(t_old + piece.duration, 9) in releases
+        start_moving = np.linalg.norm(piece.start_velocity) > 0
+        kind = "throw" if end_is_release else ("brake" if start_moving else "move")
+        path, length = _joint_path(kinematics, piece, path_points)
+        dyn = dynamics.with_payload(carried) if carried else dynamics.with_payload(0.0)
+
+        def torque_and_acceleration(q, v, a, dyn=dyn):
+            return np.concatenate([dyn.inverse_dynamics(q, v, a), a])
+
+        # cosine spacing: dense where the path starts or stops (where the constant-acceleration
+        # interpolation between gridpoints deviates most), coarse in between
+        n_grid = max(50, int(gridpoints_per_second * piece.duration))
+        grid = 0.5 * length * (1.0 - np.cos(np.pi * np.arange(n_grid + 1) / n_grid))
+        sd_start = float(np.linalg.norm(piece.start_velocity))
+        sd_end = float(np.linalg.norm(piece.end_velocity)) if end_is_release else 0.0
+        margin = torque_margin
+        for _ in range(max_rounds):
+            w_max = np.concatenate([np.full(4, limit * margin), alim[:, 1]])
+            g_w = np.concatenate([w_max, w_max])
+            # Torque and acceleration limits share one second-order constraint w = [τ; q̈],
+            # |w| <= [τ_max; q̈_max]: toppra's seidel solver fails on this problem when the
+            # acceleration limit is a separate JointAccelerationConstraint next to the velocity one.
+            cons = [
+                constraint.JointVelocityConstraint(vlim),
+                constraint.SecondOrderConstraint(torque_and_acceleration, lambda _q, F=F_w: F, lambda _q, g=g_w: g, 4),
+            ]
+            inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+            traj = inst.compute_trajectory(sd_start, sd_end)
+            if traj is None:
+                raise TrajectoryError(
+                    f"toppra found no torque-feasible timing for the {kind} segment starting at t = {t_old:.4f} s "
+                    f"of the S-curve plan (boundary path speeds {sd_start:.3f} -> {sd_end:.3f} m/s: the release "
+                    "velocity may exceed what the torque limit allows)"
+                )
+            timed = TimedPiece(kind, float(traj.duration), carried, traj, None, piece.duration)
+            peak = _peak_torque(timed, dynamics, check_step)
+            if peak <= limit:
+                break
+            margin *= 0.999 * limit / peak
+        else:
+            raise TrajectoryError(
+                f"the {kind} segment at t = {t_old:.4f} s still needs {peak / N:.2f} N m at the motor after "
+                f"{max_rounds} re-solves (limit {params.motor_torque_limit} N m); raise gridpoints_per_second"
+            )
+        worst = max(worst, peak)
+        margins.append(margin)
+        pieces.append(timed)
+        t_new += float(traj.duration)
+        if end_is_release:
+            e = next(e for e in plan.events if e.kind == "release" and abs(e.time - (t_old + piece.duration)) < 1e-9)
+            events.append(Event("release", e.index, t_new, e.mass))
+            carried = 0.0
+    return TimeOptimalPlan(pieces, events, plan.duration, worst, min(margins))
