@@ -58,6 +58,48 @@ def _figures(rep, out: Path, written: list) -> None:
         _save(plots.torques(recs, limit, f"{sc.description}: motor torques (Fig. {ft})"), out / f"fig{ft}_torques_{name}.png", written)
 
 
+def _animation(rep, path: Path) -> None:
+    """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
+    from .experiments import plan_scenario
+    from .viz import Scene, start_viewer, stop_viewer
+
+    name, sc = next(iter(rep.scenarios.items()))
+    rec = rep.records[rep.variants[0], name, "erise+"]
+    plan, _ = plan_scenario(sc)
+    viewer = start_viewer()
+    try:
+        scene = Scene(T3KR.load(), viewer)
+        scene.animate(rec.result, [e for e in plan.events if e.kind == "pick"], sc.target)
+        path.write_text(scene.static_html())
+    finally:
+        stop_viewer(viewer)
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from .experiments import load_scenario, plan_scenario, run
+    from .viz import Scene, start_viewer, stop_viewer
+
+    sc = load_scenario(args.scenario)
+    planned = plan_scenario(sc)
+    rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
+    viewer = start_viewer()
+    try:
+        scene = Scene(T3KR.load(), viewer)
+        scene.animate(rec.result, [e for e in planned[0].events if e.kind == "pick"], sc.target, slow_down=args.slow_down)
+        if args.html:
+            Path(args.html).write_text(scene.static_html())
+            print(f"wrote {args.html}")
+            return 0
+        print(f"live viewer: {viewer.url()}  (Ctrl-C to stop)")
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            return 0
+    finally:
+        stop_viewer(viewer)
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.report import ordering_text, reproduction_json, table3_csv, table3_text
     from .experiments.reproduce import reproduce
@@ -75,6 +117,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     (out / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
     if not args.no_figures:
         _figures(rep, out, written)
+        _animation(rep, out / "animation.html")
+        written.append(out / "animation.html")
     print(f"\n{len(rep.records)} runs in {t_runs:.1f} s; wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -131,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("reproduce", help="reproduce Table 3 and Figures 2-6 of the paper")
     p.add_argument("--out", default="out", help="output directory (default: out)")
     p.add_argument("--quick", action="store_true", help="the default (exact-plant) variant only")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures and the HTML animation")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn")
@@ -143,10 +187,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller", required=True, help=f"one of {sorted(CONTROLLERS)}")
     p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
     p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("view", help="simulate a scenario and show it in the meshcat viewer")
+    p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
+    p.add_argument("--controller", default="erise+", help=f"one of {sorted(CONTROLLERS)} (default erise+)")
+    p.add_argument("--slow-down", type=float, default=1.0, help="playback slower by this factor")
+    p.add_argument("--html", default=None, help="write a static HTML file instead of serving")
+    p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
     p.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
-    commands = {"model": _cmd_model, "reproduce": _cmd_reproduce, "budget": _cmd_budget, "simulate": _cmd_simulate, "tune-delta": _cmd_tune}
+    commands = {
+        "model": _cmd_model,
+        "reproduce": _cmd_reproduce,
+        "budget": _cmd_budget,
+        "simulate": _cmd_simulate,
+        "view": _cmd_view,
+        "tune-delta": _cmd_tune,
+    }
     try:
         return commands[args.command](args)
     except T3KRError as err:

@@ -64,6 +64,7 @@ class ClosedChainModel:
         motor_torque_limit: Motor-side torque limit [N·m] (``inf`` if not given).
         payload_frame: Frame carrying the payload, or ``None``.
         source: Description of the files, for messages.
+        urdf_text: The URDF itself (its visuals are what the viewer draws).
     """
 
     model: pin.Model
@@ -78,6 +79,7 @@ class ClosedChainModel:
     motor_torque_limit: float = float("inf")
     payload_frame: str | None = None
     source: str = "<memory>"
+    urdf_text: str = ""
     n_constraints: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -232,6 +234,7 @@ def build_closed_chain(
         motor_torque_limit=tlim,
         payload_frame=None if payload_frame is None else str(payload_frame),
         source=f"URDF '{urdf_name}' + YAML '{yaml_name}'",
+        urdf_text=urdf_text,
     )
     _check_mobility(chain)
     return chain

@@ -10,7 +10,8 @@ from t3kr_pin.cli import main
 def test_reproduce_quick_writes_the_table_and_figures_with_the_paper_s_ordering(tmp_path, capsys):
     assert main(["reproduce", "--quick", "--out", str(tmp_path), "--no-progress", "--workers", "2"]) == 0
     for name in ("table3.csv", "table3.json", "fig2_trajectory.png", "fig3_errors_scenario1.png",
-                 "fig4_torques_scenario1.png", "fig5_errors_scenario2.png", "fig6_torques_scenario2.png"):
+                 "fig4_torques_scenario1.png", "fig5_errors_scenario2.png", "fig6_torques_scenario2.png",
+                 "animation.html"):
         assert (tmp_path / name).stat().st_size > 1000, name
     data = json.loads((tmp_path / "table3.json").read_text())
     # the paper's central claim under the default assumptions: ERISE+ < FFPD < RISE, both spaces

@@ -166,4 +166,5 @@ def _with_model(chain: ClosedChainModel, model: pin.Model) -> ClosedChainModel:
         motor_torque_limit=chain.motor_torque_limit,
         payload_frame=chain.payload_frame,
         source=chain.source,
+        urdf_text=chain.urdf_text,
     )

@@ -1,0 +1,155 @@
+"""meshcat views of the closed-chain T3KR and of a simulated pick-and-throw cycle.
+
+Nothing happens at import. A :class:`Scene` draws into a ``meshcat.Visualizer`` that the
+caller owns (:func:`start_viewer` / :func:`stop_viewer` start and end its server process,
+which meshcat 0.3.2 cannot close by itself). Every configuration shown is closed first
+(:meth:`t3kr_pin.T3KR.closure`), so the linkage never flies apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Scene", "start_viewer", "stop_viewer"]
+
+_G = np.array([0.0, 0.0, -9.81])
+
+
+def start_viewer():
+    """A ``meshcat.Visualizer`` with its own zmq/web server (a subprocess)."""
+    import meshcat
+
+    return meshcat.Visualizer()
+
+
+def stop_viewer(viewer) -> None:
+    """End the server process of a viewer from :func:`start_viewer`."""
+    proc = getattr(getattr(viewer, "window", None), "server_proc", None)
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+def _line(points: np.ndarray, color: int):
+    import meshcat.geometry as g
+
+    return g.Line(g.PointsGeometry(np.asarray(points, dtype=np.float32).T), g.LineBasicMaterial(color=color, linewidth=2))
+
+
+class Scene:
+    """The robot, its workspace and the thrown objects in one meshcat viewer.
+
+    Args:
+        robot: The :class:`~t3kr_pin.T3KR` to draw (visuals from its URDF's primitives).
+        viewer: A ``meshcat.Visualizer``.
+    """
+
+    def __init__(self, robot, viewer):
+        import pinocchio as pin
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.robot = robot
+        self.viewer = viewer
+        model = robot.pinocchio_model
+        visual = pin.buildGeomFromUrdfString(model, robot.chain.urdf_text, pin.GeometryType.VISUAL)
+        self.viz = MeshcatVisualizer(model, visual, visual)
+        self.viz.initViewer(viewer=viewer)
+        self.viz.loadViewerModel(rootNodeName="t3kr")
+        self._objects = []
+
+    def display(self, q) -> np.ndarray:
+        """Show actuated angles ``q`` [rad] (closed first); returns the tree configuration."""
+        Q = self.robot.closure(np.asarray(q, dtype=float))
+        self.viz.display(Q)
+        return Q
+
+    def add_workspace(self, color: int = 0x888888) -> None:
+        """Draw the workspace box [m] as a wireframe."""
+        lo, hi = (b[:3] for b in self.robot.kinematics.workspace_box())
+        c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.count_nonzero(c[i] != c[j]) == 1]
+        pts = np.concatenate([c[[i, j]] for i, j in edges])
+        import meshcat.geometry as g
+
+        self.viewer["workspace"].set_object(
+            g.LineSegments(g.PointsGeometry(pts.T.astype(np.float32)), g.LineBasicMaterial(color=color))
+        )
+
+    def add_target(self, target, radius: float = 0.03) -> None:
+        """Mark the target point [m]."""
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        self.viewer["target"].set_object(g.Sphere(radius), g.MeshLambertMaterial(color=0x00AA00, opacity=0.6, transparent=True))
+        self.viewer["target"].set_transform(tf.translation_matrix(np.asarray(target, dtype=float)))
+
+    def add_paths(self, desired, actual) -> None:
+        """Desired (blue) and actual (red) TCP paths [m], each (n, 3)."""
+        self.viewer["paths/desired"].set_object(_line(desired, 0x2060FF))
+        self.viewer["paths/actual"].set_object(_line(actual, 0xFF3030))
+
+    def _object_positions(self, t, X, throws, picks, target):
+        """Position [m] of each object at times ``t``: on its pick, carried at the TCP, flying, landed."""
+        out = []
+        for th, pick_time, pick in zip(throws, picks[0], picks[1]):
+            p = np.tile(np.asarray(pick, dtype=float), (t.size, 1))
+            carried = (t >= pick_time) & (t < th["time"])
+            p[carried] = X[carried, :3] - np.array([0.0, 0.0, 0.03])
+            tf = t - th["time"]
+            flying = tf >= 0
+            v, p0 = np.asarray(th["Xd"], dtype=float)[:3], np.asarray(th["X"], dtype=float)[:3] - np.array([0.0, 0.0, 0.03])
+            ballistic = p0 + np.outer(tf, v) + 0.5 * np.outer(tf**2, _G)
+            landed = ballistic[:, 2] < target[2]
+            if np.any(flying & landed):
+                first = np.argmax(flying & landed)
+                ballistic[flying & landed] = ballistic[first]
+            p[flying] = ballistic[flying]
+            out.append(p)
+        return out
+
+    def animate(self, result, pick_events, target, fps: float = 30.0, slow_down: float = 1.0, object_radius: float = 0.02):
+        """Record a simulated cycle as a meshcat animation (robot, paths, objects, target).
+
+        Args:
+            result: A :class:`~t3kr_pin.sim.SimResult` (true joint angles, TCP poses, releases).
+            pick_events: Pick events (``time`` [s], ``index``) of the cycle, in object order.
+            target: The target point [m].
+            fps: Animation frames per second of (slowed) time.
+            slow_down: Factor on the playback duration (2 = half speed).
+            object_radius: Radius of the drawn objects [m].
+        """
+        import meshcat.animation as ma
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+        import pinocchio as pin
+
+        target = np.asarray(target, dtype=float)
+        self.add_target(target)
+        self.add_workspace()
+        self.add_paths(result.X_d[:, :3], result.X[:, :3])
+        picks = ([e.time for e in pick_events], [result.X_d[np.searchsorted(result.t, e.time), :3] - [0, 0, 0.03] for e in pick_events])
+        colors = [0xFFAA00, 0xAA00FF, 0x00AAFF, 0xFF0066]
+        for k in range(len(result.releases)):
+            self.viewer[f"objects/{k}"].set_object(g.Sphere(object_radius), g.MeshLambertMaterial(color=colors[k % 4]))
+        n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
+        t_frames = np.linspace(0.0, result.t[-1], n_frames)
+        idx = np.clip(np.searchsorted(result.t, t_frames), 0, result.t.size - 1)
+        obj = self._object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+        anim = ma.Animation(default_framerate=fps)
+        viz, model, data = self.viz, self.viz.model, self.viz.data
+        names = [(viz.getViewerNodeName(v, pin.GeometryType.VISUAL), viz.visual_model.getGeometryId(v.name)) for v in viz.visual_model.geometryObjects]
+        for f, k in enumerate(idx):
+            Q = self.robot.closure(result.q[k])
+            pin.forwardKinematics(model, data, Q)
+            pin.updateGeometryPlacements(model, data, viz.visual_model, viz.visual_data)
+            with anim.at_frame(self.viewer, f) as frame:
+                for name, gid in names:
+                    frame[name].set_transform(viz.visual_data.oMg[gid].homogeneous)
+                for j, p in enumerate(obj):
+                    frame[f"objects/{j}"].set_transform(tf.translation_matrix(p[f]))
+        self.viewer.set_animation(anim, play=True, repetitions=0)
+        return anim
+
+    def static_html(self) -> str:
+        """A self-contained HTML page of the scene (and its animation), viewable without a server."""
+        return self.viewer.static_html()

@@ -1,0 +1,72 @@
+"""meshcat scene and animation with a server the test owns, and a real-browser render of the HTML."""
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from t3kr_pin.experiments import load_scenario, plan_scenario, run
+from t3kr_pin.viz import Scene, start_viewer, stop_viewer
+
+CHROMIUM_FLAGS = [
+    "--headless", "--no-sandbox", "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--disable-gpu-sandbox", "--no-first-run", "--disable-background-networking", "--disable-component-update",
+    "--disable-sync", "--disable-quic", "--window-size=900,700", "--virtual-time-budget=8000",
+]
+
+
+@pytest.fixture()
+def viewer():
+    v = start_viewer()
+    yield v
+    stop_viewer(v)
+    assert v.window.server_proc.poll() is not None  # no leftover server process
+
+
+@pytest.fixture(scope="module")
+def run_record():
+    sc = load_scenario("scenario1")
+    planned = plan_scenario(sc)
+    return sc, planned, run(sc, "erise+", planned=planned)
+
+
+def test_displayed_configurations_are_closed(robot, viewer):
+    scene = Scene(robot, viewer)
+    q = robot.inverse_kinematics([0.1, -0.1, -0.75, 0.1])
+    Q = scene.display(q)
+    assert np.abs(robot.closed_chain.residual(Q)).max() < 1e-10
+    # every visual of the URDF is in the scene: rear arms, both rods of each forearm, plates, TCP
+    names = [g.name for g in scene.viz.visual_model.geometryObjects]
+    assert sum(n.startswith("forearm_") and not n.startswith("forearm_1_end") for n in names) >= 8
+    assert any(n.startswith("tcp") for n in names) and any(n.startswith("plate_a") for n in names)
+
+
+def _render(html_path, png_path):
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert exe, "headless Chromium is required (.ci/run installs Debian's chromium)"
+    subprocess.run(
+        [exe, *CHROMIUM_FLAGS, f"--user-data-dir={png_path.parent / 'profile'}", f"--screenshot={png_path}", f"file://{html_path}"],
+        check=True, capture_output=True, timeout=180,
+    )
+    from PIL import Image
+
+    return np.asarray(Image.open(png_path).convert("RGB")).astype(int)
+
+
+def test_animation_exports_html_that_renders_in_a_real_browser(robot, viewer, run_record, tmp_path):
+    sc, (plan, _), rec = run_record
+    scene = Scene(robot, viewer)
+    anim = scene.animate(rec.result, [e for e in plan.events if e.kind == "pick"], sc.target, fps=10)
+    # every robot visual plus the three objects is animated
+    assert len(anim.clips) == len(scene.viz.visual_model.geometryObjects) + 3
+    html = scene.static_html()
+    assert "<html" in html.lower() and len(html) > 1e5
+    page = tmp_path / "anim.html"
+    page.write_text(html)
+    img = _render(page, tmp_path / "shot.png")
+    # the rear arms are drawn orange (0.85, 0.45, 0.1): count their pixels against meshcat's blue-grey background
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    orange = (r > 150) & (g > 60) & (g < 160) & (b < 90)
+    assert orange.sum() > 300, f"only {orange.sum()} robot-coloured pixels: the scene did not render"
+    assert img.std() > 10  # not a blank page
