@@ -33,7 +33,10 @@ _LOOP_TYPES = {"3d": 3, "6d": 6}
 
 @dataclass(frozen=True)
 class Loop:
-    """One loop closure: frames ``frame1`` and ``frame2`` coincide (``kind`` '3d') or are rigidly joined ('6d')."""
+    """One loop closure: frames ``frame1`` and ``frame2`` coincide (``kind`` '3d') or are rigidly joined ('6d').
+
+    ``frame1_id`` and ``frame2_id`` are their indices in the Pinocchio model.
+    """
 
     frame1: str
     frame2: str
@@ -116,7 +119,13 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None) -> Close
 def build_closed_chain(
     urdf_text: str, yaml_text: str | None = None, urdf_name: str = "<urdf>", yaml_name: str = "<yaml>"
 ) -> ClosedChainModel:
-    """Same as :func:`load_closed_chain` from the files' contents (names used in messages)."""
+    """Same as :func:`load_closed_chain` from the files' contents.
+
+    Args:
+        urdf_text: The URDF document.
+        yaml_text: The loop-closure YAML document, or ``None`` for a serial robot.
+        urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
+    """
     try:
         model = pin.buildModelFromXML(urdf_text)
     except (RuntimeError, ValueError) as err:

@@ -284,7 +284,7 @@ class PlantParams:
 
 
 def describe(params: T3KRParams | PlantParams) -> list[tuple[str, Any, str, str]]:
-    """Rows ``(name, value, unit, reason)`` for every field of a parameter set."""
+    """Rows ``(name, value, unit, reason)`` for every field of ``params`` (a parameter set)."""
     return [
         (f.name, getattr(params, f.name), f.metadata["unit"], f.metadata["reason"])
         for f in dataclasses.fields(params)

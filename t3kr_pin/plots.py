@@ -54,7 +54,7 @@ def trajectory_3d(reference, flights, target, box=None, title="Pick-and-throw re
 
 
 def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
-    """TCP position errors [mm] along x, y, z vs time [s] for each run (Figs. 3 and 5)."""
+    """TCP position errors [mm] along x, y, z vs time [s] for each of ``records`` (run records with results; Figs. 3 and 5), under ``title``."""
     fig = Figure(figsize=(8, 7))
     axes = fig.subplots(3, 1, sharex=True)
     for rec in records:
@@ -73,7 +73,7 @@ def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
 
 
 def torques(records, limit: float, title="Control input torques (motor side)") -> Figure:
-    """Applied motor-side torques [N·m] of each joint vs time [s], with the ±limit drawn (Figs. 4 and 6)."""
+    """Applied motor-side torques [N·m] of each joint vs time [s] for each of ``records``, with the ±``limit`` [N·m] drawn (Figs. 4 and 6), under ``title``."""
     fig = Figure(figsize=(8, 8))
     axes = fig.subplots(4, 1, sharex=True)
     for rec in records:

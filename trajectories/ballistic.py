@@ -13,7 +13,7 @@ __all__ = ["Flight", "fly", "release_velocity"]
 
 
 def release_velocity(release_point, target, flight_time: float, gravity: float = 9.81) -> np.ndarray:
-    """Velocity [m/s] that carries an object from ``release_point`` to ``target`` [m] in ``flight_time`` [s] (no drag)."""
+    """Velocity [m/s] that carries an object from ``release_point`` to ``target`` [m] in ``flight_time`` [s] (no drag, ``gravity`` [m/s²] along −z)."""
     if not flight_time > 0:
         raise TrajectoryError(f"flight_time = {flight_time!r} s; expected > 0")
     g = np.array([0.0, 0.0, -gravity])
@@ -22,7 +22,14 @@ def release_velocity(release_point, target, flight_time: float, gravity: float =
 
 @dataclass
 class Flight:
-    """A ballistic flight: landing point [m] (where it crosses the target's height, descending), time of flight [s], miss [m]."""
+    """A ballistic flight (base frame, SI).
+
+    Attributes:
+        release_point, release_velocity: The state at release [m, m/s].
+        landing_point: Where it descends through the target's height [m].
+        time_of_flight: [s]. miss: distance from the target [m].
+        path: (n, 3) positions [m] along the flight, for display.
+    """
 
     release_point: np.ndarray
     release_velocity: np.ndarray

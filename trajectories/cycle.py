@@ -86,7 +86,8 @@ class _Hold:
 
 @dataclass
 class PickAndThrowPlan:
-    """A planned cycle: pieces (segments and holds) with start times, payload events, releases."""
+    """A planned cycle: the ``spec`` it realises, its ``pieces`` (segments and holds) with their
+    ``start_times`` [s], the payload ``events`` and the ``releases``."""
 
     spec: CycleSpec
     pieces: list

@@ -50,7 +50,8 @@ class JointReference:
 
 
 def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointReference:
-    """Map Cartesian samples (``t, X, Xd, Xdd, payload``) to joint space.
+    """Map Cartesian ``samples`` (``t, X, Xd, Xdd, payload``) to joint space with the robot's
+    closed-form ``kinematics``; ``events`` (picks, releases) are passed through.
 
     ``q_d = IK(X)``, ``q̇_d = J⁻¹ Ẋ``, ``q̈_d = J⁻¹ (Ẍ − J̇ q̇_d)``.
 

@@ -30,7 +30,9 @@ __all__ = ["Release", "plan_release"]
 
 @dataclass(frozen=True)
 class Release:
-    """A planned release: point [m], velocity [m/s] and flight time [s] to the target, base frame."""
+    """A planned release (base frame): ``point`` [m], ``velocity`` [m/s], ``flight_time`` [s] to the target,
+    and the durations [s] of the two segments around it, ``throw_duration`` (pick → release) and
+    ``brake_duration`` (release → next point)."""
 
     point: np.ndarray
     velocity: np.ndarray

@@ -26,6 +26,8 @@ class Segment:
     Attributes:
         start, end: Positions (3,) [m]; start_velocity, end_velocity: (3,) [m/s].
         duration: [s]. limits: the limits it was planned with.
+        time_step: The period [s] the duration was rounded up to, or ``None``.
+        _traj: The underlying ruckig trajectory (rebuilt when unpickled).
     """
 
     start: np.ndarray

@@ -47,7 +47,9 @@ class TimedPiece:
 
 @dataclass
 class TimeOptimalPlan:
-    """The torque-limited cycle: pieces in order, events at their new times."""
+    """The torque-limited cycle: ``pieces`` in order, ``events`` at their new times, the
+    ``scurve_duration`` [s] it started from, its ``peak_torque`` [N·m, joint side] on the check grid
+    and the smallest ``torque_margin`` (fraction of the limit) toppra was given."""
 
     pieces: list[TimedPiece]
     events: list[Event]

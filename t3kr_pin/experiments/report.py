@@ -18,7 +18,7 @@ _VARIANTS = {"exact": "exact plant (default)", "codourey": "Codourey plant (pape
 
 
 def table3_text(rep: Reproduction) -> str:
-    """Table 3, ours beside the paper's, with ratios and improvements."""
+    """Table 3 of the reproduction ``rep``, ours beside the paper's, with ratios and improvements."""
     out = []
     head = (
         f"{'':28s} {'RMSE_x [mm]':>11s} {'paper':>8s} {'ratio':>6s}   {'RMSE_q [deg]':>12s} {'paper':>8s} {'ratio':>6s}"
@@ -45,7 +45,7 @@ def table3_text(rep: Reproduction) -> str:
 
 
 def ordering_text(rep: Reproduction) -> str:
-    """One line per (variant, scenario, space): does ERISE+ < FFPD < RISE hold?"""
+    """One line per (variant, scenario, space) of ``rep``: does ERISE+ < FFPD < RISE hold?"""
     lines = []
     for (v, s, space), ok in rep.ordering().items():
         lines.append(f"ERISE+ < FFPD < RISE, {_VARIANTS.get(v, v)}, {s}, {space} space: {'holds' if ok else 'DOES NOT HOLD'}")
@@ -53,7 +53,7 @@ def ordering_text(rep: Reproduction) -> str:
 
 
 def table3_csv(rep: Reproduction) -> str:
-    """Table 3 rows as CSV."""
+    """Table 3 rows of ``rep`` as CSV text."""
     rows = table_rows(rep)
     keys = []
     for r in rows:
@@ -71,7 +71,8 @@ def _arr(x):
 
 
 def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> dict:
-    """Everything a reader needs to check the numbers: table, ordering, each run's metrics and throws, assumptions."""
+    """Everything a reader needs to check the numbers of ``rep``: table, ordering, each run's metrics and throws,
+    and the assumptions (robot ``params``, default :class:`T3KRParams`; plant; controllers)."""
     params = params or T3KRParams()
     runs = []
     for (v, s, c), rec in rep.records.items():
@@ -115,7 +116,7 @@ def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> di
 
 
 def budget_text(rows: list[dict]) -> str:
-    """The error budget: RMSE_x per controller with each effect off, and the share it removes."""
+    """The error budget from :func:`error_budget`'s ``rows``: RMSE_x per controller with each effect off, and the share it removes."""
     out = []
     for s in dict.fromkeys(r["scenario"] for r in rows):
         out.append(f"== {s}: RMSE_x [mm] (share of the default error removed) ==")

@@ -39,7 +39,14 @@ CONTROLLERS = ("rise", "ffpd", "erise+")
 
 @dataclass
 class Reproduction:
-    """All runs of a reproduction, by ``(variant, scenario, controller)``."""
+    """All runs of a reproduction.
+
+    Attributes:
+        records: :class:`RunRecord` by ``(variant, scenario, controller)``.
+        scenarios: The :class:`Scenario` objects by name.
+        variants: Plant variants run (``"exact"``, ``"codourey"``).
+        notes: Free-form remarks.
+    """
 
     records: dict
     scenarios: dict
@@ -87,7 +94,7 @@ def _imp(ours: float, ref: float) -> float:
 
 
 def table_rows(rep: Reproduction) -> list[dict]:
-    """One row per (variant, scenario, controller) plus improvement rows, ours beside the paper's."""
+    """Rows of the reproduction ``rep``: one per (variant, scenario, controller) plus improvement rows, ours beside the paper's."""
     rows = []
     for v in rep.variants:
         for s in rep.scenarios:
@@ -131,6 +138,9 @@ BUDGET_EFFECTS = {
 
 def error_budget(scenarios=PAPER_SCENARIOS, workers=None, progress=False) -> list[dict]:
     """RMSE of each controller with one modelled effect switched off at a time.
+
+    Runs every scenario of ``scenarios`` (names or objects) on ``workers`` processes, with a
+    ``progress`` bar if asked.
 
     Returns rows ``{scenario, effect, controller, rmse_x_mm, rmse_q_deg, share_x_pct}`` where
     ``share_x_pct`` is the part of the default RMSE_x that disappears without the effect.

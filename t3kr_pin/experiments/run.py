@@ -49,7 +49,15 @@ class Throw:
 
 @dataclass
 class RunRecord:
-    """The outcome of one (scenario, controller) run."""
+    """The outcome of one (scenario, controller) run.
+
+    Attributes:
+        scenario, controller, plant_model: What ran.
+        metrics: The run's :class:`~t3kr_pin.sim.Metrics`.
+        throws: One :class:`Throw` per released object.
+        cycle_time: Duration of the planned cycle [s]; wall_time: what the run took [s].
+        result: The full :class:`~t3kr_pin.sim.SimResult` (``None`` if not kept).
+    """
 
     scenario: str
     controller: str
@@ -62,7 +70,7 @@ class RunRecord:
 
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
-    """``(plan, reference)`` of a scenario's cycle, events on the control grid."""
+    """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""
     from trajectories import CycleSpec, Limits, joint_reference, plan_cycle  # noqa: PLC0415
 
     robot = T3KR.from_params(params or T3KRParams())
@@ -80,7 +88,7 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
 
 
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
-    """Controller ``name`` as the scenario sets it up (model, its I_arm error, gain side, overrides)."""
+    """Controller ``name`` as ``scenario`` sets it up (model, its I_arm error, gain side, overrides) for the robot ``params``."""
     from control import CONTROLLERS, make_controller  # noqa: PLC0415
 
     params = params or T3KRParams()
@@ -155,7 +163,8 @@ def _job(args):
 def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None, keep_result: bool = True, progress: bool = False):
     """Run ``jobs`` (pairs ``(scenario, controller)``) on ``workers`` processes (default: all cores).
 
-    Each scenario is planned once, here; results come back in the order of ``jobs``.
+    Each scenario is planned once, here; results come back in the order of ``jobs``. ``params``
+    is the robot, ``keep_result`` keeps each run's time series, ``progress`` shows a bar.
     """
     jobs = list(jobs)
     plans = {}

@@ -73,7 +73,7 @@ def _vec(where: str, value: Any, n: int = 3) -> tuple:
 
 
 def load_scenario(source: str | Path) -> Scenario:
-    """Load a scenario from a TOML file, or a shipped one by name (``"scenario1"``, ``"scenario2"``).
+    """Load a scenario: ``source`` is a TOML file path, or a shipped one's name (``"scenario1"``, ``"scenario2"``).
 
     Raises:
         ScenarioError: missing file, malformed TOML, or an offending key (named with its section).

@@ -34,7 +34,13 @@ def delta_grid(lo_exp: int = 9, hi_exp: int = 14) -> tuple[float, ...]:
 
 @dataclass
 class DeltaTuning:
-    """Rows ``(delta, {scenario: (rmse_x_mm or nan, saturations or -1 if diverged)})`` and the choice."""
+    """The tuning table and its outcome.
+
+    Attributes:
+        rows: ``(delta, {scenario: (rmse_x_mm or nan, saturations or -1 if diverged)})`` per grid value.
+        chosen: The δ the rule picks (0 if none is admissible).
+        rule: The rule, in words.
+    """
 
     rows: list
     chosen: float
@@ -52,8 +58,11 @@ def _evaluate(args):
         return float("nan"), -1
 
 
-def tune_delta(scenarios: list[Scenario], grid=None, params: T3KRParams | None = None, workers: int = 2, progress: bool = False):
-    """Apply the rule of this module to ``scenarios`` over ``grid`` (default :func:`delta_grid`)."""
+def tune_delta(scenarios: list[Scenario], grid=None, params: T3KRParams | None = None, workers: int = 2):
+    """Apply the rule of this module to ``scenarios`` over ``grid`` (default :func:`delta_grid`).
+
+    ``params`` is the robot, ``workers`` the number of processes.
+    """
     from concurrent.futures import ProcessPoolExecutor
 
     grid = tuple(grid or delta_grid())

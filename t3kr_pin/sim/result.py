@@ -43,7 +43,9 @@ class SimResult:
     ``q_d`` the reference; ``X, X_d`` true and desired TCP poses [m, rad] in the base frame;
     ``tau_cmd``, ``tau`` commanded and applied joint-side torques [N·m]; ``payload`` the
     plant's carried mass [kg]; ``saturated`` the (n, 4) mask of saturated joints;
-    ``releases`` the true TCP state at each release event (``index``, ``time``, ``X``, ``Xd``).
+    ``releases`` the true TCP state at each release event (``index``, ``time``, ``X``, ``Xd``);
+    ``Xd`` the true TCP velocity [m/s, rad/s]; ``gear_ratio`` the drive's N (motor torque =
+    ``tau / gear_ratio``); ``controller`` and ``plant_model`` name what ran.
     """
 
     t: np.ndarray
