@@ -61,3 +61,10 @@ def test_unreachable_target_is_a_one_line_error(tmp_path, capsys):
     assert main(["simulate", str(f), "--controller", "pd", "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "farthest reachable" in err[0]
+
+
+def test_view_writes_a_static_page(tmp_path, capsys):
+    page = tmp_path / "view.html"
+    assert main(["view", "scenario1", "--controller", "ffpd", "--html", str(page), "--no-progress"]) == 0
+    text = page.read_text()
+    assert len(text) > 1e5 and "<html" in text.lower()
