@@ -11,7 +11,7 @@ import pinocchio as pin
 from . import _kernels
 from .closed_chain import ClosedChain
 from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
-from .errors import ModelFileError, ParameterError
+from .errors import ModelFileError, ParameterError, WorkspaceError
 from .kinematics import T3KRKinematics
 from .loader import ClosedChainModel, build_closed_chain, load_closed_chain
 from .params import T3KRParams
@@ -145,8 +145,6 @@ class T3KR:
         J = self.kinematics.jacobian(q, X)
         cond = np.linalg.cond(J)
         if not cond <= self.params.max_condition_number:
-            from .errors import WorkspaceError
-
             raise WorkspaceError(
                 f"q = {np.array2string(np.asarray(q), precision=4)} rad is near a singularity: cond(J) = {cond:.1f} "
                 f"> max_condition_number = {self.params.max_condition_number:g}"

@@ -60,8 +60,7 @@ def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointRefe
     """
     X, Xd, Xdd = samples.X, samples.Xd, samples.Xdd
     q = kinematics.inverse_kinematics(X)
-    AX, b, *_ = kinematics._velocity_matrices(q, X)
-    J = np.linalg.solve(AX, b[..., None, :] * np.eye(4))
+    J = kinematics.jacobian(q, X)
     cond = np.linalg.cond(J)
     cmax = kinematics.params.max_condition_number
     if not np.all(cond <= cmax):

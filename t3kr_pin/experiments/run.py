@@ -6,6 +6,7 @@ returns plain picklable records, so runs can be fanned out over processes.
 
 from __future__ import annotations
 
+import inspect
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -95,7 +96,7 @@ def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = 
     robot = T3KR.from_params(params)
     gains = dict(scenario.gains.get(name, {}))
     cls = CONTROLLERS.get(name)
-    if cls is not None and "feedback_scale" not in gains and "feedback_scale" in cls.__init__.__code__.co_varnames:
+    if cls is not None and "feedback_scale" not in gains and "feedback_scale" in inspect.signature(cls).parameters:
         gains["feedback_scale"] = params.gear_ratio if scenario.gain_side == "motor" else 1.0
     model = None
     if cls is not None and cls.model_based:

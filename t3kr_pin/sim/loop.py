@@ -82,7 +82,7 @@ def simulate(
         from tqdm.auto import tqdm
 
         steps = tqdm(steps, desc=f"simulate {getattr(ctrl, 'name', '')}", unit="step", leave=False)
-    kin = robot._kin
+    kin = robot.kinematics
     step = robot.step
     sub = plant_p.substeps
     for k in steps:

@@ -7,6 +7,7 @@ import numpy as np
 from .. import _kernels
 from ..dynamics import ClosedFormDynamics, Dynamics
 from ..errors import ParameterError
+from ..kinematics import T3KRKinematics
 from ..params import PlantParams, T3KRParams
 
 __all__ = ["Plant", "PLANT_MODELS"]
@@ -46,8 +47,8 @@ class Plant:
             self._end = 0.5 if model == "codourey" else None
         else:
             raise ParameterError(f"unknown plant model {model!r}; valid: {list(PLANT_MODELS)} or a Dynamics instance")
-        self._kin = ClosedFormDynamics(params).kin
-        self.geo = self._kin.geo
+        self.kinematics = T3KRKinematics(params)
+        self.geo = self.kinematics.geo
         self.gear = params.gear_ratio
         self.limit = params.motor_torque_limit
 
@@ -85,8 +86,8 @@ class Plant:
             a4 = f(q + h * (qd + 0.5 * h * a2), qd + h * a3)
             q = q + h * (qd + h / 6.0 * (a1 + a2 + a3))
             qd = qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        return q, qd, self._kin.forward_kinematics(q, X0=X), True
+        return q, qd, self.kinematics.forward_kinematics(q, X0=X), True
 
     def pose(self, q, X0=None) -> np.ndarray:
         """TCP pose [m, rad] of ``q``."""
-        return self._kin.forward_kinematics(q, X0=X0)
+        return self.kinematics.forward_kinematics(q, X0=X0)
