@@ -18,7 +18,7 @@ def test_workspace_box_is_well_conditioned(robot):
     assert cond.max() < 50.0
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True)  # reproducible in CI
 @given(
     st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(-0.84, -0.64), st.floats(-0.3, 0.3)
 )

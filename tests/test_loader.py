@@ -142,3 +142,15 @@ def test_home_pose_where_loops_cannot_close(files):
 def test_t3kr_load_needs_both_files():
     with pytest.raises(ModelFileError, match="needs both the URDF and its loop-closure YAML"):
         T3KR.load(URDF)
+
+
+def test_files_that_do_not_match_the_parameters_are_refused(tmp_path):
+    import dataclasses
+
+    from t3kr_pin import T3KRParams
+    from t3kr_pin.urdf_gen import write_files
+
+    u, y = write_files(tmp_path, dataclasses.replace(T3KRParams(), base_radius=0.27))
+    with pytest.raises(ModelFileError, match=r"does not match the geometry of the given T3KRParams: .* residual of"):
+        T3KR.load(u, y)  # default params: R = 0.25 m
+    T3KR.load(u, y, params=dataclasses.replace(T3KRParams(), base_radius=0.27))  # consistent: loads
