@@ -66,13 +66,13 @@ def fk(q, X0, geo, tol, max_iter):
             err = max(err, abs(r[i]))
             AX[i, 0], AX[i, 1], AX[i, 2] = w0, w1, w2
             AX[i, 3] = sh[i] * (ca * w1 - sa * w0)
-        if err < tol:
-            return X, True
         if not err < 1e3:
             return X, False
         dx = np.linalg.solve(AX, r)
         for k in range(4):
             X[k] -= 0.5 * dx[k]
+        if err < tol:  # converged: the step just taken (quadratic convergence) leaves rounding only
+            return X, True
     return X, False
 
 

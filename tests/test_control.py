@@ -42,7 +42,9 @@ def test_erise_plus_at_t0_is_its_compensation_term(robot):
     c = ERISEPlus(robot.dynamics("codourey"), delta=1e6)
     t0, m0, s0 = run[0]
     c.reset(t0, m0, s0)
-    np.testing.assert_array_equal(c(t0, m0, s0), c.compensation(m0, s0))
+    # equal to rounding: the model's forward kinematics is warm-started, so a second call may
+    # land on a pose that differs in the last bits
+    np.testing.assert_allclose(c(t0, m0, s0), c.compensation(m0, s0), rtol=1e-12, atol=1e-12)
 
 
 def test_erise_plus_without_robust_terms_is_pd_plus(robot):
