@@ -41,7 +41,6 @@ def _save(fig, path: Path, written: list) -> None:
 
 def _figures(rep, out: Path, written: list) -> None:
     from . import plots
-    from .experiments import plan_scenario
     from trajectories import fly
 
     robot = T3KR.load()
@@ -50,9 +49,10 @@ def _figures(rep, out: Path, written: list) -> None:
     for k, (name, sc) in enumerate(rep.scenarios.items()):
         recs = [rep.records[v, name, c] for c in ("rise", "ffpd", "erise+")]
         if k == 0:
-            plan, ref = plan_scenario(sc)
-            flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
-            _save(plots.trajectory_3d(ref, flights, sc.target, robot.kinematics.workspace_box()), out / "fig2_trajectory.png", written)
+            res = recs[0].result
+            flights = [fly(r.point, r.velocity, sc.target) for r in recs[0].plan.releases]
+            fig = plots.trajectory_3d(res.X_d, res.payload, flights, sc.target, robot.kinematics.workspace_box())
+            _save(fig, out / "fig2_trajectory.png", written)
         fe, ft = (3, 4) if k == 0 else (5, 6)
         _save(plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. {fe})"), out / f"fig{fe}_errors_{name}.png", written)
         _save(plots.torques(recs, limit, f"{sc.description}: motor torques (Fig. {ft})"), out / f"fig{ft}_torques_{name}.png", written)
@@ -60,16 +60,14 @@ def _figures(rep, out: Path, written: list) -> None:
 
 def _animation(rep, path: Path) -> None:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
-    from .experiments import plan_scenario
     from .viz import Scene, start_viewer, stop_viewer
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
-    plan, _ = plan_scenario(sc)
     viewer = start_viewer()
     try:
         scene = Scene(T3KR.load(), viewer)
-        scene.animate(rec.result, [e for e in plan.events if e.kind == "pick"], sc.target)
+        scene.animate(rec.result, [e for e in rec.plan.events if e.kind == "pick"], sc.target)
         path.write_text(scene.static_html())
     finally:
         stop_viewer(viewer)

@@ -14,11 +14,12 @@ _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
 
 
-def trajectory_3d(reference, flights, target, box=None, title="Pick-and-throw reference (Fig. 2)") -> Figure:
+def trajectory_3d(X, payload, flights, target, box=None, title="Pick-and-throw reference (Fig. 2)") -> Figure:
     """3-D view of the TCP reference [m]: carried portions red, free portions green, flights dashed.
 
     Args:
-        reference: Joint reference with ``X`` (n, 4) [m] and ``payload`` (n,) [kg].
+        X: Reference TCP poses (n, ≥3) [m] in the base frame.
+        payload: Carried mass at each sample (n,) [kg] (> 0: carrying).
         flights: Ballistic flights (objects with ``path`` (m, 3) [m]).
         target: The target point [m].
         box: Optional workspace bounds ``(lower, upper)`` [m] to draw as a wireframe.
@@ -26,7 +27,7 @@ def trajectory_3d(reference, flights, target, box=None, title="Pick-and-throw re
     """
     fig = Figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    X, carried = reference.X[:, :3], reference.payload > 0
+    X, carried = np.asarray(X)[:, :3], np.asarray(payload) > 0
     for mask, color, label in ((carried, "red", "carrying"), (~carried, "green", "free")):
         seg = np.where(mask, 0.0, np.nan)
         ax.plot(X[:, 0] + seg, X[:, 1] + seg, X[:, 2] + seg, color=color, lw=1.5, label=label)

@@ -8,7 +8,7 @@ I_arm in both.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,13 +45,11 @@ class Reproduction:
         records: :class:`RunRecord` by ``(variant, scenario, controller)``.
         scenarios: The :class:`Scenario` objects by name.
         variants: Plant variants run (``"exact"``, ``"codourey"``).
-        notes: Free-form remarks.
     """
 
     records: dict
     scenarios: dict
     variants: tuple = ("exact",)
-    notes: list = field(default_factory=list)
 
     def ordering(self) -> dict:
         """``(variant, scenario, space) -> bool``: does ERISE+ < FFPD < RISE hold?"""

@@ -58,6 +58,7 @@ class RunRecord:
         throws: One :class:`Throw` per released object.
         cycle_time: Duration of the planned cycle [s]; wall_time: what the run took [s].
         result: The full :class:`~t3kr_pin.sim.SimResult` (``None`` if not kept).
+        plan: The planned cycle (:class:`trajectories.PickAndThrowPlan`) the run tracked.
     """
 
     scenario: str
@@ -68,6 +69,7 @@ class RunRecord:
     cycle_time: float
     wall_time: float
     result: SimResult | None = field(default=None, repr=False)
+    plan: object = field(default=None, repr=False)
 
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
@@ -153,12 +155,15 @@ def run(
     return RunRecord(
         scenario.name, controller, res.plant_model, res.metrics(), throws, plan.duration, time.perf_counter() - t0,
         res if keep_result else None,
+        plan,
     )
 
 
 def _job(args):
     scenario, controller, params, planned, keep = args
-    return run(scenario, controller, params, planned, keep)
+    rec = run(scenario, controller, params, planned, keep)
+    rec.plan = None  # the parent attaches its own copy: no need to send it back
+    return rec
 
 
 def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None, keep_result: bool = True, progress: bool = False):
@@ -191,4 +196,6 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
                 bar and bar.update()
     if bar is not None:
         bar.close()
+    for rec, (sc, _, _, planned, _) in zip(out, tasks):
+        rec.plan = planned[0]
     return out
