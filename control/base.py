@@ -64,6 +64,14 @@ class Controller(ABC):
     def set_payload(self, payload: float) -> None:
         """Tell the controller the carried payload [kg] (only model-based controllers use it)."""
 
+    def compiled(self):
+        """``(kind, gains, feedback_scale)`` for the simulator's compiled loop, or ``None``.
+
+        A controller that returns ``None`` (the default) runs in the Python loop; one that
+        describes itself here must compute exactly what its ``__call__`` does (tested).
+        """
+        return None
+
     def gains(self) -> dict[str, np.ndarray]:
         """The controller's gains by name (diagonals)."""
         return {k[3:]: v for k, v in vars(self).items() if k.startswith("_g_")}

@@ -6,6 +6,8 @@ import numpy as np
 
 from t3kr_pin.dynamics import Dynamics
 
+from t3kr_pin import _kernels
+
 from .base import Measurement, ModelBasedController, Setpoint, gain
 
 __all__ = ["PDPlus", "ComputedTorque"]
@@ -29,6 +31,9 @@ class PDPlus(ModelBasedController):
         self._g_kd = gain("PD+", "kd", kd, allow_zero=False)
         self._alpha = self._g_kp / self._g_kd
         self._set_scale("PD+", feedback_scale)
+
+    def compiled(self):
+        return _kernels.PDPLUS, np.concatenate([self._g_kp, self._g_kd]), self.scale
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         e = setpoint.q - measurement.q
@@ -59,6 +64,9 @@ class ComputedTorque(ModelBasedController):
         super().__init__(model)
         self._g_kp = gain("CT", "kp", kp)
         self._g_kd = gain("CT", "kd", kd)
+
+    def compiled(self):
+        return _kernels.CT, np.concatenate([self._g_kp, self._g_kd]), 1.0
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         e = setpoint.q - measurement.q

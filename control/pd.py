@@ -6,6 +6,8 @@ import numpy as np
 
 from t3kr_pin.dynamics import Dynamics
 
+from t3kr_pin import _kernels
+
 from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
 
 __all__ = ["PD", "FFPD"]
@@ -30,6 +32,9 @@ class PD(Controller):
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         return self.scale * (self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd))
 
+    def compiled(self):
+        return _kernels.PD, np.concatenate([self._g_kp, self._g_kd]), self.scale
+
 
 class FFPD(ModelBasedController):
     """``τ = M(q_d) q̈_d + C(q_d, q̇_d) q̇_d + G(q_d) + Kp e + Kd ė`` (eq. 12): the model on the desired trajectory.
@@ -47,6 +52,9 @@ class FFPD(ModelBasedController):
         self._g_kp = gain("FFPD", "kp", kp)
         self._g_kd = gain("FFPD", "kd", kd)
         self._set_scale("FFPD", feedback_scale)
+
+    def compiled(self):
+        return _kernels.FFPD, np.concatenate([self._g_kp, self._g_kd]), self.scale
 
     def feedforward(self, setpoint: Setpoint) -> np.ndarray:
         """The model's inverse dynamics on the desired trajectory [N·m]."""

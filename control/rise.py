@@ -13,6 +13,8 @@ import numpy as np
 
 from t3kr_pin.dynamics import Dynamics
 
+from t3kr_pin import _kernels
+
 from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
 
 __all__ = ["RISE", "ERISEPlus"]
@@ -28,6 +30,10 @@ class _RiseFeedback:
         self.beta = gain(owner, "beta", beta)
         self.delta = float(gain(owner, "delta", delta, n=1)[0])
         self.nu = np.zeros(4)
+
+    def vector(self) -> np.ndarray:
+        """``[Λ1, Λ2, Ks+1, β (4 each), δ]`` for the compiled loop."""
+        return np.concatenate([self.l1, self.l2, self.ks1, self.beta, [self.delta]])
 
     def integrand(self, e, e2):
         f = self.ks1 * self.l2 * e2 + self.beta * np.sign(e2)
@@ -66,6 +72,9 @@ class RISE(Controller):
     def gains(self):
         fb = self._fb
         return {"lambda1": fb.l1, "lambda2": fb.l2, "ks": fb.ks1 - 1, "beta": fb.beta}
+
+    def compiled(self):
+        return _kernels.RISE, self._fb.vector(), self.scale
 
     def _errors(self, measurement, setpoint):
         e = setpoint.q - measurement.q
@@ -106,6 +115,9 @@ class ERISEPlus(ModelBasedController):
     def gains(self):
         fb = self._fb
         return {"lambda1": fb.l1, "lambda2": fb.l2, "ks": fb.ks1 - 1, "beta": fb.beta, "delta": np.array([fb.delta])}
+
+    def compiled(self):
+        return _kernels.ERISE, self._fb.vector(), self.scale
 
     def _errors(self, measurement, setpoint):
         e = setpoint.q - measurement.q

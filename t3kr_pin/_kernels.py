@@ -333,3 +333,121 @@ def inverse_dynamics_batch(q, qd, qdd, X0, geo, dyn):
         M, h = mass_and_bias(q[k], qd[k], X, geo, dyn)
         out[k] = M @ qdd[k] + h
     return out
+
+
+# ---- the whole closed loop (controllers as data) -------------------------------------------------
+#: Controller kinds understood by :func:`closed_loop` (see ``control.*._compiled``).
+PD, FFPD, PDPLUS, CT, RISE, ERISE = 0, 1, 2, 3, 4, 5
+
+
+@njit(cache=True)
+def _rise_integrand(e, e2, g):
+    # g = [l1(4), l2(4), ks1(4), beta(4), delta]
+    f = np.empty(4)
+    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3]
+    for j in range(4):
+        f[j] = g[8 + j] * g[4 + j] * e2[j] + g[12 + j] * np.sign(e2[j]) + g[16] * ee * e2[j]
+    return f
+
+
+@njit(cache=True)
+def closed_loop(
+    t, qref, qdref, qddref, Xref, noise, nsub, geo, plant_dyn, plant_idx, fric, gear, limit,
+    kind, gains, scale, ctrl_dyn, ctrl_idx, filt, max_error, q0, qd0, X0,
+):
+    """The fixed-rate loop of ``t3kr_pin.sim.simulate`` in one compiled call.
+
+    Same order of operations as the Python loop: measure (noise), estimate the rate
+    (three-point difference, optional first-order filter ``filt`` in (0, 1], 0 = none),
+    control (``kind`` with ``gains``, ``scale`` and the model constants ``ctrl_dyn[ctrl_idx[k]]``),
+    saturate at ``gear*limit``, record, check, integrate (RK4, ``nsub`` steps, ZOH).
+    Returns the records, a status (0 ok, 1 non-finite torque, 2 error above ``max_error``,
+    3 the plant's forward kinematics failed, 4 the controller model's did) and the sample
+    index where the run stopped.
+    """
+    n = t.size
+    T = t[1] - t[0]
+    rq = np.empty((n, 4)); rqd = np.empty((n, 4)); rqm = np.empty((n, 4)); rv = np.empty((n, 4))
+    rX = np.empty((n, 4)); rtc = np.empty((n, 4)); rta = np.empty((n, 4))
+    sat = np.zeros((n, 4), dtype=np.bool_)
+    q, qd, X = q0.copy(), qd0.copy(), X0.copy()
+    Xc = X0.copy()  # the controller model's warm start (measured pose)
+    Xr = Xref[0].copy()  # FFPD's warm start (desired pose)
+    q1 = np.empty(4); q2 = np.empty(4); v = np.empty(4)
+    nu = np.zeros(4); f_prev = np.zeros(4); e2_0 = np.zeros(4)
+    tau = np.empty(4); tau_app = np.empty(4)
+    h = T / nsub
+    for k in range(n):
+        qm = q + noise[k]
+        if k == 0:
+            for j in range(4):
+                q1[j] = qm[j]; q2[j] = qm[j] - T * qd[j]; v[j] = qd[j]
+        else:
+            for j in range(4):
+                raw = (3.0 * qm[j] - 4.0 * q1[j] + q2[j]) / (2.0 * T)
+                q2[j] = q1[j]; q1[j] = qm[j]
+                v[j] = raw if filt == 0.0 else v[j] + filt * (raw - v[j])
+        e = qref[k] - qm
+        ed = qdref[k] - v
+        cd = ctrl_dyn[ctrl_idx[k]]
+        ok = True
+        if kind == PD or kind == FFPD:
+            for j in range(4):
+                tau[j] = scale * (gains[j] * e[j] + gains[4 + j] * ed[j])
+            if kind == FFPD:
+                Xr, ok = fk(qref[k], Xr, geo, 1e-13, 30)
+                M, hh = mass_and_bias(qref[k], qdref[k], Xr, geo, cd)
+                tau += M @ qddref[k] + hh
+        elif kind == PDPLUS:
+            Xc, ok = fk(qm, Xc, geo, 1e-13, 30)
+            M, C, G = terms(qm, v, Xc, geo, cd)
+            alpha = gains[0:4] / gains[4:8]
+            tau[:] = M @ (qddref[k] + alpha * ed) + C @ (qdref[k] + alpha * e) + G
+            for j in range(4):
+                tau[j] += scale * (gains[j] * e[j] + gains[4 + j] * ed[j])
+        elif kind == CT:
+            Xc, ok = fk(qm, Xc, geo, 1e-13, 30)
+            M, hh = mass_and_bias(qm, v, Xc, geo, cd)
+            tau[:] = M @ (qddref[k] + gains[4:8] * ed + gains[0:4] * e) + hh
+        else:  # RISE, ERISE+
+            e2 = ed + gains[0:4] * e
+            f = _rise_integrand(e, e2, gains)
+            if k == 0:
+                e2_0[:] = e2
+                f_prev[:] = f
+            else:
+                nu += 0.5 * (t[k] - t[k - 1]) * (f + f_prev)
+                f_prev[:] = f
+            for j in range(4):
+                tau[j] = scale * (gains[8 + j] * (e2[j] - e2_0[j]) + nu[j])
+            if kind == ERISE:
+                Xc, ok = fk(qm, Xc, geo, 1e-13, 30)
+                M, C, G = terms(qm, v, Xc, geo, cd)
+                l1 = gains[0:4]
+                tau += M @ (qddref[k] + l1 * ed) + C @ (qdref[k] + l1 * e) + G
+        finite = True
+        for j in range(4):
+            if not np.isfinite(tau[j]):
+                finite = False
+        rq[k] = q; rqd[k] = qd; rqm[k] = qm; rv[k] = v; rX[k] = X; rtc[k] = tau
+        if not ok:
+            return rq, rqd, rqm, rv, rX, rtc, rta, sat, 4, k
+        if not finite:
+            return rq, rqd, rqm, rv, rX, rtc, rta, sat, 1, k
+        for j in range(4):
+            if abs(tau[j]) > gear * limit:
+                sat[k, j] = True
+                tau_app[j] = gear * limit if tau[j] > 0 else -gear * limit
+            else:
+                tau_app[j] = tau[j]
+        rta[k] = tau_app
+        err = 0.0
+        for j in range(4):
+            err = max(err, abs(qref[k, j] - q[j]))
+        if not err <= max_error:
+            return rq, rqd, rqm, rv, rX, rtc, rta, sat, 2, k
+        if k + 1 < n:
+            q, qd, X, ok = rk4_steps(q, qd, X, tau_app, h, nsub, geo, plant_dyn[plant_idx[k]], fric)
+            if not ok:
+                return rq, rqd, rqm, rv, rX, rtc, rta, sat, 3, k
+    return rq, rqd, rqm, rv, rX, rtc, rta, sat, 0, n - 1

@@ -186,3 +186,30 @@ def test_simulate_is_pure_and_its_result_pickles(robot, ref42):
     np.testing.assert_array_equal(a.tau, b.tau)
     clone = pickle.loads(pickle.dumps(a))
     assert clone.metrics() == a.metrics()
+
+
+@pytest.mark.parametrize("name", ["pd", "ffpd", "pd+", "ct", "rise", "erise+"])
+@pytest.mark.parametrize("inform", [False, True])
+def test_compiled_loop_equals_the_python_loop(robot, ref42, name, inform):
+    # the compiled loop re-implements each controller's law: the Python classes are the reference.
+    # Full perturbations (noise, friction, payload, I_arm error), across a pick and a release.
+    ref = ref42.head(0.8)
+    c = controller(robot, name)
+    a = simulate(ref, c, seed=3, inform_payload=inform, compiled=True)
+    b = simulate(ref, c, seed=3, inform_payload=inform, compiled=False)
+    # same operations in another order of floating-point evaluation: agreement to ~1e-12 rad,
+    # far below the µrad noise; torques to ~1e-7 N m relative to ~100 N m
+    np.testing.assert_allclose(a.q, b.q, atol=1e-10)
+    np.testing.assert_allclose(a.tau_cmd, b.tau_cmd, atol=1e-6 * np.abs(b.tau_cmd).max())
+    np.testing.assert_array_equal(a.saturated, b.saturated)
+    assert abs(a.metrics().rmse_x_mm - b.metrics().rmse_x_mm) < 1e-6 * b.metrics().rmse_x_mm
+
+
+def test_compiled_loop_reports_divergence_like_the_python_loop(robot, ref42):
+    weak = dataclasses.replace(T3KRParams(), motor_torque_limit=3.0)
+    msgs = []
+    for compiled in (True, False):
+        with pytest.raises(SimulationError, match=r"joint tracking error .* exceeds max_error") as err:
+            simulate(ref42.head(1.0), controller(robot, "ffpd"), params=weak, plant=NOMINAL, compiled=compiled)
+        msgs.append(err.value.time)
+    assert msgs[0] == msgs[1]

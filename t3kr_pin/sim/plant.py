@@ -52,6 +52,11 @@ class Plant:
         self.gear = params.gear_ratio
         self.limit = params.motor_torque_limit
 
+    @property
+    def dyn_vector(self):
+        """``payload -> model constants`` of the compiled plant, or ``None`` for a Python-integrated model."""
+        return None if self._python is not None else self._dyn_vector
+
     def _dyn_vector(self, payload: float) -> np.ndarray:
         v = self._dyn.get(payload)
         if v is None:
