@@ -18,7 +18,6 @@ All functions accept batches: ``X`` of shape ``(..., 4)`` and ``q`` of shape ``(
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -3,7 +3,6 @@
 import pickle
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from t3kr_pin import ParameterError

@@ -16,7 +16,7 @@ from t3kr_pin.kinematics import T3KRKinematics
 
 from .limits import Limits
 from .release import Release, plan_release
-from .scurve import Segment, plan_segment
+from .scurve import plan_segment
 
 __all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "CartesianSamples"]
 
