@@ -41,6 +41,51 @@ def _unpack(geo):
 
 
 @njit(cache=True)
+def _eliminate(aug):
+    """Gauss–Jordan with partial pivoting on a (4, 4 + m) augmented matrix, in place; returns the (4, m) solution."""
+    m = aug.shape[1]
+    for c in range(4):
+        p = c
+        big = abs(aug[c, c])
+        for r in range(c + 1, 4):
+            if abs(aug[r, c]) > big:
+                big = abs(aug[r, c])
+                p = r
+        if p != c:
+            for k in range(m):
+                aug[c, k], aug[p, k] = aug[p, k], aug[c, k]
+        piv = aug[c, c]
+        for k in range(c, m):
+            aug[c, k] /= piv
+        for r in range(4):
+            if r != c:
+                f = aug[r, c]
+                if f != 0.0:
+                    for k in range(c, m):
+                        aug[r, k] -= f * aug[c, k]
+    return aug[:, 4:]
+
+
+@njit(cache=True)
+def solve4(A, b):
+    """``A⁻¹ b`` for a 4×4 ``A`` and a 4-vector ``b`` (LAPACK's per-call overhead dominates at this size)."""
+    aug = np.empty((4, 5))
+    aug[:, :4] = A
+    aug[:, 4] = b
+    return _eliminate(aug)[:, 0].copy()
+
+
+@njit(cache=True)
+def inv4(A):
+    """``A⁻¹`` for a 4×4 ``A``."""
+    aug = np.zeros((4, 8))
+    aug[:, :4] = A
+    for i in range(4):
+        aug[i, 4 + i] = 1.0
+    return _eliminate(aug).copy()
+
+
+@njit(cache=True)
 def fk(q, X0, geo, tol, max_iter):
     """Newton on the 4 loop equations; returns (X, converged)."""
     L, l, psi0, sh, om, e = _unpack(geo)
@@ -68,7 +113,7 @@ def fk(q, X0, geo, tol, max_iter):
             AX[i, 3] = sh[i] * (ca * w1 - sa * w0)
         if not err < 1e3:
             return X, False
-        dx = np.linalg.solve(AX, r)
+        dx = solve4(AX, r)
         for k in range(4):
             X[k] -= 0.5 * dx[k]
         if err < tol:  # converged: the step just taken (quadratic convergence) leaves rounding only
@@ -100,7 +145,7 @@ def velocity_terms(q, qd, X, geo, want_jd):
         AX[i, 0], AX[i, 1], AX[i, 2] = w[i, 0], w[i, 1], w[i, 2]
         AX[i, 3] = sh[i] * (ca * w[i, 1] - sa * w[i, 0])
         b[i] = w[i, 0] * bp[i, 0] + w[i, 1] * bp[i, 1] + w[i, 2] * bp[i, 2]
-    AXinv = np.linalg.inv(AX)
+    AXinv = inv4(AX)
     J = np.empty((4, 4))
     for r_ in range(4):
         for c_ in range(4):
@@ -237,7 +282,7 @@ def _accel(q, qd, X, tau, geo, dyn, fric):
     f = np.empty(4)
     for k in range(4):
         f[k] = tau[k] - h[k] - fric[0] * math.tanh(qd[k] / fric[2]) - fric[1] * qd[k]
-    return np.linalg.solve(M, f), X, ok
+    return solve4(M, f), X, ok
 
 
 @njit(cache=True)
