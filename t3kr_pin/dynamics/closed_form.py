@@ -82,17 +82,15 @@ class ClosedFormDynamics(Dynamics):
     def n(self) -> int:
         return 4
 
-    def __reduce__(self):
-        return (type(self)._rebuild, (self.params, self.payload, self.arm_inertia_error, self.end_fraction))
+    def _args(self, payload: float) -> tuple:
+        """Constructor arguments of this model with another payload."""
+        return (self.params, payload, self.arm_inertia_error, self.end_fraction)
 
-    @classmethod
-    def _rebuild(cls, params, payload, err, a):
-        if cls is CodoureyDynamics:
-            return cls(params, payload, err)
-        return cls(params, payload, err, a)
+    def __reduce__(self):
+        return (type(self), self._args(self.payload))
 
     def with_payload(self, payload: float) -> "ClosedFormDynamics":
-        return type(self)._rebuild(self.params, payload, self.arm_inertia_error, self.end_fraction)
+        return type(self)(*self._args(float(payload)))
 
     def _pose(self, q):
         q = np.asarray(q, dtype=float)
@@ -147,3 +145,6 @@ class CodoureyDynamics(ClosedFormDynamics):
 
     def __init__(self, params: T3KRParams, payload: float = 0.0, arm_inertia_error: float = 0.0):
         super().__init__(params, payload, arm_inertia_error, end_fraction=0.5)
+
+    def _args(self, payload: float) -> tuple:
+        return (self.params, payload, self.arm_inertia_error)

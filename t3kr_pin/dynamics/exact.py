@@ -10,6 +10,7 @@ coordinates with ``Q̇ = S q̇`` and ``Q̈ = S q̈ + c`` (:mod:`t3kr_pin.closed_
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable
 
 import numpy as np
@@ -67,7 +68,7 @@ class ExactDynamics(Dynamics):
             frame = model.frames[model.getFrameId(chain.payload_frame)]
             point = pin.Inertia(self.payload, frame.placement.translation, np.zeros((3, 3)))
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + point
-        self.chain = ClosedChain(_with_model(chain, model), seed=seed, seed_is_exact=seed_is_exact)
+        self.chain = ClosedChain(dataclasses.replace(chain, model=model), seed=seed, seed_is_exact=seed_is_exact)
         self._il = np.tril_indices(model.nv, -1)
         self.model = model
         self.data = self.chain.data
@@ -146,25 +147,3 @@ class ExactDynamics(Dynamics):
         """Gravitational potential energy [J], zero with every body at the base plane's height."""
         Q = self.chain.closure(np.asarray(q, dtype=float))
         return float(pin.computePotentialEnergy(self.model, self.data, Q))
-
-    def tree_configuration(self, q) -> np.ndarray:
-        """Closed tree configuration ``Q`` of actuated angles ``q`` [rad]."""
-        return self.chain.closure(np.asarray(q, dtype=float))
-
-
-def _with_model(chain: ClosedChainModel, model: pin.Model) -> ClosedChainModel:
-    return ClosedChainModel(
-        model=model,
-        loops=chain.loops,
-        constraint_models=chain.constraint_models,
-        actuated=chain.actuated,
-        idx_q=chain.idx_q,
-        idx_v=chain.idx_v,
-        home=chain.home,
-        gear_ratio=chain.gear_ratio,
-        rotor_inertia=chain.rotor_inertia,
-        motor_torque_limit=chain.motor_torque_limit,
-        payload_frame=chain.payload_frame,
-        source=chain.source,
-        urdf_text=chain.urdf_text,
-    )
