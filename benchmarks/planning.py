@@ -9,7 +9,7 @@ import numpy as np
 from _machine import machine, median_s
 
 from t3kr_pin import T3KR
-from trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, time_optimal_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, time_optimal_cycle
 
 
 def main() -> None:

@@ -1,7 +1,9 @@
-"""Joint-space controllers behind one interface (:class:`Controller`).
+"""Joint-space controllers behind one interface (:class:`Controller`), installed as ``t3kr_pin.control``.
 
-Layer 1: imports the model layer's dynamics interface only. Add a controller with one
-module, one test module and one line in :data:`CONTROLLERS`.
+Layer 1: imports the model layer's dynamics interface only. Each controller's law is one
+compiled function (a :class:`CompiledLaw`), called by the controller object and by the
+simulator's compiled loop alike. Add a controller with one module, one test module and one
+line in :data:`CONTROLLERS`.
 """
 
 from __future__ import annotations
@@ -11,14 +13,17 @@ import inspect
 from t3kr_pin.dynamics import Dynamics
 from t3kr_pin.errors import GainError
 
-from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
+from .base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
 from .model_based import ComputedTorque, PDPlus
 from .pd import FFPD, PD
 from .rise import ERISEPlus, RISE
 
 __all__ = [
     "Controller",
+    "LawController",
     "ModelBasedController",
+    "CompiledLaw",
+    "ModelPoint",
     "Measurement",
     "Setpoint",
     "gain",

@@ -1,20 +1,25 @@
-"""The controller interface and gain validation.
+"""The controller interface, the base class that runs a compiled law, and gain validation.
 
 A controller maps ``(t, measurement, setpoint)`` to the joint-side torque ``τ`` [N·m]
 (the torque after the reduction gear; the plant saturates at the motor). Errors are
 ``e = q_d − q`` and ``ė = q̇_d − q̇`` with the *measured* ``q`` and estimated ``q̇``.
+
+A controller's law is written once, as a :class:`~t3kr_pin.signals.CompiledLaw`:
+:class:`LawController` evaluates its model through the :class:`~t3kr_pin.dynamics.Dynamics`
+interface and calls the law; the simulator's compiled loop calls the same law.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+
 import numpy as np
 
 from t3kr_pin.dynamics import Dynamics
 from t3kr_pin.errors import GainError
-from t3kr_pin.signals import Measurement, Setpoint
+from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint
 
-__all__ = ["Measurement", "Setpoint", "Controller", "ModelBasedController", "gain"]
+__all__ = ["Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "gain"]
 
 
 def gain(owner: str, name: str, value, n: int = 4, allow_zero: bool = True) -> np.ndarray:
@@ -45,14 +50,13 @@ class Controller(ABC):
     """
 
     scale = 1.0
-
-    def _set_scale(self, owner: str, value) -> None:
-        self.scale = float(gain(owner, "feedback_scale", value, n=1, allow_zero=False)[0])
-
-    #: Registry name (see :data:`control.CONTROLLERS`).
+    #: Registry name (see :data:`t3kr_pin.control.CONTROLLERS`).
     name = "controller"
     #: Whether the controller uses a dynamics model.
     model_based = False
+
+    def _set_scale(self, owner: str, value) -> None:
+        self.scale = float(gain(owner, "feedback_scale", value, n=1, allow_zero=False)[0])
 
     def reset(self, t0: float, measurement: Measurement, setpoint: Setpoint) -> None:
         """Clear the internal state at the initial time ``t0`` [s]."""
@@ -64,11 +68,11 @@ class Controller(ABC):
     def set_payload(self, payload: float) -> None:
         """Tell the controller the carried payload [kg] (only model-based controllers use it)."""
 
-    def compiled(self):
-        """``(kind, gains, feedback_scale)`` for the simulator's compiled loop, or ``None``.
+    def compiled_law(self):
+        """``(law, gains)`` for the simulator's compiled loop, or ``None`` (then the Python loop runs).
 
-        A controller that returns ``None`` (the default) runs in the Python loop; one that
-        describes itself here must compute exactly what its ``__call__`` does (tested).
+        ``law`` is a :class:`~t3kr_pin.signals.CompiledLaw` whose ``step`` is compiled,
+        ``gains`` the structure it reads.
         """
         return None
 
@@ -77,7 +81,62 @@ class Controller(ABC):
         return {k[3:]: v for k, v in vars(self).items() if k.startswith("_g_")}
 
 
-class ModelBasedController(Controller):
+class LawController(Controller):
+    """A controller whose law is a :class:`~t3kr_pin.signals.CompiledLaw` (class attribute ``law``).
+
+    Subclasses set ``law`` and implement :meth:`law_gains`; :meth:`reset` and :meth:`__call__`
+    evaluate the model (if any) at the law's model point through the ``Dynamics``
+    interface and call ``law.step``. The state lives in this object and is cleared by
+    :meth:`reset`; the simulator deep-copies the controller, so a run never advances the
+    caller's object.
+    """
+
+    law: CompiledLaw
+    model = None
+
+    def law_gains(self):
+        """The gains structure ``law.step`` reads."""
+        raise NotImplementedError
+
+    def compiled_law(self):
+        from t3kr_pin.sim.kernels import is_compiled  # noqa: PLC0415  (numba is imported with the kernels)
+
+        return (self.law, self.law_gains()) if is_compiled(self.law.step) else None
+
+    def _evaluate(self, t, measurement: Measurement, setpoint: Setpoint, reset: bool) -> np.ndarray:
+        q, v = np.asarray(measurement.q, dtype=float), np.asarray(measurement.qd, dtype=float)
+        qd_d, qdd_d = np.asarray(setpoint.qd, dtype=float), np.asarray(setpoint.qdd, dtype=float)
+        point = self.law.model_point
+        if point == ModelPoint.MEASURED:
+            M, C, G = self.model.terms(q, v)
+        elif point == ModelPoint.DESIRED:
+            M, C, G = self.model.terms(np.asarray(setpoint.q, dtype=float), qd_d)
+        else:
+            M, C, G = _ZERO_M, _ZERO_M, _ZERO_G
+        if reset:
+            self._state = np.zeros(self.law.state_size)
+        tau = np.zeros(4)
+        e = np.asarray(setpoint.q, dtype=float) - q
+        self.law.step(self.law_gains(), self._state, float(t), reset, e, qd_d - v, v, qd_d, qdd_d, M, C, G, tau)
+        return tau
+
+    def reset(self, t0: float, measurement: Measurement, setpoint: Setpoint) -> None:
+        """Clear the state at ``t0`` [s] (the law initialises it from the errors at ``t0``)."""
+        self._evaluate(t0, measurement, setpoint, True)
+
+    def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
+        if not hasattr(self, "_state"):
+            if self.law.state_size:
+                raise GainError(f"{type(self).__name__}: call reset(t0, measurement, setpoint) before the first sample")
+            self._state = np.zeros(0)
+        return self._evaluate(t, measurement, setpoint, False)
+
+
+_ZERO_M = np.zeros((4, 4))
+_ZERO_G = np.zeros(4)
+
+
+class ModelBasedController(LawController):
     """A controller with a dynamics model (exact or Codourey, possibly with a parameter error).
 
     Args:

@@ -2,15 +2,46 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from t3kr_pin import _kernels
+from .base import CompiledLaw, ModelBasedController, ModelPoint, gain
+from .pd import PDGains
 
-from .base import Measurement, ModelBasedController, Setpoint, gain
+__all__ = ["PDPlus", "ComputedTorque", "PDPlusGains", "pdplus_step", "ct_step"]
 
-__all__ = ["PDPlus", "ComputedTorque"]
+
+class PDPlusGains(NamedTuple):
+    """``kp`` [N·m/rad], ``kd`` [N·m·s/rad], ``alpha = kp/kd`` [1/s] diagonals (4,), and the feedback ``scale``."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+    alpha: np.ndarray
+    scale: float
+
+
+@njit(cache=True)
+def pdplus_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """``τ = M(q)(q̈_d + α ė) + C(q, q̇)(q̇_d + α e) + G(q) + scale·(Kp e + Kd ė)`` (eq. 10)."""
+    for j in range(4):
+        s = G[j]
+        for c in range(4):
+            s += M[j, c] * (qdd_des[c] + g.alpha[c] * ed[c]) + C[j, c] * (qd_des[c] + g.alpha[c] * e[c])
+        tau[j] = s + g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
+
+
+@njit(cache=True)
+def ct_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """``τ = M(q)(q̈_d + Kd ė + Kp e) + C(q, q̇) q̇ + G(q)`` with acceleration gains (no scale)."""
+    for j in range(4):
+        s = G[j]
+        for c in range(4):
+            s += M[j, c] * (qdd_des[c] + g.kd[c] * ed[c] + g.kp[c] * e[c]) + C[j, c] * qd_meas[c]
+        tau[j] = s
 
 
 class PDPlus(ModelBasedController):
@@ -24,27 +55,16 @@ class PDPlus(ModelBasedController):
     """
 
     name = "pd+"
+    law = CompiledLaw(pdplus_step, model_point=ModelPoint.MEASURED)
 
     def __init__(self, model: Dynamics, kp=3300.0, kd=22.0, feedback_scale=1.0):
         super().__init__(model)
         self._g_kp = gain("PD+", "kp", kp)
         self._g_kd = gain("PD+", "kd", kd, allow_zero=False)
-        self._alpha = self._g_kp / self._g_kd
         self._set_scale("PD+", feedback_scale)
 
-    def compiled(self):
-        return _kernels.PDPLUS, np.concatenate([self._g_kp, self._g_kd]), self.scale
-
-    def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        e = setpoint.q - measurement.q
-        ed = setpoint.qd - measurement.qd
-        M, C, G = self.model.terms(measurement.q, measurement.qd)
-        return (
-            M @ (setpoint.qdd + self._alpha * ed)
-            + C @ (setpoint.qd + self._alpha * e)
-            + G
-            + self.scale * (self._g_kp * e + self._g_kd * ed)
-        )
+    def law_gains(self) -> PDPlusGains:
+        return PDPlusGains(self._g_kp, self._g_kd, self._g_kp / self._g_kd, self.scale)
 
 
 class ComputedTorque(ModelBasedController):
@@ -59,17 +79,12 @@ class ComputedTorque(ModelBasedController):
     """
 
     name = "ct"
+    law = CompiledLaw(ct_step, model_point=ModelPoint.MEASURED)
 
     def __init__(self, model: Dynamics, kp=3600.0, kd=120.0):
         super().__init__(model)
         self._g_kp = gain("CT", "kp", kp)
         self._g_kd = gain("CT", "kd", kd)
 
-    def compiled(self):
-        return _kernels.CT, np.concatenate([self._g_kp, self._g_kd]), 1.0
-
-    def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        e = setpoint.q - measurement.q
-        ed = setpoint.qd - measurement.qd
-        M, h = self.model.mass_and_bias(measurement.q, measurement.qd)
-        return M @ (setpoint.qdd + self._g_kd * ed + self._g_kp * e) + h
+    def law_gains(self) -> PDGains:
+        return PDGains(self._g_kp, self._g_kd, 1.0)

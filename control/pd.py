@@ -2,38 +2,62 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from t3kr_pin import _kernels
+from .base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
 
-from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
-
-__all__ = ["PD", "FFPD"]
+__all__ = ["PD", "FFPD", "PDGains", "pd_step", "ffpd_step"]
 
 
-class PD(Controller):
+class PDGains(NamedTuple):
+    """``kp`` [N·m/rad] and ``kd`` [N·m·s/rad] diagonals (4,), and the feedback ``scale``."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+    scale: float
+
+
+@njit(cache=True)
+def pd_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """``τ = scale·(Kp e + Kd ė)`` (eq. 9); no state, no model."""
+    for j in range(4):
+        tau[j] = g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
+
+
+@njit(cache=True)
+def ffpd_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """``τ = M(q_d) q̈_d + C(q_d, q̇_d) q̇_d + G(q_d) + scale·(Kp e + Kd ė)`` (eq. 12); model at the desired state."""
+    for j in range(4):
+        ff = G[j]
+        for c in range(4):
+            ff += M[j, c] * qdd_des[c] + C[j, c] * qd_des[c]
+        tau[j] = ff + g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
+
+
+class PD(LawController):
     """``τ = Kp e + Kd ė`` (eq. 9).
 
     Args:
         kp: Proportional gain [N·m/rad] (scalar or per joint); default Table 2's FFPD value.
         kd: Derivative gain [N·m·s/rad]; default Table 2's FFPD value.
-        feedback_scale: Factor on the feedback torque (see :class:`~control.base.Controller`).
+        feedback_scale: Factor on the feedback torque (see :class:`~t3kr_pin.control.base.Controller`).
     """
 
     name = "pd"
+    law = CompiledLaw(pd_step)
 
     def __init__(self, kp=2863.0, kd=22.0, feedback_scale=1.0):
         self._g_kp = gain("PD", "kp", kp)
         self._g_kd = gain("PD", "kd", kd)
         self._set_scale("PD", feedback_scale)
 
-    def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        return self.scale * (self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd))
-
-    def compiled(self):
-        return _kernels.PD, np.concatenate([self._g_kp, self._g_kd]), self.scale
+    def law_gains(self) -> PDGains:
+        return PDGains(self._g_kp, self._g_kd, self.scale)
 
 
 class FFPD(ModelBasedController):
@@ -42,10 +66,11 @@ class FFPD(ModelBasedController):
     Args:
         model: Dynamics model (evaluated on the desired trajectory only).
         kp: [N·m/rad], default 2863 (Table 2). kd: [N·m·s/rad], default 22 (Table 2).
-        feedback_scale: Factor on the feedback torque (see :class:`~control.base.Controller`).
+        feedback_scale: Factor on the feedback torque (see :class:`~t3kr_pin.control.base.Controller`).
     """
 
     name = "ffpd"
+    law = CompiledLaw(ffpd_step, model_point=ModelPoint.DESIRED)
 
     def __init__(self, model: Dynamics, kp=2863.0, kd=22.0, feedback_scale=1.0):
         super().__init__(model)
@@ -53,14 +78,9 @@ class FFPD(ModelBasedController):
         self._g_kd = gain("FFPD", "kd", kd)
         self._set_scale("FFPD", feedback_scale)
 
-    def compiled(self):
-        return _kernels.FFPD, np.concatenate([self._g_kp, self._g_kd]), self.scale
+    def law_gains(self) -> PDGains:
+        return PDGains(self._g_kp, self._g_kd, self.scale)
 
-    def feedforward(self, setpoint: Setpoint) -> np.ndarray:
+    def feedforward(self, setpoint) -> np.ndarray:
         """The model's inverse dynamics on the desired trajectory [N·m]."""
         return self.model.inverse_dynamics(setpoint.q, setpoint.qd, setpoint.qdd)
-
-    def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
-        return self.feedforward(setpoint) + self.scale * (
-            self._g_kp * (setpoint.q - measurement.q) + self._g_kd * (setpoint.qd - measurement.qd)
-        )

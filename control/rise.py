@@ -5,86 +5,109 @@ Both integrals are integrated at the control instants by the trapezoidal rule,
 the ``−(Ks + I) e2(t0)`` term this makes the RISE feedback exactly zero at ``t0``.
 Eq. 11 writes ``K_s(t0)`` in that term and ``K_s0`` in the integral; both are read as
 the constant ``K_s`` (the gains are constant).
+
+The state vector of both laws is ``[ν (4), f_{k−1} (4), e2(t0) (4), t_{k−1}]``.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
+from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from t3kr_pin import _kernels
+from .base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
 
-from .base import Controller, Measurement, ModelBasedController, Setpoint, gain
+__all__ = ["RISE", "ERISEPlus", "RiseGains", "rise_step", "erise_step", "RISE_STATE_SIZE"]
 
-__all__ = ["RISE", "ERISEPlus"]
-
-
-class _RiseFeedback:
-    """The RISE feedback state: ``(Ks+I)(e2 − e2(t0)) + ∫[(Ks+I)Λ2 e2 + β sgn(e2) + δ‖e‖² e2]``."""
-
-    def __init__(self, owner, lambda1, lambda2, ks, beta, delta):
-        self.l1 = gain(owner, "lambda1", lambda1, allow_zero=False)
-        self.l2 = gain(owner, "lambda2", lambda2)
-        self.ks1 = gain(owner, "ks", ks) + 1.0
-        self.beta = gain(owner, "beta", beta)
-        self.delta = float(gain(owner, "delta", delta, n=1)[0])
-        self.nu = np.zeros(4)
-
-    def vector(self) -> np.ndarray:
-        """``[Λ1, Λ2, Ks+1, β (4 each), δ]`` for the compiled loop."""
-        return np.concatenate([self.l1, self.l2, self.ks1, self.beta, [self.delta]])
-
-    def integrand(self, e, e2):
-        f = self.ks1 * self.l2 * e2 + self.beta * np.sign(e2)
-        if self.delta:
-            f = f + self.delta * float(e @ e) * e2
-        return f
-
-    def reset(self, t0, e, e2):
-        self.e2_0 = e2.copy()
-        self.nu = np.zeros(4)
-        self.t_prev = t0
-        self.f_prev = self.integrand(e, e2)
-
-    def __call__(self, t, e, e2):
-        f = self.integrand(e, e2)
-        self.nu = self.nu + 0.5 * (t - self.t_prev) * (f + self.f_prev)
-        self.t_prev, self.f_prev = t, f
-        return self.ks1 * (e2 - self.e2_0) + self.nu
+#: Length of the RISE / ERISE+ state vector.
+RISE_STATE_SIZE = 13
 
 
-class RISE(Controller):
+class RiseGains(NamedTuple):
+    """Diagonals (4,) ``lambda1`` Λ1 [1/s], ``lambda2`` Λ2 [1/s], ``ks1`` = Ks + 1 [N·m·s/rad],
+    ``beta`` β [N·m/s]; ``delta`` δ [N·m/(rad³·s)] and the feedback ``scale``."""
+
+    lambda1: np.ndarray
+    lambda2: np.ndarray
+    ks1: np.ndarray
+    beta: np.ndarray
+    delta: float
+    scale: float
+
+
+@njit(cache=True)
+def rise_feedback(g, state, t, reset, e, ed, tau):
+    """``tau ← scale·[(Ks+I)(e2 − e2(t0)) + ∫ ((Ks+I) Λ2 e2 + β sgn(e2) + δ‖e‖² e2)]``, ``e2 = ė + Λ1 e``."""
+    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3]
+    if reset:
+        state[12] = t
+    dt = t - state[12]
+    state[12] = t
+    for j in range(4):
+        e2 = ed[j] + g.lambda1[j] * e[j]
+        f = g.ks1[j] * g.lambda2[j] * e2 + g.beta[j] * np.sign(e2) + g.delta * ee * e2
+        if reset:
+            state[j] = 0.0
+            state[4 + j] = f
+            state[8 + j] = e2
+        state[j] += 0.5 * dt * (f + state[4 + j])
+        state[4 + j] = f
+        tau[j] = g.scale * (g.ks1[j] * (e2 - state[8 + j]) + state[j])
+
+
+@njit(cache=True)
+def rise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """RISE (eq. 8): the feedback alone, no model."""
+    rise_feedback(g, state, t, reset, e, ed, tau)
+
+
+@njit(cache=True)
+def erise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+    """ERISE+ (eq. 11): ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` plus the RISE feedback with δ."""
+    rise_feedback(g, state, t, reset, e, ed, tau)
+    for j in range(4):
+        s = G[j]
+        for c in range(4):
+            s += M[j, c] * (qdd_des[c] + g.lambda1[c] * ed[c]) + C[j, c] * (qd_des[c] + g.lambda1[c] * e[c])
+        tau[j] += s
+
+
+def _rise_gains(owner, lambda1, lambda2, ks, beta, delta, scale) -> RiseGains:
+    return RiseGains(
+        gain(owner, "lambda1", lambda1, allow_zero=False),
+        gain(owner, "lambda2", lambda2),
+        gain(owner, "ks", ks) + 1.0,
+        gain(owner, "beta", beta),
+        float(gain(owner, "delta", delta, n=1)[0]),
+        scale,
+    )
+
+
+class RISE(LawController):
     """Standard RISE (eq. 8), non-model-based; ``Γ(t0) = 0`` by construction.
 
     Args:
         lambda1: Λ1 [1/s] (> 0) in ``e2 = ė + Λ1 e``; default 674 (Table 2).
         lambda2: Λ2 [1/s]; default 7.2. ks: Ks [N·m·s/rad]; default 21. beta: β [N·m/s]; default 2.5.
-        feedback_scale: Factor on the whole RISE torque (see :class:`~control.base.Controller`).
+        feedback_scale: Factor on the whole RISE torque (see :class:`~t3kr_pin.control.base.Controller`).
     """
 
     name = "rise"
+    law = CompiledLaw(rise_step, state_size=RISE_STATE_SIZE)
 
     def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5, feedback_scale=1.0):
-        self._fb = _RiseFeedback("RISE", lambda1, lambda2, ks, beta, 0.0)
         self._set_scale("RISE", feedback_scale)
+        self._gains = _rise_gains("RISE", lambda1, lambda2, ks, beta, 0.0, self.scale)
+
+    def law_gains(self) -> RiseGains:
+        return self._gains
 
     def gains(self):
-        fb = self._fb
-        return {"lambda1": fb.l1, "lambda2": fb.l2, "ks": fb.ks1 - 1, "beta": fb.beta}
-
-    def compiled(self):
-        return _kernels.RISE, self._fb.vector(), self.scale
-
-    def _errors(self, measurement, setpoint):
-        e = setpoint.q - measurement.q
-        return e, setpoint.qd - measurement.qd + self._fb.l1 * e
-
-    def reset(self, t0, measurement, setpoint):
-        self._fb.reset(t0, *self._errors(measurement, setpoint))
-
-    def __call__(self, t, measurement, setpoint):
-        return self.scale * self._fb(t, *self._errors(measurement, setpoint))
+        g = self._gains
+        return {"lambda1": g.lambda1, "lambda2": g.lambda2, "ks": g.ks1 - 1, "beta": g.beta}
 
 
 class ERISEPlus(ModelBasedController):
@@ -102,6 +125,7 @@ class ERISEPlus(ModelBasedController):
     """
 
     name = "erise+"
+    law = CompiledLaw(erise_step, state_size=RISE_STATE_SIZE, model_point=ModelPoint.MEASURED)
     #: δ tuned by the paper's step (v) on both paper scenarios with motor-side gains
     #: (t3kr_pin.experiments.tuning; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
     #: admissible, 5e12 diverges at 9 G.
@@ -109,34 +133,21 @@ class ERISEPlus(ModelBasedController):
 
     def __init__(self, model: Dynamics, lambda1=150.0, lambda2=1.5, ks=21.0, beta=2.5, delta=None, feedback_scale=1.0):
         super().__init__(model)
-        self._fb = _RiseFeedback("ERISE+", lambda1, lambda2, ks, beta, self.DEFAULT_DELTA if delta is None else delta)
         self._set_scale("ERISE+", feedback_scale)
+        delta = self.DEFAULT_DELTA if delta is None else delta
+        self._gains = _rise_gains("ERISE+", lambda1, lambda2, ks, beta, delta, self.scale)
+
+    def law_gains(self) -> RiseGains:
+        return self._gains
 
     def gains(self):
-        fb = self._fb
-        return {"lambda1": fb.l1, "lambda2": fb.l2, "ks": fb.ks1 - 1, "beta": fb.beta, "delta": np.array([fb.delta])}
+        g = self._gains
+        return {"lambda1": g.lambda1, "lambda2": g.lambda2, "ks": g.ks1 - 1, "beta": g.beta, "delta": np.array([g.delta])}
 
-    def compiled(self):
-        return _kernels.ERISE, self._fb.vector(), self.scale
-
-    def _errors(self, measurement, setpoint):
-        e = setpoint.q - measurement.q
-        ed = setpoint.qd - measurement.qd
-        return e, ed, ed + self._fb.l1 * e
-
-    def compensation(self, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
+    def compensation(self, measurement, setpoint) -> np.ndarray:
         """The model-based term ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` [N·m]."""
-        return self._compensation(measurement, setpoint, *self._errors(measurement, setpoint)[:2])
-
-    def _compensation(self, measurement, setpoint, e, ed):
+        e = np.asarray(setpoint.q, dtype=float) - measurement.q
+        ed = np.asarray(setpoint.qd, dtype=float) - measurement.qd
         M, C, G = self.model.terms(measurement.q, measurement.qd)
-        l1 = self._fb.l1
+        l1 = self._gains.lambda1
         return M @ (setpoint.qdd + l1 * ed) + C @ (setpoint.qd + l1 * e) + G
-
-    def reset(self, t0, measurement, setpoint):
-        e, _, e2 = self._errors(measurement, setpoint)
-        self._fb.reset(t0, e, e2)
-
-    def __call__(self, t, measurement, setpoint):
-        e, ed, e2 = self._errors(measurement, setpoint)
-        return self._compensation(measurement, setpoint, e, ed) + self.scale * self._fb(t, e, e2)

@@ -41,7 +41,7 @@ def _save(fig, path: Path, written: list) -> None:
 
 def _figures(rep, out: Path, written: list) -> None:
     from . import plots
-    from trajectories import fly
+    from t3kr_pin.trajectories import fly
 
     robot = T3KR.load()
     limit = robot.params.motor_torque_limit
@@ -165,7 +165,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``t3kr`` console script; returns the exit code."""
-    from control import CONTROLLERS
+    from t3kr_pin.control import CONTROLLERS
 
     parser = argparse.ArgumentParser(prog="t3kr", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import LoopClosureError
-from .loader import ClosedChainModel
+from .chain_model import ClosedChainModel
 
 __all__ = ["ClosedChain"]
 
@@ -34,7 +34,7 @@ class ClosedChain:
         chain: The loaded model.
         seed: Optional ``seed(q) -> Q`` giving a tree configuration close to (or on) the
             closure of actuated angles ``q`` [rad]; without it, Newton starts from the
-            last solution (warm start).
+            guess given to :meth:`closure` (default: the neutral tree with the home angles).
         seed_is_exact: The seed is a closed-form closure (tested to close the loops);
             :meth:`closure` with ``verify=False`` then returns it without a residual check.
     """
@@ -55,8 +55,8 @@ class ClosedChain:
         self.idx_q_act = chain.idx_q
         self.idx_v_pas = np.setdiff1d(np.arange(nv), chain.idx_v)
         self.n_act = len(chain.idx_v)
-        self._Q_last = pin.neutral(self.model)
-        self._Q_last[self.idx_q_act] = chain.home
+        self._Q_home = pin.neutral(self.model)
+        self._Q_home[self.idx_q_act] = chain.home
         self._rows = []
         r = 0
         for lp in chain.loops:
@@ -82,11 +82,14 @@ class ClosedChain:
                 out[sl.start + 3 : sl.stop] = pin.log3(M1.rotation @ M2.rotation.T)
         return out
 
-    def closure(self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50, verify: bool = True) -> np.ndarray:
+    def closure(
+        self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50, verify: bool = True, Q0: np.ndarray | None = None
+    ) -> np.ndarray:
         """Tree configuration ``Q`` closing every loop for actuated angles ``q`` [rad].
 
         Newton's method on the passive coordinates, from ``seed(q)`` if a seed was given,
-        else from the last solution. The returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m].
+        else from ``Q0`` (default: the neutral tree with the home angles); the result
+        depends on the arguments only. The returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m].
         With ``verify=False`` and an exact seed, the seed is returned unchecked (hot path).
 
         Raises:
@@ -99,7 +102,12 @@ class ClosedChain:
             )
         if self.seed_is_exact and not verify:
             return self.seed(q)
-        Q = self.seed(q) if self.seed is not None else self._Q_last.copy()
+        if self.seed is not None:
+            Q = self.seed(q)
+        else:
+            Q = np.array(self._Q_home if Q0 is None else Q0, dtype=float)
+            if Q.shape != (self.model.nq,):
+                raise LoopClosureError(f"{self.chain.source}: Q0 must have {self.model.nq} tree coordinates, got shape {Q.shape}")
         Q[self.idx_q_act] = q
         if self.nc == 0:
             return Q
@@ -107,7 +115,6 @@ class ClosedChain:
         err = np.max(np.abs(r))
         for _ in range(max_iter):
             if err < tol:
-                self._Q_last = Q
                 return Q
             K = self._jacobian_computed(Q)
             Kp = K[:, self.idx_v_pas]
@@ -144,18 +151,24 @@ class ClosedChain:
         return K
 
     def projection(self, Q: np.ndarray) -> np.ndarray:
-        """``S(Q)`` with ``Q̇ = S q̇``, shape ``(nv, n_act)`` (leaves joint Jacobians in ``data``)."""
+        """``S(Q)`` with ``Q̇ = S q̇``, shape ``(nv, n_act)``."""
+        return self.projection_and_factor(Q)[0]
+
+    def projection_and_factor(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(S, K_p⁺)``: the projection and the (pseudo-)inverse of the passive block of ``K``.
+
+        ``K_p⁺`` [shape ``(n_passive, nc)``, ``None`` without loops] is what
+        :meth:`acceleration_correction` and :meth:`projection_derivative` need at the same ``Q``.
+        """
         if self.nc == 0:
-            pin.computeJointJacobians(self.model, self.data, Q)
-            return self._S.copy()
+            return self._S.copy(), None
         K = self._jacobian_computed(Q)
         S = self._S.copy()
         Kp = K[:, self.idx_v_pas]
         Ka = K[:, self.idx_v_act]
-        # one (pseudo-)inverse serves S here and c in acceleration_correction
-        self._Kp_inv = np.linalg.inv(Kp) if Kp.shape[0] == Kp.shape[1] else np.linalg.pinv(Kp)
-        S[self.idx_v_pas] = -(self._Kp_inv @ Ka)
-        return S
+        Kp_inv = np.linalg.inv(Kp) if Kp.shape[0] == Kp.shape[1] else np.linalg.pinv(Kp)
+        S[self.idx_v_pas] = -(Kp_inv @ Ka)
+        return S, Kp_inv
 
     # ---- acceleration level -------------------------------------------------------------
     def drift(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
@@ -170,15 +183,17 @@ class ClosedChain:
                 out[sl.start + 3 : sl.stop] = a1.angular - a2.angular
         return out
 
-    def acceleration_correction(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
-        """``c`` with ``Q̈ = S q̈ + c`` (zero on actuated rows), shape ``(nv,)``.
+    def acceleration_correction(self, Q: np.ndarray, Qd: np.ndarray, factor: np.ndarray | None = None) -> np.ndarray:
+        """``c`` with ``Q̈ = S q̈ + c`` (zero on actuated rows), shape ``(nv,)`` [m/s², rad/s²].
 
-        Call :meth:`projection` at ``Q`` first (it factors the passive block).
+        ``factor``: the ``K_p⁺`` of :meth:`projection_and_factor` at the same ``Q`` (computed if omitted).
         """
         c = self._zero_v.copy()
         if self.nc == 0:
             return c
-        c[self.idx_v_pas] = -(self._Kp_inv @ self.drift(Q, Qd))
+        if factor is None:
+            factor = self.projection_and_factor(Q)[1]
+        c[self.idx_v_pas] = -(factor @ self.drift(Q, Qd))
         return c
 
     def jacobian_time_variation(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:
@@ -191,11 +206,18 @@ class ClosedChain:
             Kd[sl] = d1[: lp.size] - d2[: lp.size]
         return Kd
 
-    def projection_derivative(self, Q: np.ndarray, Qd: np.ndarray, S: np.ndarray) -> np.ndarray:
-        """``Ṡ`` (time derivative of :meth:`projection` along ``Q̇ = S q̇``), shape ``(nv, n_act)``."""
+    def projection_derivative(
+        self, Q: np.ndarray, Qd: np.ndarray, S: np.ndarray, factor: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``Ṡ`` (time derivative of :meth:`projection` along ``Q̇ = S q̇``), shape ``(nv, n_act)``.
+
+        ``factor``: the ``K_p⁺`` of :meth:`projection_and_factor` at the same ``Q`` (computed if omitted).
+        """
         Sd = np.zeros_like(S)
         if self.nc == 0:
             return Sd
+        if factor is None:
+            factor = self.projection_and_factor(Q)[1]
         Kd = self.jacobian_time_variation(Q, Qd)
-        Sd[self.idx_v_pas] = -(self._Kp_inv @ (Kd @ S))
+        Sd[self.idx_v_pas] = -(factor @ (Kd @ S))
         return Sd

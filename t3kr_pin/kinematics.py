@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _kernels
+from . import kinematics_kernels as kk
 from .errors import WorkspaceError
 from .params import T3KRParams
 
@@ -36,6 +36,10 @@ class T3KRKinematics:
     Args:
         params: Geometry (SI units).
     """
+
+    #: :class:`~t3kr_pin.kinematics_kernels.Geometry` of this parameter set, read by the
+    #: compiled kernels (set in ``__init__``).
+    geometry: kk.Geometry
 
     #: Smallest admissible ``1 − |cos|`` of the elbow angle before a chain is declared
     #: at its serial singularity (rear arm and forearm aligned).
@@ -55,8 +59,15 @@ class T3KRKinematics:
         self.home = np.array([0.0, 0.0, params.home_height, 0.0])
         self._offset_minus_A = self.offset - self.A
         self._side_half = self.side * self._half
-        self.geo = _kernels.geometry_vector(self)
-        self._x_guess = self.home.copy()
+        self.geometry = kk.Geometry(
+            float(self._L),
+            float(self._l),
+            float(params.psi_link_angle),
+            np.ascontiguousarray(self._side_half, dtype=float),
+            np.ascontiguousarray(self._offset_minus_A, dtype=float),
+            np.ascontiguousarray(self.e, dtype=float),
+        )
+        self._work = kk.kin_work()
 
     # ---- points ---------------------------------------------------------------
     def link_direction(self, psi):
@@ -97,8 +108,8 @@ class T3KRKinematics:
         """
         Xa = np.asarray(X, dtype=float)
         if Xa.shape == (4,):
-            q, bad = _kernels.ik(Xa, self.geo, self.SERIAL_MARGIN)
-            if bad < 0:
+            q = np.empty(4)
+            if kk.ik(Xa, self.geometry, self.SERIAL_MARGIN, q) < 0:
                 return q
         C = self.attachment_points(X)
         D = C - self.A
@@ -204,45 +215,55 @@ class T3KRKinematics:
         Args:
             q: Actuated angles (4,) [rad]; qd: rates (4,) [rad/s]; X: the pose of ``q`` [m, rad].
         """
-        J, Jdqd, *_ = _kernels.velocity_terms(
-            np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.geo, False
-        )
-        return J, Jdqd
+        ws = self._work
+        if not kk.velocity(
+            np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.geometry, False, ws
+        ):
+            raise WorkspaceError(f"q = {np.array2string(np.asarray(q), precision=5)} rad is at a parallel singularity")
+        return ws.J.copy(), ws.Jdqd.copy()
 
     # ---- forward kinematics -------------------------------------------------------
-    def forward_kinematics(self, q, X0=None, tol=1e-13, max_iter=30):
+    def forward_kinematics(self, q, X0=None):
         """Pose ``X`` [m, rad] of actuated angles ``q`` [rad] (Newton on the 4 loop equations).
+
+        The result depends on ``q`` and ``X0`` only (no state is kept between calls).
 
         Args:
             q: One configuration, shape ``(4,)``.
-            X0: Initial guess; defaults to the last solution (warm start), which selects
-                the assembly mode with the nacelle below the base.
-            tol: Residual tolerance on ``|C_i − B_i|² − l²`` [m²].
-            max_iter: Newton iterations before giving up.
+            X0: Starting guess [m, rad]; ``None`` starts from the home pose, which selects
+                the assembly mode with the nacelle below the base. Newton stops one step
+                after the residual on ``|C_i − B_i|² − l²`` falls below
+                :data:`~t3kr_pin.kinematics_kernels.FK_TOL` [m²].
 
         Raises:
-            WorkspaceError: Newton did not converge (no assembly near the guess, or a
-                parallel singularity).
+            WorkspaceError: Newton did not converge within
+                :data:`~t3kr_pin.kinematics_kernels.FK_MAX_ITER` steps (no assembly near the
+                guess, or a parallel singularity).
         """
         q = np.asarray(q, dtype=float)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise WorkspaceError(f"forward_kinematics expects 4 finite joint angles, got {q!r}")
-        X, ok = _kernels.fk(q, self._x_guess if X0 is None else np.asarray(X0, dtype=float), self.geo, tol, max_iter)
-        if ok:
-            if X0 is None:
-                self._x_guess = X
+        guess = self.home if X0 is None else np.asarray(X0, dtype=float)
+        if guess.shape != (4,) or not np.all(np.isfinite(guess)):
+            raise WorkspaceError(f"forward_kinematics: the starting guess X0 must be 4 finite values, got {X0!r}")
+        X = np.empty(4)
+        if kk.fk(q, guess, self.geometry, X, self._work) >= 0:
             return X
-        self._x_guess = self.home.copy()
         raise WorkspaceError(
             f"forward kinematics did not converge for q = {np.array2string(q, precision=5)} rad "
-            f"in {max_iter} Newton steps: no assembly near the guess, or a parallel singularity"
+            f"in {kk.FK_MAX_ITER} Newton steps: no assembly near the guess, or a parallel singularity"
         )
 
-    def forward_kinematics_batch(self, q):
-        """Poses for a batch of configurations ``q`` of shape ``(n, 4)``, warm-started in order."""
+    def forward_kinematics_batch(self, q, X0=None):
+        """Poses for a batch of configurations ``q`` of shape ``(n, 4)``, each warm-started from the previous one.
+
+        Args:
+            q: Actuated angles [rad], ``(n, 4)``.
+            X0: Starting guess for the first [m, rad]; ``None`` for the home pose.
+        """
         q = np.asarray(q, dtype=float)
         out = np.empty_like(q)
-        X = None
+        X = X0
         for k in range(q.shape[0]):
             X = self.forward_kinematics(q[k], X0=X)
             out[k] = X

@@ -17,77 +17,18 @@ YAML loads as a serial robot whose every 1-DoF joint is actuated.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import yaml as _yaml
 
+from .chain_model import LOOP_TYPES as _LOOP_TYPES
+from .chain_model import ClosedChainModel, Loop
+from .closed_chain import ClosedChain
 from .errors import ModelFileError
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
-
-_LOOP_TYPES = {"3d": 3, "6d": 6}
-
-
-@dataclass(frozen=True)
-class Loop:
-    """One loop closure: frames ``frame1`` and ``frame2`` coincide (``kind`` '3d') or are rigidly joined ('6d').
-
-    ``frame1_id`` and ``frame2_id`` are their indices in the Pinocchio model.
-    """
-
-    frame1: str
-    frame2: str
-    kind: str
-    frame1_id: int
-    frame2_id: int
-
-    @property
-    def size(self) -> int:
-        """Number of constraint rows."""
-        return _LOOP_TYPES[self.kind]
-
-
-@dataclass
-class ClosedChainModel:
-    """A Pinocchio spanning tree with its loops and actuation (what the loader returns).
-
-    Attributes:
-        model: The spanning tree (``pinocchio.Model``), armature set to the reflected rotor inertia.
-        loops: The loop closures.
-        constraint_models: The same loops as Pinocchio ``RigidConstraintModel`` objects
-            (``StdVec_RigidConstraintModel``), for use with Pinocchio's constraint algorithms.
-        actuated: Names of the actuated joints, in the order of ``q``.
-        idx_q, idx_v: Their indices in the tree's configuration and velocity vectors.
-        home: Actuated angles [rad] of the home pose.
-        gear_ratio: Joint torque / motor torque [-].
-        rotor_inertia: Motor-side rotor inertia [kg·m²].
-        motor_torque_limit: Motor-side torque limit [N·m] (``inf`` if not given).
-        payload_frame: Frame carrying the payload, or ``None``.
-        source: Description of the files, for messages.
-        urdf_text: The URDF itself (its visuals are what the viewer draws).
-    """
-
-    model: pin.Model
-    loops: list[Loop]
-    constraint_models: object
-    actuated: list[str]
-    idx_q: np.ndarray
-    idx_v: np.ndarray
-    home: np.ndarray
-    gear_ratio: float = 1.0
-    rotor_inertia: float = 0.0
-    motor_torque_limit: float = float("inf")
-    payload_frame: str | None = None
-    source: str = "<memory>"
-    urdf_text: str = ""
-    n_constraints: int = field(init=False)
-
-    def __post_init__(self) -> None:
-        self.n_constraints = sum(lp.size for lp in self.loops)
-
 
 def _read(path: Path, what: str) -> str:
     try:
@@ -251,8 +192,6 @@ def build_closed_chain(
 
 def _check_mobility(chain: ClosedChainModel) -> None:
     """Close the loops at home and compare the mobility with the number of actuators."""
-    from .closed_chain import ClosedChain  # local import: closed_chain imports this module
-
     cc = ClosedChain(chain)
     Q = cc.closure(chain.home)  # raises LoopClosureError naming the files
     K = cc.constraint_jacobian(Q)

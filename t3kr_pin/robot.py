@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import _kernels
+from . import kinematics_kernels as kk
 from .closed_chain import ClosedChain
-from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
+from .dynamics import BACKENDS, MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
 from .errors import ModelFileError, ParameterError, WorkspaceError
 from .kinematics import T3KRKinematics
 from .loader import ClosedChainModel, build_closed_chain, load_closed_chain
@@ -54,9 +54,9 @@ class T3KR:
         if chain.idx_q.shape != (4,) or any(model.joints[model.getJointId(n)].idx_q == -1 for n in chain.actuated):
             raise ModelFileError(f"{chain.source}: the T3KR needs exactly 4 actuated joints, got {chain.actuated}")
         self._home_plates = self.kinematics.plate_centres(self.kinematics.home)
-        self._closed = ClosedChain(chain, seed=self._make_seed(T3KRKinematics(params)))
+        self._closed = ClosedChain(chain, seed=self._make_seed(self.kinematics))
         q0 = self.kinematics.inverse_kinematics(self.kinematics.home)
-        r = np.max(np.abs(self._closed.residual(self._make_seed(T3KRKinematics(params))(q0))))
+        r = np.max(np.abs(self._closed.residual(self._make_seed(self.kinematics)(q0))))
         if r > 1e-9:
             raise ModelFileError(
                 f"{chain.source} does not match the geometry of the given T3KRParams: the closed-form "
@@ -96,10 +96,10 @@ class T3KR:
         template = pin.neutral(self.chain.model)
         axes = np.stack([np.stack([kin.e[i], [0.0, 0.0, 1.0], kin.a[i]]) for i in range(4)]).astype(float)
         args = (
-            kin.geo, template, idx["mot"], idx["ea"], idx["eb"], idx["pa"], idx["pb"], int(idx["psi"]),
+            kin.geometry, template, idx["mot"], idx["ea"], idx["eb"], idx["pa"], idx["pb"], int(idx["psi"]),
             np.ascontiguousarray(self._home_plates), axes,
         )
-        fk, seed_kernel = kin.forward_kinematics, _kernels.tree_seed
+        fk, seed_kernel = kin.forward_kinematics, kk.tree_seed
 
         def seed(q: np.ndarray) -> np.ndarray:
             return seed_kernel(q, fk(q), *args)
@@ -170,9 +170,9 @@ class T3KR:
     def closure_acceleration(self, q, qd, qdd) -> np.ndarray:
         """Tree acceleration ``Q̈ = S q̈ + c`` (19,) for actuated accelerations [rad/s²]."""
         Q = self.closure(q)
-        S = self._closed.projection(Q)
+        S, factor = self._closed.projection_and_factor(Q)
         Qd = S @ np.asarray(qd, dtype=float)
-        return S @ np.asarray(qdd, dtype=float) + self._closed.acceleration_correction(Q, Qd)
+        return S @ np.asarray(qdd, dtype=float) + self._closed.acceleration_correction(Q, Qd, factor)
 
     # ---- dynamics ----------------------------------------------------------------------------
     def dynamics(
@@ -181,19 +181,20 @@ class T3KR:
         """A joint-space dynamics model of this robot.
 
         Args:
-            name: ``"exact"`` (the closed chain's rigid-body dynamics) or ``"codourey"``
-                (paper, eqs. 1–4).
+            name: A name of :data:`t3kr_pin.dynamics.MODELS`: ``"exact"`` (the closed chain's
+                rigid-body dynamics) or ``"codourey"`` (paper, eqs. 1–4, closed form only).
             payload: Mass [kg] carried at the TCP.
             arm_inertia_error: Relative error on I_arm in the model (0.25 = +25 %).
-            backend: For ``"exact"``: ``"pinocchio"`` (the URDF tree projected through the
-                loop-closure Jacobian) or ``"closed_form"`` (equivalent point-mass forearms,
-                equal to it to rounding and several times faster; what the simulator uses).
+            backend: How ``"exact"`` is computed (:data:`t3kr_pin.dynamics.BACKENDS`):
+                ``"pinocchio"`` (the URDF tree projected through the loop-closure Jacobian)
+                or ``"closed_form"`` (equivalent point-mass forearms, equal to it to rounding
+                and several times faster; the simulator's default).
 
         Raises:
             ParameterError: unknown name or backend (lists the valid ones) or bad payload/error.
         """
-        if backend not in ("pinocchio", "closed_form"):
-            raise ParameterError(f"unknown backend {backend!r}; valid backends: ['pinocchio', 'closed_form']")
+        if backend not in BACKENDS:
+            raise ParameterError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
         if name == "exact" and backend == "closed_form":
             return ClosedFormDynamics(self.params, payload, arm_inertia_error)
         if name == "exact":
@@ -202,7 +203,7 @@ class T3KR:
                 payload,
                 arm_inertia_error,
                 self.params.i_arm,
-                seed=self._make_seed(T3KRKinematics(self.params)),
+                seed=self._make_seed(self.kinematics),
                 seed_is_exact=True,
                 recipe=(_rebuild_dynamics, (self.params, name, float(payload), float(arm_inertia_error))),
             )

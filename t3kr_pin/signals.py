@@ -1,12 +1,19 @@
-"""The two signals every controller exchanges with the loop (shared by layers 1 and 2)."""
+"""What every controller exchanges with the loop (shared by layers 1 and 2).
+
+:class:`Measurement` and :class:`Setpoint` are the signals; :class:`CompiledLaw` describes a
+control law written once as a compiled function, which both the controller object and the
+simulator's compiled loop call.
+"""
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["Measurement", "Setpoint"]
+__all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw"]
 
 
 class Measurement(NamedTuple):
@@ -22,3 +29,40 @@ class Setpoint(NamedTuple):
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+
+
+class ModelPoint(IntEnum):
+    """Where a law wants its model terms ``M, C, G`` evaluated."""
+
+    #: No model: ``M, C, G`` are passed as zeros.
+    NONE = 0
+    #: At the measured angles and estimated rates (PD+, CT, ERISE+).
+    MEASURED = 1
+    #: At the desired angles and rates (FFPD's feedforward).
+    DESIRED = 2
+
+
+@dataclass(frozen=True)
+class CompiledLaw:
+    """A control law written once, as a function over explicit state and evaluated model terms.
+
+    ``step(gains, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau)`` writes the
+    joint-side torque [N·m] into ``tau`` (4,) and updates ``state`` in place; it returns
+    nothing. ``gains`` is any structure the law reads (a NamedTuple of arrays and floats);
+    ``state`` is a float array of ``state_size`` values, set by the law itself when ``reset``
+    is true (the first sample, at ``t`` = t0 [s]). ``e = q_d − q_meas`` [rad] and
+    ``ed = q̇_d − q̇_est`` [rad/s] are the errors, ``qd_meas`` the estimated rate [rad/s],
+    ``qd_des``, ``qdd_des`` the desired rate and acceleration; ``M`` (4, 4) [kg·m²], ``C``
+    (4, 4) [N·m·s/rad], ``G`` (4,) [N·m] are the controller model's terms at ``model_point``
+    (zeros for :attr:`ModelPoint.NONE`).
+
+    Attributes:
+        step: The law; an ``@numba.njit`` function runs inside the simulator's compiled loop,
+            a plain Python function only in the Python loop.
+        state_size: Length of the law's state vector.
+        model_point: A :class:`ModelPoint` value.
+    """
+
+    step: Callable
+    state_size: int = 0
+    model_point: int = ModelPoint.NONE

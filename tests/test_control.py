@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from control import CONTROLLERS, FFPD, RISE, ERISEPlus, PDPlus, make_controller
-from control.base import Measurement, Setpoint
+from t3kr_pin.control import CONTROLLERS, FFPD, RISE, ERISEPlus, PDPlus, make_controller
+from t3kr_pin.control.base import Measurement, Setpoint
 from t3kr_pin import GainError
 
 from .conftest import workspace_samples

@@ -6,10 +6,10 @@ import pickle
 import numpy as np
 import pytest
 
-from control import ComputedTorque, PDPlus, make_controller
+from t3kr_pin.control import ComputedTorque, PDPlus, make_controller
 from t3kr_pin import PlantParams, SimulationError, T3KRParams
 from t3kr_pin.sim import Plant, simulate
-from trajectories import CycleSpec, Limits, joint_reference, plan_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
 
 NOMINAL = PlantParams().nominal()
 

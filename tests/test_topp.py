@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from t3kr_pin import T3KRParams, TrajectoryError
-from trajectories import CycleSpec, Limits, plan_cycle, time_optimal_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle, time_optimal_cycle
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from t3kr_pin import TrajectoryError, WorkspaceError
-from trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, plan_segment, release_velocity
-from trajectories.ballistic import release_velocity as rv
-from trajectories.scurve import plan_segment as ps
+from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, plan_segment, release_velocity
+from t3kr_pin.trajectories.ballistic import release_velocity as rv
+from t3kr_pin.trajectories.scurve import plan_segment as ps
 
 DT = 4e-4
 

@@ -22,24 +22,41 @@ Joint side, SI units; ``I_arm`` includes the reflected rotor N²·I_act.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from .. import _kernels
-from ..errors import ParameterError
+from ..errors import ParameterError, WorkspaceError
 from ..kinematics import T3KRKinematics
+from ..kinematics_kernels import Geometry
 from ..params import T3KRParams
+from . import kernels as dk
 from .base import Dynamics
 
-__all__ = ["ClosedFormDynamics", "CodoureyDynamics"]
+__all__ = ["ClosedFormDynamics", "CodoureyDynamics", "CompiledModel"]
 
 _SPLIT = {"rod": 1.0 / 6.0, "dumbbell": 0.5}
+
+
+class CompiledModel(NamedTuple):
+    """What the compiled kernels need to evaluate a closed-form model.
+
+    Attributes:
+        geometry: :class:`~t3kr_pin.kinematics_kernels.Geometry` of the robot.
+        mass: :class:`~t3kr_pin.dynamics.kernels.MassModel` constants (payload excluded).
+        payload: The carried payload [kg].
+    """
+
+    geometry: Geometry
+    mass: dk.MassModel
+    payload: float
 
 
 class ClosedFormDynamics(Dynamics):
     """Exact T3KR dynamics in closed form (forearms as their equivalent point masses).
 
-    Equal to the Pinocchio model (``robot.dynamics("exact")``) to rounding for the
-    forearm model of ``params`` (tested), and several times faster.
+    Equal to the Pinocchio model (``robot.dynamics("exact", backend="pinocchio")``) to
+    rounding for the forearm model of ``params`` (tested), and several times faster.
 
     Args:
         params: Robot parameters.
@@ -67,20 +84,27 @@ class ClosedFormDynamics(Dynamics):
         self.kin = T3KRKinematics(params)
         p = params
         mf, L = p.forearm_mass, p.rear_arm_length
-        m_tp = p.nacelle_mass + 4 * a * mf + self.payload
+        m_tp = p.nacelle_mass + 4 * a * mf
         i_tp = (2 * p.plate_mass + 4 * a * mf) * (0.5 * p.psi_link_length) ** 2 + p.psi_link_inertia
-        self.Mtp = np.array([m_tp, m_tp, m_tp, i_tp])
+        #: Diagonal of M_tp with the payload [kg, kg, kg, kg·m²].
+        self.Mtp = np.array([m_tp + self.payload] * 3 + [i_tp])
         self.m_mid = (1.0 - 2.0 * a) * mf
         # the inertia error is relative to the paper's I_arm, whichever split is used
-        self.i_arm = p.reflected_rotor_inertia + p.rear_arm_inertia + L * L * a * mf + self.arm_inertia_error * p.i_arm
-        self._g = p.gravity
-        self._gm_req = p.gravity * (p.rear_arm_mass * p.rear_arm_com + L * a * mf)
-        self._gm_tp = p.gravity * m_tp
-        self.dyn = _kernels.dynamics_vector(self.Mtp, self.m_mid, self.i_arm, self._g, self._gm_req, self._gm_tp)
+        i_arm = p.reflected_rotor_inertia + p.rear_arm_inertia + L * L * a * mf + self.arm_inertia_error * p.i_arm
+        self.i_arm = i_arm
+        self.mass_model = dk.MassModel(
+            float(m_tp), float(i_tp), float(self.m_mid), float(i_arm), float(p.gravity),
+            float(p.gravity * (p.rear_arm_mass * p.rear_arm_com + L * a * mf)),
+        )
+        self._work = dk.model_work()
 
     @property
     def n(self) -> int:
         return 4
+
+    def compiled_form(self) -> CompiledModel:
+        """Geometry, mass constants and payload for the compiled kernels (the simulator's compiled loop)."""
+        return CompiledModel(self.kin.geometry, self.mass_model, self.payload)
 
     def _args(self, payload: float) -> tuple:
         """Constructor arguments of this model with another payload."""
@@ -92,41 +116,55 @@ class ClosedFormDynamics(Dynamics):
     def with_payload(self, payload: float) -> "ClosedFormDynamics":
         return type(self)(*self._args(float(payload)))
 
-    def _pose(self, q):
+    def _state(self, q, qd, X):
         q = np.asarray(q, dtype=float)
         if q.shape != (4,):
             raise ParameterError(f"closed-form dynamics take one configuration q of shape (4,), got shape {q.shape}")
-        return q, self.kin.forward_kinematics(q)
+        qd = np.asarray(qd, dtype=float)
+        if qd.shape != (4,):
+            raise ParameterError(f"closed-form dynamics take joint rates qd of shape (4,), got shape {qd.shape}")
+        X = self.kin.forward_kinematics(q) if X is None else np.asarray(X, dtype=float)
+        return q, qd, X
+
+    def _singular(self, q):
+        return WorkspaceError(f"q = {np.array2string(np.asarray(q), precision=5)} rad is at a parallel singularity (J undefined)")
 
     # ---- interface ------------------------------------------------------------------------
     def mass_and_bias(self, q, qd, X=None):
         """``(M, C q̇ + G)``; ``X`` [m, rad] skips forward kinematics when the pose is known."""
-        if X is None:
-            q, X = self._pose(q)
-        return _kernels.mass_and_bias(q, np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.kin.geo, self.dyn)
+        q, qd, X = self._state(q, qd, X)
+        M, h = np.empty((4, 4)), np.empty(4)
+        if not dk.mass_bias(q, qd, X, self.kin.geometry, self.mass_model, self.payload, self._work, M, h):
+            raise self._singular(q)
+        return M, h
 
-    def terms(self, q, qd):
-        q, X = self._pose(q)
-        return _kernels.terms(q, np.asarray(qd, dtype=float), X, self.kin.geo, self.dyn)
+    def terms(self, q, qd, X=None):
+        """``(M, C, G)``; ``X`` [m, rad] skips forward kinematics when the pose is known."""
+        q, qd, X = self._state(q, qd, X)
+        M, C, G = np.empty((4, 4)), np.empty((4, 4)), np.empty(4)
+        if not dk.terms(q, qd, X, self.kin.geometry, self.mass_model, self.payload, self._work, M, C, G):
+            raise self._singular(q)
+        return M, C, G
 
     def gravity(self, q):
-        q, X = self._pose(q)
-        return _kernels.mass_and_bias(q, np.zeros(4), X, self.kin.geo, self.dyn)[1]
+        return self.mass_and_bias(q, np.zeros(4))[1]
 
     def inverse_dynamics(self, q, qd, qdd, X=None):
-        """Joint torque [N·m]; ``q`` may be a batch ``(n, 4)`` (compiled loop), ``X`` an optional known pose."""
+        """Joint torque [N·m]; ``q`` may be a batch ``(n, 4)`` (poses warm-started along it), ``X`` the known pose(s)."""
         q = np.asarray(q, dtype=float)
         if q.ndim == 2:
             qd, qdd = np.asarray(qd, dtype=float), np.asarray(qdd, dtype=float)
-            if X is None:
-                out = _kernels.inverse_dynamics_batch(q, qd, qdd, self.kin.forward_kinematics(q[0]), self.kin.geo, self.dyn)
-                if np.isnan(out).any():
-                    k = int(np.argwhere(np.isnan(out))[0, 0])
-                    self.kin.forward_kinematics(q[k])  # raises the WorkspaceError naming q
-                return out
             out = np.empty_like(q)
-            for k in range(q.shape[0]):
-                out[k] = self.inverse_dynamics(q[k], qd[k], qdd[k], X[k])
+            if X is not None:
+                for k in range(q.shape[0]):
+                    out[k] = self.inverse_dynamics(q[k], qd[k], qdd[k], X[k])
+                return out
+            bad = dk.inverse_dynamics_batch(
+                q, qd, qdd, self.kin.forward_kinematics(q[0]), self.kin.geometry, self.mass_model, self.payload, out
+            )
+            if bad >= 0:
+                self.kin.forward_kinematics(q[bad])  # raises the WorkspaceError naming q
+                raise self._singular(q[bad])
             return out
         M, h = self.mass_and_bias(q, qd, X)
         return M @ np.asarray(qdd, dtype=float) + h

@@ -96,9 +96,9 @@ class ExactDynamics(Dynamics):
     # ---- core -----------------------------------------------------------------------
     def _state(self, q, qd):
         Q = self.chain.closure(np.asarray(q, dtype=float), verify=False)
-        S = self.chain.projection(Q)
+        S, factor = self.chain.projection_and_factor(Q)
         Qd = S @ np.asarray(qd, dtype=float)
-        return Q, S, Qd
+        return Q, S, Qd, factor
 
     @staticmethod
     def _project(Mt, S):
@@ -111,8 +111,8 @@ class ExactDynamics(Dynamics):
         return Mt
 
     def mass_and_bias(self, q, qd):
-        Q, S, Qd = self._state(q, qd)
-        c = self.chain.acceleration_correction(Q, Qd)
+        Q, S, Qd, factor = self._state(q, qd)
+        c = self.chain.acceleration_correction(Q, Qd, factor)
         h = S.T @ pin.rnea(self.model, self.data, Q, Qd, c)
         M = self._project(self._tree_mass(Q), S)
         if self._dI:
@@ -120,8 +120,8 @@ class ExactDynamics(Dynamics):
         return M, h
 
     def terms(self, q, qd):
-        Q, S, Qd = self._state(q, qd)
-        Sd = self.chain.projection_derivative(Q, Qd, S)
+        Q, S, Qd, factor = self._state(q, qd)
+        Sd = self.chain.projection_derivative(Q, Qd, S, factor)
         Mt = self._tree_mass(Q)
         Ct = pin.computeCoriolisMatrix(self.model, self.data, Q, Qd)
         g = pin.computeGeneralizedGravity(self.model, self.data, Q)

@@ -58,7 +58,7 @@ class RunRecord:
         throws: One :class:`Throw` per released object.
         cycle_time: Duration of the planned cycle [s]; wall_time: what the run took [s].
         result: The full :class:`~t3kr_pin.sim.SimResult` (``None`` if not kept).
-        plan: The planned cycle (:class:`trajectories.PickAndThrowPlan`) the run tracked.
+        plan: The planned cycle (:class:`t3kr_pin.trajectories.PickAndThrowPlan`) the run tracked.
     """
 
     scenario: str
@@ -74,7 +74,7 @@ class RunRecord:
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
     """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""
-    from trajectories import CycleSpec, Limits, joint_reference, plan_cycle  # noqa: PLC0415
+    from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle  # noqa: PLC0415
 
     robot = T3KR.from_params(params or T3KRParams())
     spec = CycleSpec(
@@ -92,7 +92,7 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
 
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
     """Controller ``name`` as ``scenario`` sets it up (model, its I_arm error, gain side, overrides) for the robot ``params``."""
-    from control import CONTROLLERS, make_controller  # noqa: PLC0415
+    from t3kr_pin.control import CONTROLLERS, make_controller  # noqa: PLC0415
 
     params = params or T3KRParams()
     robot = T3KR.from_params(params)
@@ -119,13 +119,13 @@ def run(
 
     Args:
         scenario: The scenario.
-        controller: Controller name (see :data:`control.CONTROLLERS`).
+        controller: Controller name (see :data:`t3kr_pin.control.CONTROLLERS`).
         params: Robot parameters (default :class:`T3KRParams`).
         planned: ``(plan, reference)`` from :func:`plan_scenario`, to avoid re-planning.
         keep_result: Keep the full :class:`SimResult` time series in the record.
         progress: Show a progress bar.
     """
-    from trajectories import fly  # noqa: PLC0415
+    from t3kr_pin.trajectories import fly  # noqa: PLC0415
 
     params = params or T3KRParams()
     t0 = time.perf_counter()

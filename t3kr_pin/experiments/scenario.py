@@ -30,7 +30,7 @@ class Scenario:
     Attributes:
         name, description: Labels.
         acceleration_g: Cap on ‖Ẍ‖ [G]; velocity: per-axis limit [m/s]; jerk_ramp_time: [s].
-        home, picks, masses, target, dwell: The cycle (see :class:`trajectories.CycleSpec`).
+        home, picks, masses, target, dwell: The cycle (see :class:`t3kr_pin.trajectories.CycleSpec`).
         plant_model: ``"exact"`` or ``"codourey"``; plant: perturbations; seed: noise seed.
         controller_model: Dynamics model of the controllers; gain_side: ``"motor"`` or ``"joint"``.
         inform_payload: Whether controllers are told the payload.
@@ -78,7 +78,7 @@ def load_scenario(source: str | Path) -> Scenario:
     Raises:
         ScenarioError: missing file, malformed TOML, or an offending key (named with its section).
     """
-    from control import CONTROLLERS  # noqa: PLC0415  (layer 3 may import layer 1)
+    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415  (layer 3 may import layer 1)
 
     text, where = _read(source)
     try:

@@ -1,4 +1,11 @@
-"""The closed loop: controller at a fixed rate with zero-order hold, plant integrated between samples."""
+"""The closed loop: controller at a fixed rate with zero-order hold, plant integrated between samples.
+
+Two loops compute the same run: the compiled one (one numba call, specialised for the
+controller's law) when the controller has a compiled law and every model it needs has a
+compiled form, and the Python loop otherwise. Both use the kernels of
+:mod:`t3kr_pin.sim.kernels` for the sensors, saturation, friction and integrator, and the
+result says which loop ran and why (:attr:`SimResult.loop`, :attr:`SimResult.loop_reason`).
+"""
 
 from __future__ import annotations
 
@@ -6,14 +13,12 @@ import copy
 
 import numpy as np
 
-from .. import _kernels
-from ..dynamics import ClosedFormDynamics
 from ..errors import SimulationError, T3KRError
 from ..params import PlantParams, T3KRParams
-from ..signals import Measurement, Setpoint
+from ..signals import Measurement, ModelPoint, Setpoint
+from . import kernels as sk
 from .plant import Plant
 from .result import SimResult
-from .sensors import VelocityEstimator
 
 __all__ = ["simulate"]
 
@@ -24,6 +29,7 @@ def simulate(
     params: T3KRParams | None = None,
     plant: PlantParams | None = None,
     model="exact",
+    backend: str = "closed_form",
     seed: int = 0,
     inform_payload: bool = False,
     max_error: float = 0.2,
@@ -35,23 +41,23 @@ def simulate(
     Args:
         reference: Joint reference sampled at the control period (duck-typed: ``t``, ``q``,
             ``qd``, ``qdd``, ``X``, ``payload``, ``events``; e.g. a
-            :class:`trajectories.JointReference`). The robot starts at rest on its first sample.
+            :class:`t3kr_pin.trajectories.JointReference`). The robot starts at rest on its first sample.
         controller: Any object with ``reset(t0, measurement, setpoint)`` and
             ``__call__(t, measurement, setpoint) -> τ`` [N·m, joint side] (e.g. from
-            :mod:`control`); it is deep-copied, the caller's object is left untouched.
+            :mod:`t3kr_pin.control`); it is deep-copied, the caller's object is left untouched.
+            One whose ``compiled_law()`` returns ``(law, gains)`` can run in the compiled loop.
         params: The true robot (default :class:`T3KRParams`).
         plant: Perturbations and timing (default :class:`PlantParams`); the reference's
-            sampling period must equal ``plant.control_period``.
-        model: Plant model, ``"exact"`` or ``"codourey"`` (or a Dynamics instance).
+            sampling period must equal ``plant.control_period`` [s].
+        model: Plant model: a name of :data:`t3kr_pin.dynamics.MODELS` or a Dynamics instance.
+        backend: Backend of the ``"exact"`` plant: ``"closed_form"`` or ``"pinocchio"``.
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper
             does not: default False).
         max_error: Joint tracking error [rad] beyond which the run is declared diverged.
         progress: Show a progress bar (tqdm; the Python loop only).
-        compiled: Run the whole loop compiled when the controller describes itself
-            (``controller.compiled()``), its model (if any) is a closed-form one of the same
-            robot, and the plant is ``"exact"`` or ``"codourey"``; otherwise, or with
-            ``False``, the Python loop runs. Both compute the same run (tested to 1e-9).
+        compiled: Use the compiled loop when possible; ``False`` forces the Python loop.
+            Both compute the same run (tested).
 
     Returns:
         A :class:`SimResult`; its metrics use the plant's true state, never the measurement.
@@ -69,51 +75,66 @@ def simulate(
         raise SimulationError(
             f"reference sampled every {t[1] - t[0] if n > 1 else float('nan'):.6g} s; expected the control period {Tc} s"
         )
-    qref, qdref, qddref = (np.asarray(a, dtype=float) for a in (reference.q, reference.qd, reference.qdd))
-    Xref = np.asarray(reference.X, dtype=float)
-    pay = np.asarray(reference.payload, dtype=float)
-    robot = Plant(params, plant_p, model)
+    qref, qdref, qddref = (np.ascontiguousarray(a, dtype=float) for a in (reference.q, reference.qd, reference.qdd))
+    Xref = np.ascontiguousarray(reference.X, dtype=float)
+    pay = np.ascontiguousarray(reference.payload, dtype=float)
+    robot = Plant(params, plant_p, model, backend)
     ctrl = copy.deepcopy(controller)
     rng = np.random.default_rng(seed)
     noise = rng.normal(0.0, plant_p.noise_std, (n, 4)) if plant_p.noise_std > 0 else np.zeros((n, 4))
-
-    q, qd = qref[0].copy(), qdref[0].copy()
-    X = robot.pose(q, X0=Xref[0])
-    fast = _compiled_inputs(ctrl, robot, pay, inform_payload) if compiled else None
-    if fast is not None:
-        rec, saturated = _run_compiled(fast, t, qref, qdref, qddref, Xref, noise, robot, plant_p, pay, max_error, q, qd, X, ctrl)
-    else:
-        rec, saturated = _run_python(
-            t, qref, qdref, qddref, Xref, noise, robot, plant_p, pay, max_error, q, qd, X, ctrl, inform_payload, progress
+    q0, qd0 = qref[0].copy(), qdref[0].copy()
+    X0 = robot.pose(q0, X0=Xref[0])
+    fc = plant_p.velocity_filter_cutoff
+    filt = 0.0 if not fc else 1.0 - np.exp(-2.0 * np.pi * fc * Tc)
+    rec = sk.records(n)
+    inputs, why = _compiled_inputs(ctrl, robot, pay, inform_payload)
+    if compiled and inputs is not None:
+        loop = sk.closed_loop_for(inputs[0].step, inputs[0].model_point)
+        law, gains, ctrl_geo, ctrl_mass, ctrl_pay = inputs
+        state = np.zeros(law.state_size)
+        status, k = loop(
+            t, qref, qdref, qddref, Xref, noise, Tc, filt, plant_p.substeps, robot.compiled, pay, robot.limit,
+            ctrl_geo, ctrl_mass, ctrl_pay, gains, state, float(max_error), q0, qd0, X0, rec,
         )
+        loop_name, reason = "compiled", f"law {law.step.py_func.__name__} in the compiled loop"
+    else:
+        status, k, err = _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_error, q0, qd0, X0, ctrl,
+                                     inform_payload, progress, rec)
+        loop_name, reason = "python", ("compiled=False" if inputs is not None else why)
+        if err is not None:
+            raise SimulationError(f"t = {t[k]:.4f} s: the controller failed: {err}", time=float(t[k])) from None
+    if status != sk.Status.OK:
+        raise _failure(status, k, t, rec, qref, max_error, _name(ctrl))
     releases = [
         {"time": float(t[k]), "k": k, "mass": float(pay[k - 1])} for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0
     ]
     kin = robot.kinematics
     # true TCP velocity Ẋ = J(q) q̇, for all samples at once
-    J = kin.jacobian(rec["q"], rec["X"])
-    Xd_all = np.einsum("nij,nj->ni", J, rec["qd"])
+    J = kin.jacobian(rec.q, rec.X)
+    Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
     for i, r in enumerate(releases):
         k = r.pop("k")
-        r.update(index=i, X=rec["X"][k].copy(), Xd=Xd_all[k].copy())
+        r.update(index=i, X=rec.X[k].copy(), Xd=Xd_all[k].copy())
     return SimResult(
         t=t,
-        q=rec["q"],
-        qd=rec["qd"],
-        q_meas=rec["q_meas"],
-        qd_est=rec["qd_est"],
+        q=rec.q,
+        qd=rec.qd,
+        q_meas=rec.q_meas,
+        qd_est=rec.qd_est,
         q_d=qref,
-        X=rec["X"],
+        X=rec.X,
         X_d=Xref,
         Xd=Xd_all,
-        tau_cmd=rec["tau_cmd"],
-        tau=rec["tau"],
+        tau_cmd=rec.tau_cmd,
+        tau=rec.tau,
         payload=pay.copy(),
-        saturated=saturated,
+        saturated=rec.saturated,
         gear_ratio=params.gear_ratio,
         controller=_name(ctrl),
         plant_model=robot.model_name,
         releases=releases,
+        loop=loop_name,
+        loop_reason=reason,
     )
 
 
@@ -121,27 +142,48 @@ def _name(ctrl) -> str:
     return getattr(ctrl, "name", type(ctrl).__name__)
 
 
-def _run_python(t, qref, qdref, qddref, Xref, noise, robot, plant_p, pay, max_error, q, qd, X, ctrl, inform_payload, progress):
+def _compiled_inputs(ctrl, robot: Plant, pay, inform_payload):
+    """``((law, gains, geometry, mass, payload per sample), "")`` for the compiled loop, or ``(None, why not)``."""
+    spec = getattr(ctrl, "compiled_law", lambda: None)()
+    if spec is None:
+        return None, f"controller {_name(ctrl)} has no compiled law"
+    if robot.compiled is None:
+        return None, f"plant model {robot.model_name} has no compiled form"
+    law, gains = spec
+    if law.model_point == ModelPoint.NONE:
+        return (law, gains, robot.compiled.geometry, robot.compiled.mass, np.zeros(pay.size)), ""
+    model = getattr(ctrl, "model", None)
+    form = getattr(model, "compiled_form", None)
+    if form is None:
+        return None, f"controller {_name(ctrl)}'s model {type(model).__name__} has no compiled form"
+    cf = form()
+    ctrl_pay = pay + cf.payload if inform_payload else np.full(pay.size, cf.payload)
+    return (law, gains, cf.geometry, cf.mass, ctrl_pay), ""
+
+
+def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_error, q0, qd0, X0, ctrl, inform_payload,
+                progress, rec):
+    """The loop in Python; fills ``rec`` and returns ``(status, k, controller error or None)``."""
     n, Tc = t.size, plant_p.control_period
-    est = VelocityEstimator(Tc, plant_p.velocity_filter_cutoff or None)
-    rec = {k: np.empty((n, 4)) for k in ("q", "qd", "q_meas", "qd_est", "X", "tau_cmd", "tau")}
-    saturated = np.zeros((n, 4), dtype=bool)
+    hist, v = np.empty((2, 4)), np.empty(4)
     ctrl_payload = 0.0
     steps = range(n)
     if progress:
         from tqdm.auto import tqdm
 
         steps = tqdm(steps, desc=f"simulate {_name(ctrl)}", unit="step", leave=False)
-    step = robot.step
     sub = plant_p.substeps
+    q, qd, X = q0.copy(), qd0.copy(), X0.copy()
+    state = robot.begin(q, X, pay[0])
+    tau = np.empty(4)
+    sat = np.empty(4, dtype=np.bool_)
     for k in steps:
         q_meas = q + noise[k]
         if k == 0:
-            est.reset(q_meas, qd)
-            v = est.v
+            sk.velocity_reset(q_meas, qd, Tc, hist, v)
         else:
-            v = est(q_meas)
-        meas = Measurement(q_meas, v)
+            sk.velocity_update(q_meas, Tc, filt, hist, v)
+        meas = Measurement(q_meas, v.copy())
         sp = Setpoint(qref[k], qdref[k], qddref[k])
         try:
             if k == 0:
@@ -151,81 +193,37 @@ def _run_python(t, qref, qdref, qddref, Xref, noise, robot, plant_p, pay, max_er
                 ctrl_payload = float(pay[k])
             tau_cmd = np.asarray(ctrl(t[k], meas, sp), dtype=float)
         except T3KRError as err:
-            raise SimulationError(f"t = {t[k]:.4f} s: the controller failed: {err}", time=float(t[k])) from None
+            return sk.Status.CONTROLLER_MODEL, k, err
+        rec.q[k], rec.qd[k], rec.q_meas[k], rec.qd_est[k], rec.X[k], rec.tau_cmd[k] = q, qd, q_meas, v, X, tau_cmd
         if not np.all(np.isfinite(tau_cmd)):
-            raise SimulationError(f"t = {t[k]:.4f} s: the controller returned a non-finite torque {tau_cmd}", time=float(t[k]))
-        tau, sat = robot.saturate(tau_cmd)
-        saturated[k] = sat
-        rec["q"][k], rec["qd"][k], rec["q_meas"][k], rec["qd_est"][k] = q, qd, q_meas, v
-        rec["X"][k], rec["tau_cmd"][k], rec["tau"][k] = X, tau_cmd, tau
-        err = np.abs(qref[k] - q).max()
-        if not err <= max_error:
-            raise SimulationError(
-                f"t = {t[k]:.4f} s: joint tracking error {err:.4g} rad exceeds max_error = {max_error} rad "
-                f"(controller {_name(ctrl)}): the loop diverged",
-                time=float(t[k]),
-            )
+            return sk.Status.NONFINITE_TORQUE, k, None
+        sk.saturate(tau_cmd, robot.limit, tau, sat)
+        rec.tau[k], rec.saturated[k] = tau, sat
+        if not np.abs(qref[k] - q).max() <= max_error:
+            return sk.Status.ERROR_TOO_LARGE, k, None
         if k + 1 < n:
-            q, qd, X, ok = step(q, qd, X, tau, pay[k], Tc, sub)
+            q, qd, X, ok = robot.advance(state, q, qd, tau, pay[k], Tc, sub)
             if not ok or not np.all(np.isfinite(qd)):
-                raise SimulationError(
-                    f"t = {t[k]:.4f} s: the plant left its assembly (forward kinematics failed at q = {q})",
-                    time=float(t[k]),
-                )
-    return rec, saturated
+                return sk.Status.PLANT_ASSEMBLY, k, None
+    return sk.Status.OK, n - 1, None
 
 
-def _compiled_inputs(ctrl, robot, pay, inform_payload):
-    """The compiled loop's controller data, or ``None`` when the Python loop must run."""
-    spec = getattr(ctrl, "compiled", lambda: None)()
-    if spec is None or robot.dyn_vector is None:
-        return None
-    kind, gains, scale = spec
-    model = getattr(ctrl, "model", None)
-    values = np.unique(pay)
-    if model is None:
-        table, idx = np.zeros((1, 9)), np.zeros(pay.size, dtype=np.int64)
-    else:
-        if not isinstance(model, ClosedFormDynamics) or not np.array_equal(model.kin.geo, robot.geo):
-            return None
-        if inform_payload:
-            table = np.array([model.with_payload(float(m)).dyn for m in values])
-            idx = np.searchsorted(values, pay)
-        else:
-            table, idx = model.dyn[None, :], np.zeros(pay.size, dtype=np.int64)
-    return int(kind), np.asarray(gains, dtype=float), float(scale), table, idx
-
-
-def _run_compiled(fast, t, qref, qdref, qddref, Xref, noise, robot, plant_p, pay, max_error, q, qd, X, ctrl):
-    kind, gains, scale, ctrl_table, ctrl_idx = fast
-    values = np.unique(pay)
-    plant_table = np.array([robot.dyn_vector(float(m)) for m in values])
-    plant_idx = np.searchsorted(values, pay)
-    Tc = plant_p.control_period
-    fc = plant_p.velocity_filter_cutoff
-    filt = 0.0 if not fc else 1.0 - np.exp(-2.0 * np.pi * fc * Tc)
-    out = _kernels.closed_loop(
-        t, qref, qdref, qddref, Xref, noise, plant_p.substeps, robot.geo, plant_table, plant_idx, robot.fric,
-        robot.gear, robot.limit, kind, gains, scale, ctrl_table, ctrl_idx, filt, max_error, q, qd, X,
-    )
-    rq, rqd, rqm, rv, rX, rtc, rta, sat, status, k = out
-    if status:
-        tk = float(t[k])
-        if status == 1:
-            raise SimulationError(f"t = {tk:.4f} s: the controller returned a non-finite torque {rtc[k]}", time=tk)
-        if status == 2:
-            err = np.abs(qref[k] - rq[k]).max()
-            raise SimulationError(
-                f"t = {tk:.4f} s: joint tracking error {err:.4g} rad exceeds max_error = {max_error} rad "
-                f"(controller {_name(ctrl)}): the loop diverged",
-                time=tk,
-            )
-        if status == 4:
-            raise SimulationError(
-                f"t = {tk:.4f} s: the controller failed: its model's forward kinematics did not converge at the "
-                f"measured q = {rqm[k]}",
-                time=tk,
-            )
-        raise SimulationError(f"t = {tk:.4f} s: the plant left its assembly (forward kinematics failed at q = {rq[k]})", time=tk)
-    rec = {"q": rq, "qd": rqd, "q_meas": rqm, "qd_est": rv, "X": rX, "tau_cmd": rtc, "tau": rta}
-    return rec, sat
+def _failure(status, k, t, rec, qref, max_error, name) -> SimulationError:
+    """The error of a run that stopped with ``status`` at sample ``k`` (same words for both loops)."""
+    tk = float(t[k])
+    if status == sk.Status.NONFINITE_TORQUE:
+        return SimulationError(f"t = {tk:.4f} s: the controller returned a non-finite torque {rec.tau_cmd[k]}", time=tk)
+    if status == sk.Status.ERROR_TOO_LARGE:
+        err = np.abs(qref[k] - rec.q[k]).max()
+        return SimulationError(
+            f"t = {tk:.4f} s: joint tracking error {err:.4g} rad exceeds max_error = {max_error} rad "
+            f"(controller {name}): the loop diverged",
+            time=tk,
+        )
+    if status == sk.Status.CONTROLLER_MODEL:
+        return SimulationError(
+            f"t = {tk:.4f} s: the controller failed: its model's forward kinematics did not converge at the "
+            f"measured q = {rec.q_meas[k]}",
+            time=tk,
+        )
+    return SimulationError(f"t = {tk:.4f} s: the plant left its assembly (forward kinematics failed at q = {rec.q[k]})", time=tk)

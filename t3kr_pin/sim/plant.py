@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import _kernels
-from ..dynamics import ClosedFormDynamics, Dynamics
+from ..dynamics import MODELS, Dynamics
 from ..errors import ParameterError
 from ..kinematics import T3KRKinematics
 from ..params import PlantParams, T3KRParams
+from . import kernels as sk
 
-__all__ = ["Plant", "PLANT_MODELS"]
-
-#: Plant models by name.
-PLANT_MODELS = ("exact", "codourey")
+__all__ = ["Plant"]
 
 
 class Plant:
@@ -22,77 +19,101 @@ class Plant:
     Args:
         params: Robot parameters (the *true* robot).
         perturbations: Friction values and the integration step (``control_period / substeps``).
-        model: ``"exact"`` (the closed chain, in closed form: equal to Pinocchio to 1e-12),
-            ``"codourey"``, or any :class:`~t3kr_pin.dynamics.Dynamics` instance (integrated in
-            Python, slower; used to cross-check the compiled path).
+        model: A model name of :data:`t3kr_pin.dynamics.MODELS` (``"exact"``: the closed chain's
+            rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.dynamics.Dynamics`.
+        backend: For ``"exact"``: ``"closed_form"`` (compiled; equal to Pinocchio to 1e-12,
+            tested) or ``"pinocchio"`` (integrated in Python, slower; the cross-check).
 
-    Friction on each joint (joint side): ``τ_f = τ_c·tanh(q̇/v_s) + b·q̇``. Saturation: the
-    commanded joint torque ``τ`` becomes ``N·clip(τ/N, ±τ_max)`` with ``τ_max`` the motor limit.
+    A model with a compiled form (:meth:`~t3kr_pin.dynamics.ClosedFormDynamics.compiled_form`)
+    is integrated by the compiled kernels of :mod:`t3kr_pin.sim.kernels`; any other by the
+    same RK4 source run in Python. Friction on each joint (joint side):
+    ``τ_f = τ_c·tanh(q̇/v_s) + b·q̇``. Saturation: the commanded joint torque ``τ`` becomes
+    ``N·clip(τ/N, ±τ_max)`` with ``τ_max`` the motor limit.
     """
 
-    def __init__(self, params: T3KRParams, perturbations: PlantParams, model="exact"):
+    def __init__(self, params: T3KRParams, perturbations: PlantParams, model="exact", backend: str = "closed_form"):
         self.params = params
         self.pp = perturbations
-        self.fric = np.array(
-            [perturbations.coulomb_friction, perturbations.viscous_friction, perturbations.friction_velocity_scale]
+        self.friction = sk.Friction(
+            float(perturbations.coulomb_friction),
+            float(perturbations.viscous_friction),
+            float(perturbations.friction_velocity_scale),
         )
         if isinstance(model, Dynamics):
+            self.dynamics = model
             self.model_name = type(model).__name__
-            self._python = model
-            self._dyn = None
-        elif model in PLANT_MODELS:
-            self.model_name = model
-            self._python = None
-            self._dyn = {}
-            self._end = 0.5 if model == "codourey" else None
+        elif isinstance(model, str) and model in MODELS:
+            from ..robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
+
+            self.dynamics = T3KR.from_params(params).dynamics(model, backend=backend)
+            self.model_name = model if model != "exact" else f"exact ({backend})"
         else:
-            raise ParameterError(f"unknown plant model {model!r}; valid: {list(PLANT_MODELS)} or a Dynamics instance")
+            raise ParameterError(f"unknown plant model {model!r}; valid: {list(MODELS)} or a Dynamics instance")
         self.kinematics = T3KRKinematics(params)
-        self.geo = self.kinematics.geo
         self.gear = params.gear_ratio
-        self.limit = params.motor_torque_limit
+        #: Joint-side torque limit [N·m] (gear ratio × motor limit).
+        self.limit = float(params.gear_ratio * params.motor_torque_limit)
+        form = getattr(self.dynamics, "compiled_form", None)
+        cf = form() if form is not None else None
+        #: The :class:`~t3kr_pin.sim.kernels.PlantModel` of a compiled plant, else ``None``.
+        self.compiled = None if cf is None else sk.PlantModel(cf.geometry, cf.mass, self.friction)
+        self._base_payload = 0.0 if cf is None else cf.payload
 
-    @property
-    def dyn_vector(self):
-        """``payload -> model constants`` of the compiled plant, or ``None`` for a Python-integrated model."""
-        return None if self._python is not None else self._dyn_vector
-
-    def _dyn_vector(self, payload: float) -> np.ndarray:
-        v = self._dyn.get(payload)
-        if v is None:
-            v = self._dyn[payload] = ClosedFormDynamics(self.params, payload, end_fraction=self._end).dyn
-        return v
-
+    # ---- one definition of saturation and friction, shared with the compiled loop -----------
     def saturate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Applied joint torque [N·m] and the mask of saturated joints for a commanded joint torque."""
-        sat = np.abs(tau) > self.gear * self.limit
-        if sat.any():
-            applied = tau.copy()
-            applied[sat] = np.sign(tau[sat]) * (self.gear * self.limit)
-            return applied, sat
-        return tau, sat
+        out, sat = np.empty(4), np.empty(4, dtype=np.bool_)
+        sk.saturate(np.asarray(tau, dtype=float), self.limit, out, sat)
+        return out, sat
+
+    # ---- integration -----------------------------------------------------------------------
+    def begin(self, q, X, payload: float = 0.0):
+        """Integration state at angles ``q`` [rad] with known pose ``X`` [m, rad]; pass it to :meth:`advance`."""
+        q, X = np.array(q, dtype=float), np.array(X, dtype=float)
+        if self.compiled is not None:
+            return sk.plant_context(self.compiled, q, X, float(payload) + self._base_payload)
+        return {"X": X, "payload": float(payload), "dyn": self.dynamics}
+
+    def advance(self, state, q, qd, tau, payload: float, duration: float, substeps: int):
+        """Advance ``duration`` [s] in ``substeps`` RK4 steps under joint torque ``tau`` [N·m].
+
+        Returns ``(q, qd, X, ok)``; ``ok`` is False when the mechanism left its assembly.
+        """
+        q, qd, tau = (np.array(a, dtype=float) for a in (q, qd, tau))
+        h = duration / substeps
+        q_out, qd_out, work = np.empty(4), np.empty(4), np.empty((6, 4))
+        if self.compiled is not None:
+            state.payload[0] = float(payload) + self._base_payload
+            ok = sk.plant_step(state, q, qd, tau, h, substeps, work, q_out, qd_out)
+            return q_out, qd_out, state.X.copy(), bool(ok)
+        if payload != state["payload"]:
+            state["dyn"] = self.dynamics.with_payload(payload)
+            state["payload"] = payload
+        ctx = (state["dyn"], self.friction)
+        q_out[:], qd_out[:] = q, qd
+        for _ in range(substeps):
+            _RK4_PYTHON(ctx, q_out, qd_out, tau, h, work, q_out, qd_out)
+        try:
+            state["X"] = self.kinematics.forward_kinematics(q_out, X0=state["X"])
+        except Exception:  # noqa: BLE001  (a failed assembly is reported through ok)
+            return q_out, qd_out, state["X"], False
+        return q_out, qd_out, state["X"].copy(), bool(np.all(np.isfinite(qd_out)))
 
     def step(self, q, qd, X, tau, payload: float, duration: float, substeps: int):
-        """Advance ``duration`` [s] under joint torque ``tau`` [N·m]; returns ``(q, qd, X, ok)``."""
-        h = duration / substeps
-        if self._python is None:
-            return _kernels.rk4_steps(q, qd, X, tau, h, substeps, self.geo, self._dyn_vector(payload), self.fric)
-        dyn = self._python if payload == self._python.payload else self._python.with_payload(payload)
-        self._python = dyn
-        c, b, vs = self.fric
-
-        def f(qq, vv):
-            return dyn.forward_dynamics(qq, vv, tau - c * np.tanh(vv / vs) - b * vv)
-
-        for _ in range(substeps):
-            a1 = f(q, qd)
-            a2 = f(q + 0.5 * h * qd, qd + 0.5 * h * a1)
-            a3 = f(q + 0.5 * h * (qd + 0.5 * h * a1), qd + 0.5 * h * a2)
-            a4 = f(q + h * (qd + 0.5 * h * a2), qd + h * a3)
-            q = q + h * (qd + h / 6.0 * (a1 + a2 + a3))
-            qd = qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
-        return q, qd, self.kinematics.forward_kinematics(q, X0=X), True
+        """One-off :meth:`advance` from ``(q, qd)`` at pose ``X``; returns ``(q, qd, X, ok)``."""
+        return self.advance(self.begin(q, X, payload), q, qd, tau, payload, duration, substeps)
 
     def pose(self, q, X0=None) -> np.ndarray:
-        """TCP pose [m, rad] of ``q``."""
+        """TCP pose [m, rad] of ``q`` (forward kinematics from the guess ``X0``, default home)."""
         return self.kinematics.forward_kinematics(q, X0=X0)
+
+
+def _python_accel(ctx, q, qd, tau, a):
+    """The RK4 right-hand side of a plant evaluated in Python (any ``Dynamics``)."""
+    dyn, fr = ctx
+    f = np.array([tau[j] - sk.friction_torque.py_func(qd[j], fr) for j in range(4)])
+    a[:] = dyn.forward_dynamics(q.copy(), qd.copy(), f)
+    return True
+
+
+_RK4_PYTHON = sk.rk4_python(_python_accel)

@@ -45,7 +45,8 @@ class SimResult:
     plant's carried mass [kg]; ``saturated`` the (n, 4) mask of saturated joints;
     ``releases`` the true TCP state at each release event (``index``, ``time``, ``X``, ``Xd``);
     ``Xd`` the true TCP velocity [m/s, rad/s]; ``gear_ratio`` the drive's N (motor torque =
-    ``tau / gear_ratio``); ``controller`` and ``plant_model`` name what ran.
+    ``tau / gear_ratio``); ``controller`` and ``plant_model`` name what ran; ``loop`` is
+    ``"compiled"`` or ``"python"``, the loop that ran, and ``loop_reason`` why.
     """
 
     t: np.ndarray
@@ -65,6 +66,8 @@ class SimResult:
     controller: str = ""
     plant_model: str = ""
     releases: list = field(default_factory=list)
+    loop: str = ""
+    loop_reason: str = ""
 
     @property
     def e(self) -> np.ndarray:

@@ -1,0 +1,71 @@
+"""The closed-chain model as the loader returns it: a Pinocchio spanning tree, its loops and actuation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["Loop", "ClosedChainModel", "LOOP_TYPES"]
+
+#: Loop kinds of the YAML convention and their number of constraint rows.
+LOOP_TYPES = {"3d": 3, "6d": 6}
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One loop closure: frames ``frame1`` and ``frame2`` coincide (``kind`` '3d') or are rigidly joined ('6d').
+
+    ``frame1_id`` and ``frame2_id`` are their indices in the Pinocchio model.
+    """
+
+    frame1: str
+    frame2: str
+    kind: str
+    frame1_id: int
+    frame2_id: int
+
+    @property
+    def size(self) -> int:
+        """Number of constraint rows."""
+        return LOOP_TYPES[self.kind]
+
+
+@dataclass
+class ClosedChainModel:
+    """A Pinocchio spanning tree with its loops and actuation (what the loader returns).
+
+    Attributes:
+        model: The spanning tree (``pinocchio.Model``), armature set to the reflected rotor inertia.
+        loops: The loop closures.
+        constraint_models: The same loops as Pinocchio ``RigidConstraintModel`` objects
+            (``StdVec_RigidConstraintModel``), for use with Pinocchio's constraint algorithms.
+        actuated: Names of the actuated joints, in the order of ``q``.
+        idx_q, idx_v: Their indices in the tree's configuration and velocity vectors.
+        home: Actuated angles [rad] of the home pose.
+        gear_ratio: Joint torque / motor torque [-].
+        rotor_inertia: Motor-side rotor inertia [kg·m²].
+        motor_torque_limit: Motor-side torque limit [N·m] (``inf`` if not given).
+        payload_frame: Frame carrying the payload, or ``None``.
+        source: Description of the files, for messages.
+        urdf_text: The URDF itself (its visuals are what the viewer draws).
+    """
+
+    model: pin.Model
+    loops: list[Loop]
+    constraint_models: object
+    actuated: list[str]
+    idx_q: np.ndarray
+    idx_v: np.ndarray
+    home: np.ndarray
+    gear_ratio: float = 1.0
+    rotor_inertia: float = 0.0
+    motor_torque_limit: float = float("inf")
+    payload_frame: str | None = None
+    source: str = "<memory>"
+    urdf_text: str = ""
+    n_constraints: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.n_constraints = sum(lp.size for lp in self.loops)

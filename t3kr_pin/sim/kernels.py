@@ -1,0 +1,439 @@
+"""Compiled kernels of the simulation layer: sensors, saturation, friction, integrator, plant and loop.
+
+Each piece of the plant and sensor chain is defined once, here, and used by both loops of
+:func:`t3kr_pin.sim.simulate`: the Python loop calls these kernels one by one (and, for a
+plant integrated in Python, the pure-Python original of :func:`rk4`, ``rk4.py_func``); the
+compiled loop calls them inside one compiled function.
+
+The compiled loop is *specialised per control law*: :func:`closed_loop_for` makes a copy of
+:func:`_closed_loop` whose globals ``LAW`` (the law's compiled step, see
+:class:`t3kr_pin.signals.CompiledLaw`) and ``MODEL_POINT`` are frozen, so each law
+compiles only its own branch, and the copy is cached on disk under a name that hashes
+the law's code and the kernels' sources (numba alone would not notice a change in a
+callee defined in another file). Nothing here imports the controllers.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import math
+import types
+from enum import IntEnum
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from t3kr_pin.linalg4 import FASTMATH as _FM
+from numba.core.registry import CPUDispatcher
+
+from ..dynamics.kernels import MassModel, ModelWork, mass_bias, model_work, terms
+from ..kinematics_kernels import Geometry, fk
+from ..linalg4 import solve4
+from ..signals import ModelPoint
+
+__all__ = [
+    "Friction",
+    "PlantModel",
+    "PlantContext",
+    "Records",
+    "records",
+    "plant_context",
+    "friction_torque",
+    "velocity_reset",
+    "velocity_update",
+    "saturate",
+    "rk4",
+    "rk4_python",
+    "plant_accel",
+    "solve_pose",
+    "plant_step",
+    "closed_loop_for",
+    "law_fingerprint",
+    "is_compiled",
+    "Status",
+]
+
+
+class Status(IntEnum):
+    """Why a loop stopped (the compiled loop returns these codes; the Python loop uses them too)."""
+
+    OK = 0
+    NONFINITE_TORQUE = 1
+    ERROR_TOO_LARGE = 2
+    PLANT_ASSEMBLY = 3
+    CONTROLLER_MODEL = 4
+
+
+class Friction(NamedTuple):
+    """Joint-side friction ``τ_f = coulomb·tanh(q̇/velocity_scale) + viscous·q̇``.
+
+    Attributes:
+        coulomb: [N·m]. viscous: [N·m·s/rad]. velocity_scale: [rad/s] of the smooth sign.
+    """
+
+    coulomb: float
+    viscous: float
+    velocity_scale: float
+
+
+class PlantModel(NamedTuple):
+    """A closed-form plant: geometry, mass constants and friction."""
+
+    geometry: Geometry
+    mass: MassModel
+    friction: Friction
+
+
+class PlantContext(NamedTuple):
+    """The closed-form plant's integration state (explicit: nothing is kept between runs).
+
+    Attributes:
+        model: The :class:`PlantModel`.
+        payload: (1,) carried mass [kg].
+        X: (4,) pose [m, rad] solved at ``q_prev``; q_prev: (4,) the angles of the last pose solve.
+        work: Dynamics scratch (after a solve, ``work.kin.J`` is the Jacobian at ``q_prev``).
+        M, h, f: (4, 4), (4,), (4,) scratch.
+        ok: (1,) 1.0 while ``X``/``q_prev`` hold a solved pose.
+    """
+
+    model: PlantModel
+    payload: np.ndarray
+    X: np.ndarray
+    q_prev: np.ndarray
+    work: ModelWork
+    M: np.ndarray
+    h: np.ndarray
+    f: np.ndarray
+    ok: np.ndarray
+
+
+class Records(NamedTuple):
+    """The loop's records, one row per control sample (see :class:`t3kr_pin.sim.SimResult`)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    q_meas: np.ndarray
+    qd_est: np.ndarray
+    X: np.ndarray
+    tau_cmd: np.ndarray
+    tau: np.ndarray
+    saturated: np.ndarray
+
+
+def records(n: int) -> Records:
+    """Empty records for ``n`` samples."""
+    return Records(*(np.zeros((n, 4)) for _ in range(7)), np.zeros((n, 4), dtype=np.bool_))
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def plant_context(model, q, X, payload):
+    """A :class:`PlantContext` whose pose ``X`` [m, rad] is already solved for ``q`` [rad]."""
+    return PlantContext(
+        model, np.array([payload]), X.copy(), q.copy(), model_work(), np.zeros((4, 4)), np.zeros(4), np.zeros(4),
+        np.array([1.0]),
+    )
+
+
+# ---- sensors and actuators ---------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM, inline="always")
+def friction_torque(qd, fr):
+    """Friction torque [N·m] of one joint at rate ``qd`` [rad/s] (:class:`Friction`)."""
+    return fr.coulomb * math.tanh(qd / fr.velocity_scale) + fr.viscous * qd
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def velocity_reset(q_meas, v0, T, hist, v):
+    """Start the three-point difference from measured angles [rad] and a known rate ``v0`` [rad/s].
+
+    ``hist`` (2, 4) holds the two previous measurements (extrapolated backwards here).
+    """
+    for j in range(4):
+        hist[0, j] = q_meas[j]
+        hist[1, j] = q_meas[j] - T * v0[j]
+        v[j] = v0[j]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def velocity_update(q_meas, T, filt, hist, v):
+    """``v ← (3 q_k − 4 q_{k−1} + q_{k−2}) / (2T)``, through ``v ← v + filt·(raw − v)`` if ``filt`` > 0.
+
+    Exact for quadratic motion (error ``O(T² q⃛)``); noise gain ``√26/2 ≈ 2.55 σ/T``.
+    ``filt = 1 − exp(−2π f_c T)`` for a first-order filter at ``f_c`` [Hz] (lag ≈ 1/(2π f_c)).
+    """
+    for j in range(4):
+        raw = (3.0 * q_meas[j] - 4.0 * hist[0, j] + hist[1, j]) / (2.0 * T)
+        hist[1, j] = hist[0, j]
+        hist[0, j] = q_meas[j]
+        v[j] = raw if filt == 0.0 else v[j] + filt * (raw - v[j])
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def saturate(tau_cmd, limit, tau, sat):
+    """Applied joint torque ``tau`` = ``tau_cmd`` clipped at ±``limit`` [N·m]; ``sat`` marks the clipped joints."""
+    for j in range(4):
+        if abs(tau_cmd[j]) > limit:
+            sat[j] = True
+            tau[j] = limit if tau_cmd[j] > 0 else -limit
+        else:
+            sat[j] = False
+            tau[j] = tau_cmd[j]
+
+
+# ---- integrator --------------------------------------------------------------------------------
+ACCEL = None  # frozen per specialisation: the plant's right-hand side
+
+
+def _rk4(ctx, q, qd, tau, h, work, q_out, qd_out):
+    """One classical RK4 step of size ``h`` [s] under a held joint torque ``tau`` [N·m].
+
+    ``ACCEL(ctx, q, qd, tau, a) -> bool`` writes the joint acceleration into ``a``; ``work``
+    is (6, 4) scratch; ``q_out``, ``qd_out`` may be ``q``, ``qd`` themselves. Returns False
+    when an evaluation failed. :data:`rk4` is this source compiled with the closed-form plant's
+    :func:`plant_accel`; :func:`rk4_python` runs it in Python with another right-hand side.
+    """
+    a1, a2, a3, a4, qs, vs = work[0], work[1], work[2], work[3], work[4], work[5]
+    if not ACCEL(ctx, q, qd, tau, a1):
+        return False
+    for j in range(4):
+        qs[j] = q[j] + 0.5 * h * qd[j]
+        vs[j] = qd[j] + 0.5 * h * a1[j]
+    if not ACCEL(ctx, qs, vs, tau, a2):
+        return False
+    for j in range(4):
+        qs[j] = q[j] + 0.5 * h * (qd[j] + 0.5 * h * a1[j])
+        vs[j] = qd[j] + 0.5 * h * a2[j]
+    if not ACCEL(ctx, qs, vs, tau, a3):
+        return False
+    for j in range(4):
+        qs[j] = q[j] + h * (qd[j] + 0.5 * h * a2[j])
+        vs[j] = qd[j] + h * a3[j]
+    if not ACCEL(ctx, qs, vs, tau, a4):
+        return False
+    for j in range(4):
+        q_out[j] = q[j] + h * (qd[j] + h / 6.0 * (a1[j] + a2[j] + a3[j]))
+        qd_out[j] = qd[j] + h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])
+    return True
+
+
+def rk4_python(accel):
+    """:func:`_rk4`'s source as a Python function with the right-hand side ``accel`` (a plant evaluated in Python)."""
+    glb = dict(_rk4.__globals__)
+    glb["ACCEL"] = accel
+    return types.FunctionType(_rk4.__code__, glb, "rk4_python")
+
+
+# ---- the closed-form plant ---------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def solve_pose(ctx, q):
+    """Solve the plant's pose at ``q`` into ``ctx.X``, warm-started by ``X + J (q − q_prev)``.
+
+    A no-op when ``q`` equals ``q_prev`` (the pose is known). Returns False if forward
+    kinematics failed (the mechanism left its assembly).
+    """
+    X, qp = ctx.X, ctx.q_prev
+    if ctx.ok[0] == 1.0 and q[0] == qp[0] and q[1] == qp[1] and q[2] == qp[2] and q[3] == qp[3]:
+        return True
+    kw = ctx.work.kin
+    guess = ctx.f
+    if ctx.ok[0] == 1.0:
+        J = kw.J
+        for r in range(4):
+            guess[r] = X[r] + J[r, 0] * (q[0] - qp[0]) + J[r, 1] * (q[1] - qp[1]) + J[r, 2] * (q[2] - qp[2]) + (
+                J[r, 3] * (q[3] - qp[3])
+            )
+    else:
+        for r in range(4):
+            guess[r] = X[r]
+    if fk(q, guess, ctx.model.geometry, X, kw) < 0:
+        ctx.ok[0] = 0.0
+        return False
+    for j in range(4):
+        qp[j] = q[j]
+    ctx.ok[0] = 1.0
+    return True
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def plant_accel(ctx, q, qd, tau, a):
+    """Joint acceleration [rad/s²] of the closed-form plant under ``tau`` minus friction."""
+    if not solve_pose(ctx, q):
+        return False
+    m = ctx.model
+    if not mass_bias(q, qd, ctx.X, m.geometry, m.mass, ctx.payload[0], ctx.work, ctx.M, ctx.h):
+        ctx.ok[0] = 0.0
+        return False
+    f = ctx.f
+    for j in range(4):
+        f[j] = tau[j] - ctx.h[j] - friction_torque(qd[j], m.friction)
+    return solve4(ctx.M, f, a, ctx.work.kin.lin)
+
+
+def _plant_step(ctx, q, qd, tau, h, n, work, q_out, qd_out):
+    """``n`` RK4 steps of ``h`` [s] of the closed-form plant; ``ctx.X`` ends solved at ``q_out``."""
+    for j in range(4):
+        q_out[j] = q[j]
+        qd_out[j] = qd[j]
+    for _ in range(n):  # rk4 may write its result over its input
+        if not RK4(ctx, q_out, qd_out, tau, h, work, q_out, qd_out):
+            return False
+    return solve_pose(ctx, q_out)
+
+
+# ---- the closed loop ---------------------------------------------------------------------------
+LAW = None  # frozen per specialisation by closed_loop_for
+MODEL_POINT = ModelPoint.NONE
+
+
+def _closed_loop(
+    t, qref, qdref, qddref, Xref, noise, T, filt, nsub, plant, plant_pay, limit,
+    ctrl_geo, ctrl_mass, ctrl_pay, gains, state, max_error, q0, qd0, X0, rec,
+):
+    """The fixed-rate loop of :func:`t3kr_pin.sim.simulate` in one compiled call.
+
+    Per sample: solve the plant pose, measure (``q + noise``), estimate the rate, evaluate
+    the controller's model where the law asks (measured or desired state), run ``LAW``,
+    record, check, saturate at ``limit`` [N·m joint side], integrate ``nsub`` RK4 steps
+    under zero-order hold. Fills ``rec`` (:class:`Records`) and returns ``(status, k)``:
+    a :class:`Status` code and the sample where the run stopped.
+    """
+    n = t.size
+    ctx = plant_context(plant, q0, X0, plant_pay[0])
+    q, qd = q0.copy(), qd0.copy()
+    rk = np.empty((6, 4))
+    hist = np.empty((2, 4))
+    qm, v, e, ed = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    tau, tau_app = np.zeros(4), np.zeros(4)
+    sat = np.zeros(4, dtype=np.bool_)
+    cw = model_work()
+    M, C, G = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros(4)
+    Xc = X0.copy()  # the controller model's pose, warm-started from the previous sample
+    Xr = Xref[0].copy()
+    h = T / nsub
+    for k in range(n):
+        if not solve_pose(ctx, q):
+            return Status.PLANT_ASSEMBLY, k
+        for j in range(4):
+            qm[j] = q[j] + noise[k, j]
+        if k == 0:
+            velocity_reset(qm, qd, T, hist, v)
+        else:
+            velocity_update(qm, T, filt, hist, v)
+        for j in range(4):
+            e[j] = qref[k, j] - qm[j]
+            ed[j] = qdref[k, j] - v[j]
+        model_ok = True
+        if MODEL_POINT == ModelPoint.MEASURED:
+            model_ok = fk(qm, Xc, ctrl_geo, Xc, cw.kin) >= 0 and terms(
+                qm, v, Xc, ctrl_geo, ctrl_mass, ctrl_pay[k], cw, M, C, G
+            )
+        elif MODEL_POINT == ModelPoint.DESIRED:
+            model_ok = fk(qref[k], Xr, ctrl_geo, Xr, cw.kin) >= 0 and terms(
+                qref[k], qdref[k], Xr, ctrl_geo, ctrl_mass, ctrl_pay[k], cw, M, C, G
+            )
+        if model_ok:
+            LAW(gains, state, t[k], k == 0, e, ed, v, qdref[k], qddref[k], M, C, G, tau)
+        finite = True
+        err = 0.0
+        for j in range(4):
+            rec.q[k, j] = q[j]
+            rec.qd[k, j] = qd[j]
+            rec.q_meas[k, j] = qm[j]
+            rec.qd_est[k, j] = v[j]
+            rec.X[k, j] = ctx.X[j]
+            rec.tau_cmd[k, j] = tau[j]
+            finite = finite and np.isfinite(tau[j])
+            err = max(err, abs(qref[k, j] - q[j]))
+        if not model_ok:
+            return Status.CONTROLLER_MODEL, k
+        if not finite:
+            return Status.NONFINITE_TORQUE, k
+        saturate(tau, limit, tau_app, sat)
+        for j in range(4):
+            rec.tau[k, j] = tau_app[j]
+            rec.saturated[k, j] = sat[j]
+        if not err <= max_error:
+            return Status.ERROR_TOO_LARGE, k
+        if k + 1 < n:
+            ctx.payload[0] = plant_pay[k]
+            for _ in range(nsub):
+                if not RK4(ctx, q, qd, tau_app, h, rk, q, qd):
+                    return Status.PLANT_ASSEMBLY, k
+    return Status.OK, n - 1
+
+
+_KERNEL_SOURCES = ("linalg4.py", "kinematics_kernels.py", "dynamics/kernels.py", "sim/kernels.py")
+_specialised: dict = {}
+
+
+def _code_digest(code: types.CodeType, h) -> None:
+    h.update(code.co_code)
+    h.update(repr(code.co_names).encode())
+    for c in code.co_consts:
+        if isinstance(c, types.CodeType):
+            _code_digest(c, h)
+        else:
+            h.update(repr(c).encode())
+
+
+def _sources_digest() -> bytes:
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha1()
+    for rel in _KERNEL_SOURCES:
+        h.update((root / rel).read_bytes())
+    return h.digest()
+
+
+_SOURCES = _sources_digest()
+
+
+def _specialise(template, name: str, frozen: dict, fingerprint: bytes):
+    """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time."""
+    h = hashlib.sha1(_SOURCES + fingerprint)
+    key = f"{name}_{h.hexdigest()[:16]}"
+    disp = _specialised.get(key)
+    if disp is None:
+        glb = dict(template.__globals__)
+        glb.update(frozen)
+        fn = types.FunctionType(template.__code__, glb, key, template.__defaults__)
+        fn.__qualname__ = key
+        fn.__doc__ = template.__doc__
+        disp = _specialised[key] = njit(cache=True)(fn)
+    return disp
+
+
+def law_fingerprint(step) -> bytes:
+    """A digest of a compiled law's code (bytecode, names and constants, nested functions included)."""
+    h = hashlib.sha1()
+    py = step.py_func
+    h.update(f"{py.__module__}.{py.__qualname__}".encode())
+    _code_digest(py.__code__, h)
+    try:
+        h.update(inspect.getsource(py).encode())
+    except (OSError, TypeError):
+        pass
+    return h.digest()
+
+
+def is_compiled(fn) -> bool:
+    """Whether ``fn`` is a numba-compiled (``@njit``) function that the compiled loop can call."""
+    return isinstance(fn, CPUDispatcher)
+
+
+def closed_loop_for(step, model_point: int):
+    """The compiled loop specialised for the law ``step`` (an ``@njit`` function) and its model point."""
+    if model_point not in (ModelPoint.NONE, ModelPoint.MEASURED, ModelPoint.DESIRED):
+        raise ValueError(f"model_point = {model_point!r}; expected one of ModelPoint.NONE/MEASURED/DESIRED")
+    name = f"closed_loop__{step.py_func.__name__}"
+    return _specialise(
+        _closed_loop, name, {"LAW": step, "MODEL_POINT": int(model_point)}, law_fingerprint(step) + bytes([model_point])
+    )
+
+
+#: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`).
+rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"")
+RK4 = rk4
+plant_step = _specialise(_plant_step, "plant_step", {}, b"")
+plant_step.__doc__ = _plant_step.__doc__
