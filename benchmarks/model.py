@@ -31,7 +31,8 @@ def main() -> None:
     print("median µs per call (one core):")
     rows = [
         ("inverse kinematics", lambda: robot.inverse_kinematics(X)),
-        ("forward kinematics (warm)", lambda: robot.kinematics.forward_kinematics(qw)),
+        ("forward kinematics (from home)", lambda: robot.kinematics.forward_kinematics(qw)),
+        ("forward kinematics (warm start X0)", lambda: robot.kinematics.forward_kinematics(qw, X0=X)),
         ("jacobian J (closed form)", lambda: robot.kinematics.jacobian(q, X)),
         ("closure q -> Q (19 coords)", lambda: robot.closure(qw)),
     ]

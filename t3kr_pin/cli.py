@@ -202,6 +202,15 @@ def main(argv: list[str] | None = None) -> int:
         "view": _cmd_view,
         "tune-delta": _cmd_tune,
     }
+    if args.command != "model":
+        from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
+
+        if not kernels_cached():
+            print(
+                f"t3kr: compiling the simulation kernels once, ~{COMPILE_ESTIMATE_S} s (numba caches them for later runs)",
+                file=sys.stderr,
+                flush=True,
+            )
     try:
         return commands[args.command](args)
     except T3KRError as err:

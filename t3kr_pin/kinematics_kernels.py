@@ -153,7 +153,7 @@ def ik(X, geo, margin, q):
     return -1
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=_FM)
 def velocity(q, qd, X, geo, want_jd, ws):
     """``J``, ``J̇ q̇`` (and ``J̇`` when ``want_jd``) at a known pose ``X``, into ``ws``; False at a singularity."""
     L = geo.L

@@ -26,7 +26,7 @@ def scratch() -> np.ndarray:
     return np.empty((4, 8))
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def _eliminate(aug, m):
     """Gauss–Jordan with partial pivoting on ``aug[:, :4 + m]`` in place; the solution ends in ``aug[:, 4:4 + m]``.
 
@@ -59,7 +59,7 @@ def _eliminate(aug, m):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def solve4(A, b, x, work):
     """``x = A⁻¹ b`` for a 4×4 ``A`` and a 4-vector ``b``; returns False if ``A`` is singular."""
     for i in range(4):
@@ -72,7 +72,7 @@ def solve4(A, b, x, work):
     return ok
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def inv4(A, out, work):
     """``out = A⁻¹`` for a 4×4 ``A``; returns False if ``A`` is singular."""
     for i in range(4):

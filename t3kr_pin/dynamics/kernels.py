@@ -60,7 +60,7 @@ def model_work():
     return ModelWork(kin_work(), np.zeros((3, 4)), np.zeros((3, 4)), np.zeros(3))
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=_FM)
 def _middle(i, qd, sh_i, ca, sa, psid, kw, want_dot, ws):
     """``J_M,i`` (and ``J̇_M,i``) into ``ws.JM`` (``ws.JMd``) and the zero-q̈ acceleration into ``ws.aM``."""
     J, Jd, Jdqd, bp, bpp = kw.J, kw.Jd, kw.Jdqd, kw.bp, kw.bpp

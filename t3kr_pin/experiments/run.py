@@ -17,9 +17,10 @@ import numpy as np
 from ..params import T3KRParams
 from ..robot import T3KR
 from ..sim import Metrics, SimResult, simulate
+from ..sim.kernels import kernels_cached, mark_kernels_cached
 from .scenario import Scenario
 
-__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many"]
+__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up"]
 
 
 @dataclass
@@ -159,6 +160,19 @@ def run(
     )
 
 
+def warm_up(scenario: Scenario, controllers, params: T3KRParams | None = None, planned=None) -> None:
+    """Compile (or load from numba's cache) the kernels that runs of ``controllers`` need, in this process.
+
+    Runs the first few samples of ``scenario`` once per distinct controller, so that worker
+    processes started afterwards load every kernel from the on-disk cache instead of each
+    compiling the same ones. ``planned`` is a ``(plan, reference)`` pair to reuse.
+    """
+    plan, ref = planned if planned is not None else plan_scenario(scenario, params)
+    for name in dict.fromkeys(controllers):
+        run(scenario, name, params, (plan, ref.head(0.002)), keep_result=False)
+    mark_kernels_cached()
+
+
 def _job(args):
     scenario, controller, params, planned, keep = args
     rec = run(scenario, controller, params, planned, keep)
@@ -179,6 +193,8 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
             plans[id(sc)] = plan_scenario(sc, params)
     tasks = [(sc, name, params, plans[id(sc)], keep_result) for sc, name in jobs]
     workers = workers or min(len(tasks), os.cpu_count() or 1)
+    if workers > 1 and not kernels_cached():
+        warm_up(tasks[0][0], [name for _, name in jobs], params, plans[id(tasks[0][0])])
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -198,4 +214,5 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
         bar.close()
     for rec, (sc, _, _, planned, _) in zip(out, tasks):
         rec.plan = planned[0]
+    mark_kernels_cached()
     return out

@@ -54,6 +54,9 @@ __all__ = [
     "law_fingerprint",
     "is_compiled",
     "Status",
+    "kernels_cached",
+    "mark_kernels_cached",
+    "COMPILE_ESTIMATE_S",
 ]
 
 
@@ -138,7 +141,7 @@ def plant_context(model, q, X, payload):
 
 
 # ---- sensors and actuators ---------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", fastmath=_FM, inline="always")
+@njit(cache=True, error_model="numpy", fastmath=_FM)
 def friction_torque(qd, fr):
     """Friction torque [N·m] of one joint at rate ``qd`` [rad/s] (:class:`Friction`)."""
     return fr.coulomb * math.tanh(qd / fr.velocity_scale) + fr.viscous * qd
@@ -437,3 +440,28 @@ rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"")
 RK4 = rk4
 plant_step = _specialise(_plant_step, "plant_step", {}, b"")
 plant_step.__doc__ = _plant_step.__doc__
+
+
+# ---- first-run compilation ---------------------------------------------------------------------
+#: Measured wall time [s] of compiling every kernel that `t3kr reproduce` uses, once, on the
+#: 2-core machine the README quotes (benchmarks/first_run.py prints it for yours).
+COMPILE_ESTIMATE_S = 20
+
+
+def _marker() -> Path:
+    import numba  # noqa: PLC0415
+
+    return Path(rk4.stats.cache_path) / f"t3kr-kernels-{_SOURCES.hex()[:16]}-numba{numba.__version__}.ok"
+
+
+def kernels_cached() -> bool:
+    """Whether the compiled kernels of this source and numba version are in numba's on-disk cache."""
+    return _marker().exists()
+
+
+def mark_kernels_cached() -> None:
+    """Record that the kernels are cached (called after a run compiled them); silent if the cache is read-only."""
+    try:
+        _marker().touch()
+    except OSError:
+        pass
