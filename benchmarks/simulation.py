@@ -53,9 +53,10 @@ def _time_terms(n, q, qd, X, geo, mm):
 
 @njit
 def _time_rk4(n, pm, q, qd, X):
-    ctx, tau, w, qo, qdo, s = sk.plant_context(pm, q, X, 0.0), np.ones(4), np.empty((6, 4)), np.empty(4), np.empty(4), 0.0
+    ctx, mw, tau, w = sk.plant_context(pm, q, X, 0.0), dk.model_work(), np.ones(4), np.empty((6, 4))
+    qo, qdo, s = np.empty(4), np.empty(4), 0.0
     for i in range(n):
-        sk.rk4(ctx, q, qd, tau, 4e-4, w, qo, qdo)
+        sk.rk4(ctx, mw, q, qd, tau, 4e-4, w, qo, qdo)
         s += qo[0]
     return s
 

@@ -29,7 +29,7 @@ from numba import njit
 from t3kr_pin.linalg4 import FASTMATH as _FM
 from numba.core.registry import CPUDispatcher
 
-from ..dynamics.kernels import MassModel, ModelWork, mass_bias, model_work, terms
+from ..dynamics.kernels import MassModel, mass_bias, model_work, terms
 from ..kinematics_kernels import Geometry, fk
 from ..linalg4 import solve4
 from ..signals import ModelPoint
@@ -97,16 +97,17 @@ class PlantContext(NamedTuple):
         model: The :class:`PlantModel`.
         payload: (1,) carried mass [kg].
         X: (4,) pose [m, rad] solved at ``q_prev``; q_prev: (4,) the angles of the last pose solve.
-        work: Dynamics scratch (after a solve, ``work.kin.J`` is the Jacobian at ``q_prev``).
         M, h, f: (4, 4), (4,), (4,) scratch.
         ok: (1,) 1.0 while ``X``/``q_prev`` hold a solved pose.
+
+    The plant's dynamics scratch (a :class:`~t3kr_pin.dynamics.kernels.ModelWork`, whose
+    ``kin.J`` is the Jacobian at ``q_prev`` after a solve) travels beside it as its own argument.
     """
 
     model: PlantModel
     payload: np.ndarray
     X: np.ndarray
     q_prev: np.ndarray
-    work: ModelWork
     M: np.ndarray
     h: np.ndarray
     f: np.ndarray
@@ -135,8 +136,7 @@ def records(n: int) -> Records:
 def plant_context(model, q, X, payload):
     """A :class:`PlantContext` whose pose ``X`` [m, rad] is already solved for ``q`` [rad]."""
     return PlantContext(
-        model, np.array([payload]), X.copy(), q.copy(), model_work(), np.zeros((4, 4)), np.zeros(4), np.zeros(4),
-        np.array([1.0]),
+        model, np.array([payload]), X.copy(), q.copy(), np.zeros((4, 4)), np.zeros(4), np.zeros(4), np.array([1.0]),
     )
 
 
@@ -189,31 +189,32 @@ def saturate(tau_cmd, limit, tau, sat):
 ACCEL = None  # frozen per specialisation: the plant's right-hand side
 
 
-def _rk4(ctx, q, qd, tau, h, work, q_out, qd_out):
+def _rk4(ctx, mw, q, qd, tau, h, work, q_out, qd_out):
     """One classical RK4 step of size ``h`` [s] under a held joint torque ``tau`` [N·m].
 
-    ``ACCEL(ctx, q, qd, tau, a) -> bool`` writes the joint acceleration into ``a``; ``work``
+    ``ACCEL(ctx, mw, q, qd, tau, a) -> bool`` writes the joint acceleration into ``a`` (``mw``:
+    the right-hand side's own scratch); ``work``
     is (6, 4) scratch; ``q_out``, ``qd_out`` may be ``q``, ``qd`` themselves. Returns False
     when an evaluation failed. :data:`rk4` is this source compiled with the closed-form plant's
     :func:`plant_accel`; :func:`rk4_python` runs it in Python with another right-hand side.
     """
     a1, a2, a3, a4, qs, vs = work[0], work[1], work[2], work[3], work[4], work[5]
-    if not ACCEL(ctx, q, qd, tau, a1):
+    if not ACCEL(ctx, mw, q, qd, tau, a1):
         return False
     for j in range(4):
         qs[j] = q[j] + 0.5 * h * qd[j]
         vs[j] = qd[j] + 0.5 * h * a1[j]
-    if not ACCEL(ctx, qs, vs, tau, a2):
+    if not ACCEL(ctx, mw, qs, vs, tau, a2):
         return False
     for j in range(4):
         qs[j] = q[j] + 0.5 * h * (qd[j] + 0.5 * h * a1[j])
         vs[j] = qd[j] + 0.5 * h * a2[j]
-    if not ACCEL(ctx, qs, vs, tau, a3):
+    if not ACCEL(ctx, mw, qs, vs, tau, a3):
         return False
     for j in range(4):
         qs[j] = q[j] + h * (qd[j] + 0.5 * h * a2[j])
         vs[j] = qd[j] + h * a3[j]
-    if not ACCEL(ctx, qs, vs, tau, a4):
+    if not ACCEL(ctx, mw, qs, vs, tau, a4):
         return False
     for j in range(4):
         q_out[j] = q[j] + h * (qd[j] + h / 6.0 * (a1[j] + a2[j] + a3[j]))
@@ -230,7 +231,7 @@ def rk4_python(accel):
 
 # ---- the closed-form plant ---------------------------------------------------------------------
 @njit(cache=True, error_model="numpy", fastmath=_FM)
-def solve_pose(ctx, q):
+def solve_pose(ctx, mw, q):
     """Solve the plant's pose at ``q`` into ``ctx.X``, warm-started by ``X + J (q − q_prev)``.
 
     A no-op when ``q`` equals ``q_prev`` (the pose is known). Returns False if forward
@@ -239,7 +240,7 @@ def solve_pose(ctx, q):
     X, qp = ctx.X, ctx.q_prev
     if ctx.ok[0] == 1.0 and q[0] == qp[0] and q[1] == qp[1] and q[2] == qp[2] and q[3] == qp[3]:
         return True
-    kw = ctx.work.kin
+    kw = mw.kin
     guess = ctx.f
     if ctx.ok[0] == 1.0:
         J = kw.J
@@ -260,29 +261,29 @@ def solve_pose(ctx, q):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FM)
-def plant_accel(ctx, q, qd, tau, a):
-    """Joint acceleration [rad/s²] of the closed-form plant under ``tau`` minus friction."""
-    if not solve_pose(ctx, q):
+def plant_accel(ctx, mw, q, qd, tau, a):
+    """Joint acceleration [rad/s²] of the closed-form plant under ``tau`` minus friction (``mw``: its scratch)."""
+    if not solve_pose(ctx, mw, q):
         return False
     m = ctx.model
-    if not mass_bias(q, qd, ctx.X, m.geometry, m.mass, ctx.payload[0], ctx.work, ctx.M, ctx.h):
+    if not mass_bias(q, qd, ctx.X, m.geometry, m.mass, ctx.payload[0], mw, ctx.M, ctx.h):
         ctx.ok[0] = 0.0
         return False
     f = ctx.f
     for j in range(4):
         f[j] = tau[j] - ctx.h[j] - friction_torque(qd[j], m.friction)
-    return solve4(ctx.M, f, a, ctx.work.kin.lin)
+    return solve4(ctx.M, f, a, mw.kin.lin)
 
 
-def _plant_step(ctx, q, qd, tau, h, n, work, q_out, qd_out):
+def _plant_step(ctx, mw, q, qd, tau, h, n, work, q_out, qd_out):
     """``n`` RK4 steps of ``h`` [s] of the closed-form plant; ``ctx.X`` ends solved at ``q_out``."""
     for j in range(4):
         q_out[j] = q[j]
         qd_out[j] = qd[j]
     for _ in range(n):  # rk4 may write its result over its input
-        if not RK4(ctx, q_out, qd_out, tau, h, work, q_out, qd_out):
+        if not RK4(ctx, mw, q_out, qd_out, tau, h, work, q_out, qd_out):
             return False
-    return solve_pose(ctx, q_out)
+    return solve_pose(ctx, mw, q_out)
 
 
 # ---- the closed loop ---------------------------------------------------------------------------
@@ -304,6 +305,7 @@ def _closed_loop(
     """
     n = t.size
     ctx = plant_context(plant, q0, X0, plant_pay[0])
+    pw = model_work()
     q, qd = q0.copy(), qd0.copy()
     rk = np.empty((6, 4))
     hist = np.empty((2, 4))
@@ -316,7 +318,7 @@ def _closed_loop(
     Xr = Xref[0].copy()
     h = T / nsub
     for k in range(n):
-        if not solve_pose(ctx, q):
+        if not solve_pose(ctx, pw, q):
             return Status.PLANT_ASSEMBLY, k
         for j in range(4):
             qm[j] = q[j] + noise[k, j]
@@ -362,7 +364,7 @@ def _closed_loop(
         if k + 1 < n:
             ctx.payload[0] = plant_pay[k]
             for _ in range(nsub):
-                if not RK4(ctx, q, qd, tau_app, h, rk, q, qd):
+                if not RK4(ctx, pw, q, qd, tau_app, h, rk, q, qd):
                     return Status.PLANT_ASSEMBLY, k
     return Status.OK, n - 1
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import MODELS, Dynamics
+from ..dynamics.kernels import model_work
 from ..errors import ParameterError
 from ..kinematics import T3KRKinematics
 from ..params import PlantParams, T3KRParams
@@ -71,7 +72,7 @@ class Plant:
         """Integration state at angles ``q`` [rad] with known pose ``X`` [m, rad]; pass it to :meth:`advance`."""
         q, X = np.array(q, dtype=float), np.array(X, dtype=float)
         if self.compiled is not None:
-            return sk.plant_context(self.compiled, q, X, float(payload) + self._base_payload)
+            return sk.plant_context(self.compiled, q, X, float(payload) + self._base_payload), model_work()
         return {"X": X, "payload": float(payload), "dyn": self.dynamics}
 
     def advance(self, state, q, qd, tau, payload: float, duration: float, substeps: int):
@@ -83,16 +84,17 @@ class Plant:
         h = duration / substeps
         q_out, qd_out, work = np.empty(4), np.empty(4), np.empty((6, 4))
         if self.compiled is not None:
-            state.payload[0] = float(payload) + self._base_payload
-            ok = sk.plant_step(state, q, qd, tau, h, substeps, work, q_out, qd_out)
-            return q_out, qd_out, state.X.copy(), bool(ok)
+            ctx, mw = state
+            ctx.payload[0] = float(payload) + self._base_payload
+            ok = sk.plant_step(ctx, mw, q, qd, tau, h, substeps, work, q_out, qd_out)
+            return q_out, qd_out, ctx.X.copy(), bool(ok)
         if payload != state["payload"]:
             state["dyn"] = self.dynamics.with_payload(payload)
             state["payload"] = payload
         ctx = (state["dyn"], self.friction)
         q_out[:], qd_out[:] = q, qd
         for _ in range(substeps):
-            _RK4_PYTHON(ctx, q_out, qd_out, tau, h, work, q_out, qd_out)
+            _RK4_PYTHON(ctx, None, q_out, qd_out, tau, h, work, q_out, qd_out)
         try:
             state["X"] = self.kinematics.forward_kinematics(q_out, X0=state["X"])
         except Exception:  # noqa: BLE001  (a failed assembly is reported through ok)
@@ -108,7 +110,7 @@ class Plant:
         return self.kinematics.forward_kinematics(q, X0=X0)
 
 
-def _python_accel(ctx, q, qd, tau, a):
+def _python_accel(ctx, _scratch, q, qd, tau, a):
     """The RK4 right-hand side of a plant evaluated in Python (any ``Dynamics``)."""
     dyn, fr = ctx
     f = np.array([tau[j] - sk.friction_torque.py_func(qd[j], fr) for j in range(4)])
