@@ -170,7 +170,6 @@ def warm_up(scenario: Scenario, controllers, params: T3KRParams | None = None, p
     plan, ref = planned if planned is not None else plan_scenario(scenario, params)
     for name in dict.fromkeys(controllers):
         run(scenario, name, params, (plan, ref.head(0.002)), keep_result=False)
-    mark_kernels_cached()
 
 
 def _job(args):
@@ -194,7 +193,13 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
     tasks = [(sc, name, params, plans[id(sc)], keep_result) for sc, name in jobs]
     workers = workers or min(len(tasks), os.cpu_count() or 1)
     if workers > 1 and not kernels_cached():
-        warm_up(tasks[0][0], [name for _, name in jobs], params, plans[id(tasks[0][0])])
+        # compile the shared plant and model kernels once, here, through one model-based law;
+        # the workers then load them from the cache and compile only their own laws, in parallel
+        from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+
+        names = [name for _, name in jobs]
+        first = next((n for n in names if getattr(CONTROLLERS.get(n), "model_based", False)), names[0])
+        warm_up(tasks[0][0], [first], params, plans[id(tasks[0][0])])
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -214,5 +219,5 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
         bar.close()
     for rec, (sc, _, _, planned, _) in zip(out, tasks):
         rec.plan = planned[0]
-    mark_kernels_cached()
+    mark_kernels_cached()  # every law of these jobs is compiled now
     return out
