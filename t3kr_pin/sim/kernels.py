@@ -2,8 +2,8 @@
 
 Each piece of the plant and sensor chain is defined once, here, and used by both loops of
 :func:`t3kr_pin.sim.simulate`: the Python loop calls these kernels one by one (and, for a
-plant integrated in Python, the pure-Python original of :func:`rk4`, ``rk4.py_func``); the
-compiled loop calls them inside one compiled function.
+plant integrated in Python, the same RK4 source through :func:`rk4_python`); the compiled
+loop calls them inside one compiled function.
 
 The compiled loop is *specialised per control law*: :func:`closed_loop_for` makes a copy of
 :func:`_closed_loop` whose globals ``LAW`` (the law's compiled step, see
