@@ -3,7 +3,7 @@
 At this size LAPACK's per-call overhead dominates (0.46–0.55 µs against 0.16 µs for the
 Gauss–Jordan elimination below), and the simulator solves several 4×4 systems per
 integration stage. Every routine writes into arrays the caller owns: ``scratch`` is a
-``(4, 8)`` array (see :func:`scratch`).
+``(4, 8)`` array.
 """
 
 from __future__ import annotations
@@ -13,17 +13,12 @@ from numba import njit
 
 
 
-__all__ = ["scratch", "solve4", "inv4", "FASTMATH"]
+__all__ = ["solve4", "inv4", "FASTMATH"]
 
 #: LLVM floating-point flags of every compiled kernel: fused multiply-add, reassociation,
 #: reciprocals and signed zeros may be used; NaN and infinity keep their IEEE meaning, so
 #: non-finite values are still detected (a diverging run is still reported as such).
 FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
-
-
-def scratch() -> np.ndarray:
-    """A ``(4, 8)`` work array for :func:`solve4` and :func:`inv4`."""
-    return np.empty((4, 8))
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH)

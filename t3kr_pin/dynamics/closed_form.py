@@ -86,8 +86,6 @@ class ClosedFormDynamics(Dynamics):
         mf, L = p.forearm_mass, p.rear_arm_length
         m_tp = p.nacelle_mass + 4 * a * mf
         i_tp = (2 * p.plate_mass + 4 * a * mf) * (0.5 * p.psi_link_length) ** 2 + p.psi_link_inertia
-        #: Diagonal of M_tp with the payload [kg, kg, kg, kg·m²].
-        self.Mtp = np.array([m_tp + self.payload] * 3 + [i_tp])
         self.m_mid = (1.0 - 2.0 * a) * mf
         # the inertia error is relative to the paper's I_arm, whichever split is used
         i_arm = p.reflected_rotor_inertia + p.rear_arm_inertia + L * L * a * mf + self.arm_inertia_error * p.i_arm

@@ -32,6 +32,7 @@ from numba.core.registry import CPUDispatcher
 from ..dynamics.kernels import MassModel, mass_bias, model_work, terms
 from ..kinematics_kernels import Geometry, fk
 from ..linalg4 import solve4
+from ..errors import ParameterError
 from ..signals import ModelPoint
 
 __all__ = [
@@ -281,7 +282,7 @@ def _plant_step(ctx, mw, q, qd, tau, h, n, work, q_out, qd_out):
         q_out[j] = q[j]
         qd_out[j] = qd[j]
     for _ in range(n):  # rk4 may write its result over its input
-        if not RK4(ctx, mw, q_out, qd_out, tau, h, work, q_out, qd_out):
+        if not rk4(ctx, mw, q_out, qd_out, tau, h, work, q_out, qd_out):
             return False
     return solve_pose(ctx, mw, q_out)
 
@@ -364,7 +365,7 @@ def _closed_loop(
         if k + 1 < n:
             ctx.payload[0] = plant_pay[k]
             for _ in range(nsub):
-                if not RK4(ctx, pw, q, qd, tau_app, h, rk, q, qd):
+                if not rk4(ctx, pw, q, qd, tau_app, h, rk, q, qd):
                     return Status.PLANT_ASSEMBLY, k
     return Status.OK, n - 1
 
@@ -430,7 +431,7 @@ def is_compiled(fn) -> bool:
 def closed_loop_for(step, model_point: int):
     """The compiled loop specialised for the law ``step`` (an ``@njit`` function) and its model point."""
     if model_point not in (ModelPoint.NONE, ModelPoint.MEASURED, ModelPoint.DESIRED):
-        raise ValueError(f"model_point = {model_point!r}; expected one of ModelPoint.NONE/MEASURED/DESIRED")
+        raise ParameterError(f"model_point = {model_point!r}; expected one of {[int(m) for m in ModelPoint]} ({list(ModelPoint.__members__)})")
     name = f"closed_loop__{step.py_func.__name__}"
     return _specialise(
         _closed_loop, name, {"LAW": step, "MODEL_POINT": int(model_point)}, law_fingerprint(step) + bytes([model_point])
@@ -439,7 +440,6 @@ def closed_loop_for(step, model_point: int):
 
 #: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`).
 rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"")
-RK4 = rk4
 plant_step = _specialise(_plant_step, "plant_step", {}, b"")
 plant_step.__doc__ = _plant_step.__doc__
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from ..dynamics import MODELS, Dynamics
 from ..dynamics.kernels import model_work
-from ..errors import ParameterError
+from ..errors import ParameterError, WorkspaceError
 from ..kinematics import T3KRKinematics
 from ..params import PlantParams, T3KRParams
 from . import kernels as sk
@@ -51,7 +51,6 @@ class Plant:
         else:
             raise ParameterError(f"unknown plant model {model!r}; valid: {list(MODELS)} or a Dynamics instance")
         self.kinematics = T3KRKinematics(params)
-        self.gear = params.gear_ratio
         #: Joint-side torque limit [N·m] (gear ratio × motor limit).
         self.limit = float(params.gear_ratio * params.motor_torque_limit)
         form = getattr(self.dynamics, "compiled_form", None)
@@ -97,7 +96,7 @@ class Plant:
             _RK4_PYTHON(ctx, None, q_out, qd_out, tau, h, work, q_out, qd_out)
         try:
             state["X"] = self.kinematics.forward_kinematics(q_out, X0=state["X"])
-        except Exception:  # noqa: BLE001  (a failed assembly is reported through ok)
+        except WorkspaceError:  # a failed assembly is reported through ok
             return q_out, qd_out, state["X"], False
         return q_out, qd_out, state["X"].copy(), bool(np.all(np.isfinite(qd_out)))
 
