@@ -24,7 +24,7 @@ class PDPlusGains(NamedTuple):
     scale: float
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def pdplus_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = M(q)(q̈_d + α ė) + C(q, q̇)(q̇_d + α e) + G(q) + scale·(Kp e + Kd ė)`` (eq. 10)."""
     for j in range(4):
@@ -34,7 +34,7 @@ def pdplus_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, ta
         tau[j] = s + g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ct_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = M(q)(q̈_d + Kd ė + Kp e) + C(q, q̇) q̇ + G(q)`` with acceleration gains (no scale)."""
     for j in range(4):

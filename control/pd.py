@@ -22,14 +22,14 @@ class PDGains(NamedTuple):
     scale: float
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def pd_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = scale·(Kp e + Kd ė)`` (eq. 9); no state, no model."""
     for j in range(4):
         tau[j] = g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ffpd_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = M(q_d) q̈_d + C(q_d, q̇_d) q̇_d + G(q_d) + scale·(Kp e + Kd ė)`` (eq. 12); model at the desired state."""
     for j in range(4):

@@ -38,7 +38,7 @@ class RiseGains(NamedTuple):
     scale: float
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rise_feedback(g, state, t, reset, e, ed, tau):
     """``tau ← scale·[(Ks+I)(e2 − e2(t0)) + ∫ ((Ks+I) Λ2 e2 + β sgn(e2) + δ‖e‖² e2)]``, ``e2 = ė + Λ1 e``."""
     ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3]
@@ -58,13 +58,13 @@ def rise_feedback(g, state, t, reset, e, ed, tau):
         tau[j] = g.scale * (g.ks1[j] * (e2 - state[8 + j]) + state[j])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def rise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """RISE (eq. 8): the feedback alone, no model."""
     rise_feedback(g, state, t, reset, e, ed, tau)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def erise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """ERISE+ (eq. 11): ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` plus the RISE feedback with δ."""
     rise_feedback(g, state, t, reset, e, ed, tau)

@@ -87,7 +87,7 @@ def kin_work():
     )
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def fk(q, X0, geo, X, ws):
     """Forward kinematics: Newton on the four loop equations from the guess ``X0``.
 
@@ -132,7 +132,7 @@ def fk(q, X0, geo, X, ws):
     return -1
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def ik(X, geo, margin, q):
     """Elbow-out inverse kinematics of one pose into ``q`` [rad]; returns -1, or the first chain that cannot reach."""
     L, l = geo.L, geo.l
@@ -153,7 +153,7 @@ def ik(X, geo, margin, q):
     return -1
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def velocity(q, qd, X, geo, want_jd, ws):
     """``J``, ``J̇ q̇`` (and ``J̇`` when ``want_jd``) at a known pose ``X``, into ``ws``; False at a singularity."""
     L = geo.L

@@ -15,13 +15,17 @@ from numba import njit
 
 __all__ = ["solve4", "inv4", "FASTMATH"]
 
+#: Kernels that allocate nothing are compiled with ``_nrt=False`` (no reference counting):
+#: with it, every array inside a NamedTuple argument is incref'd and decref'd around each
+#: call that LLVM cannot prune (measured: 460 ns against 6 ns for the plant's pose check).
+#:
 #: LLVM floating-point flags of every compiled kernel: fused multiply-add, reassociation,
 #: reciprocals and signed zeros may be used; NaN and infinity keep their IEEE meaning, so
 #: non-finite values are still detected (a diverging run is still reported as such).
 FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def _eliminate(aug, m):
     """Gauss–Jordan with partial pivoting on ``aug[:, :4 + m]`` in place; the solution ends in ``aug[:, 4:4 + m]``.
 
@@ -54,7 +58,7 @@ def _eliminate(aug, m):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def solve4(A, b, x, work):
     """``x = A⁻¹ b`` for a 4×4 ``A`` and a 4-vector ``b``; returns False if ``A`` is singular."""
     for i in range(4):
@@ -67,7 +71,7 @@ def solve4(A, b, x, work):
     return ok
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 def inv4(A, out, work):
     """``out = A⁻¹`` for a 4×4 ``A``; returns False if ``A`` is singular."""
     for i in range(4):

@@ -58,7 +58,9 @@ class CompiledLaw:
 
     Attributes:
         step: The law; an ``@numba.njit`` function runs inside the simulator's compiled loop,
-            a plain Python function only in the Python loop.
+            a plain Python function only in the Python loop. A law that allocates nothing
+            runs fastest compiled with ``@njit(_nrt=False)`` (no reference counting), as the
+            built-in laws are.
         state_size: Length of the law's state vector.
         model_point: A :class:`ModelPoint` value.
     """

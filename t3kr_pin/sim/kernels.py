@@ -142,13 +142,13 @@ def plant_context(model, q, X, payload):
 
 
 # ---- sensors and actuators ---------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def friction_torque(qd, fr):
     """Friction torque [N·m] of one joint at rate ``qd`` [rad/s] (:class:`Friction`)."""
     return fr.coulomb * math.tanh(qd / fr.velocity_scale) + fr.viscous * qd
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def velocity_reset(q_meas, v0, T, hist, v):
     """Start the three-point difference from measured angles [rad] and a known rate ``v0`` [rad/s].
 
@@ -160,7 +160,7 @@ def velocity_reset(q_meas, v0, T, hist, v):
         v[j] = v0[j]
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def velocity_update(q_meas, T, filt, hist, v):
     """``v ← (3 q_k − 4 q_{k−1} + q_{k−2}) / (2T)``, through ``v ← v + filt·(raw − v)`` if ``filt`` > 0.
 
@@ -174,7 +174,7 @@ def velocity_update(q_meas, T, filt, hist, v):
         v[j] = raw if filt == 0.0 else v[j] + filt * (raw - v[j])
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def saturate(tau_cmd, limit, tau, sat):
     """Applied joint torque ``tau`` = ``tau_cmd`` clipped at ±``limit`` [N·m]; ``sat`` marks the clipped joints."""
     for j in range(4):
@@ -199,24 +199,23 @@ def _rk4(ctx, mw, q, qd, tau, h, work, q_out, qd_out):
     when an evaluation failed. :data:`rk4` is this source compiled with the closed-form plant's
     :func:`plant_accel`; :func:`rk4_python` runs it in Python with another right-hand side.
     """
-    a1, a2, a3, a4, qs, vs = work[0], work[1], work[2], work[3], work[4], work[5]
-    if not ACCEL(ctx, mw, q, qd, tau, a1):
-        return False
+    qs, vs = work[4], work[5]
     for j in range(4):
-        qs[j] = q[j] + 0.5 * h * qd[j]
-        vs[j] = qd[j] + 0.5 * h * a1[j]
-    if not ACCEL(ctx, mw, qs, vs, tau, a2):
-        return False
-    for j in range(4):
-        qs[j] = q[j] + 0.5 * h * (qd[j] + 0.5 * h * a1[j])
-        vs[j] = qd[j] + 0.5 * h * a2[j]
-    if not ACCEL(ctx, mw, qs, vs, tau, a3):
-        return False
-    for j in range(4):
-        qs[j] = q[j] + h * (qd[j] + 0.5 * h * a2[j])
-        vs[j] = qd[j] + h * a3[j]
-    if not ACCEL(ctx, mw, qs, vs, tau, a4):
-        return False
+        qs[j] = q[j]
+        vs[j] = qd[j]
+    # stage i (0-based) at q + c_i h q̇ + d_i h² a_{i-2}, q̇ + c_i h a_{i-1}: c = (0, ½, ½, 1), d = (0, 0, ¼, ½);
+    # one call site of ACCEL, so that it is inlined once
+    for i in range(4):
+        if i > 0:
+            c = 1.0 if i == 3 else 0.5
+            d = 0.0 if i == 1 else 0.5 * c
+            prev = work[i - 1]
+            for j in range(4):
+                qs[j] = q[j] + c * h * qd[j] + d * h * h * (work[i - 2, j] if i > 1 else 0.0)
+                vs[j] = qd[j] + c * h * prev[j]
+        if not ACCEL(ctx, mw, qs, vs, tau, work[i]):
+            return False
+    a1, a2, a3, a4 = work[0], work[1], work[2], work[3]
     for j in range(4):
         q_out[j] = q[j] + h * (qd[j] + h / 6.0 * (a1[j] + a2[j] + a3[j]))
         qd_out[j] = qd[j] + h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])
@@ -231,16 +230,10 @@ def rk4_python(accel):
 
 
 # ---- the closed-form plant ---------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", fastmath=_FM)
-def solve_pose(ctx, mw, q):
-    """Solve the plant's pose at ``q`` into ``ctx.X``, warm-started by ``X + J (q − q_prev)``.
-
-    A no-op when ``q`` equals ``q_prev`` (the pose is known). Returns False if forward
-    kinematics failed (the mechanism left its assembly).
-    """
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+def _pose_newton(ctx, mw, q):
+    """Forward kinematics at ``q`` into ``ctx.X`` from the predictor ``X + J (q − q_prev)``."""
     X, qp = ctx.X, ctx.q_prev
-    if ctx.ok[0] == 1.0 and q[0] == qp[0] and q[1] == qp[1] and q[2] == qp[2] and q[3] == qp[3]:
-        return True
     kw = mw.kin
     guess = ctx.f
     if ctx.ok[0] == 1.0:
@@ -261,7 +254,20 @@ def solve_pose(ctx, mw, q):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+def solve_pose(ctx, mw, q):
+    """Solve the plant's pose at ``q`` into ``ctx.X``, warm-started by ``X + J (q − q_prev)``.
+
+    A no-op when ``q`` equals ``q_prev`` (the pose is known). Returns False if forward
+    kinematics failed (the mechanism left its assembly).
+    """
+    qp = ctx.q_prev
+    if ctx.ok[0] == 1.0 and q[0] == qp[0] and q[1] == qp[1] and q[2] == qp[2] and q[3] == qp[3]:
+        return True
+    return _pose_newton(ctx, mw, q)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def plant_accel(ctx, mw, q, qd, tau, a):
     """Joint acceleration [rad/s²] of the closed-form plant under ``tau`` minus friction (``mw``: its scratch)."""
     if not solve_pose(ctx, mw, q):
@@ -395,8 +401,11 @@ def _sources_digest() -> bytes:
 _SOURCES = _sources_digest()
 
 
-def _specialise(template, name: str, frozen: dict, fingerprint: bytes):
-    """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time."""
+def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates: bool = True):
+    """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time.
+
+    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.linalg4.FASTMATH`).
+    """
     h = hashlib.sha1(_SOURCES + fingerprint)
     key = f"{name}_{h.hexdigest()[:16]}"
     disp = _specialised.get(key)
@@ -406,7 +415,7 @@ def _specialise(template, name: str, frozen: dict, fingerprint: bytes):
         fn = types.FunctionType(template.__code__, glb, key, template.__defaults__)
         fn.__qualname__ = key
         fn.__doc__ = template.__doc__
-        disp = _specialised[key] = njit(cache=True)(fn)
+        disp = _specialised[key] = njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=allocates)(fn)
     return disp
 
 
@@ -439,8 +448,8 @@ def closed_loop_for(step, model_point: int):
 
 
 #: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`).
-rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"")
-plant_step = _specialise(_plant_step, "plant_step", {}, b"")
+rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"", allocates=False)
+plant_step = _specialise(_plant_step, "plant_step", {}, b"", allocates=False)
 plant_step.__doc__ = _plant_step.__doc__
 
 
