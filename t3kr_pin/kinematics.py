@@ -67,7 +67,6 @@ class T3KRKinematics:
             np.ascontiguousarray(self._offset_minus_A, dtype=float),
             np.ascontiguousarray(self.e, dtype=float),
         )
-        self._work = kk.kin_work()
 
     # ---- points ---------------------------------------------------------------
     def link_direction(self, psi):
@@ -215,12 +214,12 @@ class T3KRKinematics:
         Args:
             q: Actuated angles (4,) [rad]; qd: rates (4,) [rad/s]; X: the pose of ``q`` [m, rad].
         """
-        ws = self._work
-        if not kk.velocity(
-            np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.geometry, False, ws
+        J, Jdqd = np.empty((4, 4)), np.empty(4)
+        if not kk.velocity_at(
+            np.asarray(q, dtype=float), np.asarray(qd, dtype=float), np.asarray(X, dtype=float), self.geometry, J, Jdqd
         ):
             raise WorkspaceError(f"q = {np.array2string(np.asarray(q), precision=5)} rad is at a parallel singularity")
-        return ws.J.copy(), ws.Jdqd.copy()
+        return J, Jdqd
 
     # ---- forward kinematics -------------------------------------------------------
     def forward_kinematics(self, q, X0=None):
@@ -241,13 +240,13 @@ class T3KRKinematics:
                 guess, or a parallel singularity).
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (4,) or not np.all(np.isfinite(q)):
+        if q.shape != (4,) or not np.isfinite(q).all():
             raise WorkspaceError(f"forward_kinematics expects 4 finite joint angles, got {q!r}")
         guess = self.home if X0 is None else np.asarray(X0, dtype=float)
-        if guess.shape != (4,) or not np.all(np.isfinite(guess)):
+        if guess.shape != (4,) or not np.isfinite(guess).all():
             raise WorkspaceError(f"forward_kinematics: the starting guess X0 must be 4 finite values, got {X0!r}")
         X = np.empty(4)
-        if kk.fk(q, guess, self.geometry, X, self._work) >= 0:
+        if kk.fk_from(q, guess, self.geometry, X) >= 0:
             return X
         raise WorkspaceError(
             f"forward kinematics did not converge for q = {np.array2string(q, precision=5)} rad "

@@ -22,7 +22,9 @@ from t3kr_pin.linalg4 import FASTMATH as _FM
 
 from .linalg4 import inv4, solve4
 
-__all__ = ["Geometry", "KinWork", "kin_work", "fk", "ik", "velocity", "tree_seed", "FK_TOL", "FK_MAX_ITER"]
+__all__ = [
+    "Geometry", "KinWork", "kin_work", "fk", "ik", "velocity", "tree_seed", "fk_from", "velocity_at", "FK_TOL", "FK_MAX_ITER",
+]
 
 #: Residual tolerance of forward kinematics on ``|C_i − B_i|² − l²`` [m²] (one more Newton
 #: step is taken after reaching it, which leaves rounding only: quadratic convergence).
@@ -254,3 +256,22 @@ def tree_seed(q, X, geo, template, i_mot, i_ea, i_eb, i_pa, i_pb, i_psi, home_pl
     Q[i_pb[2]] = X[2] - home_plates[1, 2]
     Q[i_psi] = X[3]
     return Q
+
+
+# ---- entry points for Python callers: few arguments (numba types and unboxes every argument
+# of every call from Python, ~0.3 µs per array), scratch allocated here instead ------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def fk_from(q, X0, geo, X):
+    """:func:`fk` with its own scratch: pose into ``X``; returns the Newton steps or -1."""
+    return fk(q, X0, geo, X, kin_work())
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def velocity_at(q, qd, X, geo, J, Jdqd):
+    """:func:`velocity` with its own scratch: ``J`` and ``J̇ q̇`` into ``J``, ``Jdqd``; False at a singularity."""
+    kw = kin_work()
+    if not velocity(q, qd, X, geo, False, kw):
+        return False
+    J[:, :] = kw.J
+    Jdqd[:] = kw.Jdqd
+    return True

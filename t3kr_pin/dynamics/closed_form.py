@@ -94,7 +94,6 @@ class ClosedFormDynamics(Dynamics):
             float(m_tp), float(i_tp), float(self.m_mid), float(i_arm), float(p.gravity),
             float(p.gravity * (p.rear_arm_mass * p.rear_arm_com + L * a * mf)),
         )
-        self._work = dk.model_work()
 
     @property
     def n(self) -> int:
@@ -114,35 +113,38 @@ class ClosedFormDynamics(Dynamics):
     def with_payload(self, payload: float) -> "ClosedFormDynamics":
         return type(self)(*self._args(float(payload)))
 
-    def _state(self, q, qd, X):
+    def _singular(self, q):
+        return WorkspaceError(f"q = {np.array2string(np.asarray(q), precision=5)} rad is at a parallel singularity (J undefined)")
+
+    def _evaluate(self, q, qd, X, want_c: bool):
+        """One compiled call: the pose (forward kinematics from home unless ``X`` is given) and the terms."""
         q = np.asarray(q, dtype=float)
         if q.shape != (4,):
             raise ParameterError(f"closed-form dynamics take one configuration q of shape (4,), got shape {q.shape}")
         qd = np.asarray(qd, dtype=float)
         if qd.shape != (4,):
             raise ParameterError(f"closed-form dynamics take joint rates qd of shape (4,), got shape {qd.shape}")
-        X = self.kin.forward_kinematics(q) if X is None else np.asarray(X, dtype=float)
-        return q, qd, X
-
-    def _singular(self, q):
-        return WorkspaceError(f"q = {np.array2string(np.asarray(q), precision=5)} rad is at a parallel singularity (J undefined)")
+        solve = X is None
+        X0 = self.kin.home if solve else np.asarray(X, dtype=float)
+        if solve and not np.isfinite(q).all():
+            raise WorkspaceError(f"forward_kinematics expects 4 finite joint angles, got {q!r}")
+        M, C, h, Xo = np.empty((4, 4)), np.empty((4, 4)), np.empty(4), np.empty(4)
+        status = dk.evaluate(q, qd, X0, solve, self.kin.geometry, self.mass_model, self.payload, want_c, M, C, h, Xo)
+        if status == 1:
+            self.kin.forward_kinematics(q)  # raises the WorkspaceError naming q
+        if status:
+            raise self._singular(q)
+        return M, C, h
 
     # ---- interface ------------------------------------------------------------------------
     def mass_and_bias(self, q, qd, X=None):
         """``(M, C q̇ + G)``; ``X`` [m, rad] skips forward kinematics when the pose is known."""
-        q, qd, X = self._state(q, qd, X)
-        M, h = np.empty((4, 4)), np.empty(4)
-        if not dk.mass_bias(q, qd, X, self.kin.geometry, self.mass_model, self.payload, self._work, M, h):
-            raise self._singular(q)
+        M, _, h = self._evaluate(q, qd, X, False)
         return M, h
 
     def terms(self, q, qd, X=None):
         """``(M, C, G)``; ``X`` [m, rad] skips forward kinematics when the pose is known."""
-        q, qd, X = self._state(q, qd, X)
-        M, C, G = np.empty((4, 4)), np.empty((4, 4)), np.empty(4)
-        if not dk.terms(q, qd, X, self.kin.geometry, self.mass_model, self.payload, self._work, M, C, G):
-            raise self._singular(q)
-        return M, C, G
+        return self._evaluate(q, qd, X, True)
 
     def gravity(self, q):
         return self.mass_and_bias(q, np.zeros(4))[1]

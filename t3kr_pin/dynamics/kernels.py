@@ -22,7 +22,7 @@ from t3kr_pin.linalg4 import FASTMATH as _FM
 
 from ..kinematics_kernels import KinWork, fk, kin_work, velocity
 
-__all__ = ["MassModel", "ModelWork", "model_work", "mass_bias", "terms", "inverse_dynamics_batch"]
+__all__ = ["MassModel", "ModelWork", "model_work", "mass_bias", "terms", "inverse_dynamics_batch", "evaluate"]
 
 
 class MassModel(NamedTuple):
@@ -161,3 +161,23 @@ def inverse_dynamics_batch(q, qd, qdd, X0, geo, mm, payload, out):
         for r in range(4):
             out[k, r] = h[r] + M[r, 0] * qdd[k, 0] + M[r, 1] * qdd[k, 1] + M[r, 2] * qdd[k, 2] + M[r, 3] * qdd[k, 3]
     return -1
+
+
+# ---- entry points for Python callers (see kinematics_kernels.fk_from) ----------------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def evaluate(q, qd, X0, solve, geo, mm, payload, want_c, M, C, h, X):
+    """Pose and model terms in one call, with its own scratch.
+
+    With ``solve`` the pose is found by forward kinematics from the guess ``X0``, else ``X0``
+    is the pose. Writes the pose into ``X``; with ``want_c`` writes ``M``, ``C`` and ``G``
+    (into ``h``), else ``M`` and ``h = C q̇ + G``. Returns 0, 1 when forward kinematics
+    failed, 2 at a parallel singularity.
+    """
+    ws = model_work()
+    if solve:
+        if fk(q, X0, geo, X, ws.kin) < 0:
+            return 1
+    else:
+        X[:] = X0
+    ok = terms(q, qd, X, geo, mm, payload, ws, M, C, h) if want_c else mass_bias(q, qd, X, geo, mm, payload, ws, M, h)
+    return 0 if ok else 2

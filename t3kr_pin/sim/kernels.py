@@ -51,6 +51,7 @@ __all__ = [
     "plant_accel",
     "solve_pose",
     "plant_step",
+    "advance",
     "closed_loop_for",
     "law_fingerprint",
     "is_compiled",
@@ -476,3 +477,17 @@ def mark_kernels_cached() -> None:
         _marker().touch()
     except OSError:
         pass
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def advance(model, q, qd, X, tau, h, n, payload, q_out, qd_out, X_out):
+    """``n`` RK4 steps of ``h`` [s] of the plant ``model`` from ``(q, qd)`` at the known pose ``X``.
+
+    The entry point for Python callers: it builds its own context and scratch, so it takes
+    only the state. Writes the new state and pose; returns False when the mechanism left
+    its assembly.
+    """
+    ctx = plant_context(model, q, X, payload)
+    ok = plant_step(ctx, model_work(), q, qd, tau, h, n, np.empty((6, 4)), q_out, qd_out)
+    X_out[:] = ctx.X
+    return ok

@@ -195,7 +195,7 @@ def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_er
         except T3KRError as err:
             return sk.Status.CONTROLLER_MODEL, k, err
         rec.q[k], rec.qd[k], rec.q_meas[k], rec.qd_est[k], rec.X[k], rec.tau_cmd[k] = q, qd, q_meas, v, X, tau_cmd
-        if not np.all(np.isfinite(tau_cmd)):
+        if not np.isfinite(tau_cmd).all():
             return sk.Status.NONFINITE_TORQUE, k, None
         sk.saturate(tau_cmd, robot.limit, tau, sat)
         rec.tau[k], rec.saturated[k] = tau, sat
@@ -203,7 +203,7 @@ def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_er
             return sk.Status.ERROR_TOO_LARGE, k, None
         if k + 1 < n:
             q, qd, X, ok = robot.advance(state, q, qd, tau, pay[k], Tc, sub)
-            if not ok or not np.all(np.isfinite(qd)):
+            if not ok or not np.isfinite(qd).all():
                 return sk.Status.PLANT_ASSEMBLY, k, None
     return sk.Status.OK, n - 1, None
 

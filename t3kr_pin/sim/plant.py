@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import MODELS, Dynamics
-from ..dynamics.kernels import model_work
 from ..errors import ParameterError, WorkspaceError
 from ..kinematics import T3KRKinematics
 from ..params import PlantParams, T3KRParams
@@ -69,24 +68,23 @@ class Plant:
     # ---- integration -----------------------------------------------------------------------
     def begin(self, q, X, payload: float = 0.0):
         """Integration state at angles ``q`` [rad] with known pose ``X`` [m, rad]; pass it to :meth:`advance`."""
-        q, X = np.array(q, dtype=float), np.array(X, dtype=float)
-        if self.compiled is not None:
-            return sk.plant_context(self.compiled, q, X, float(payload) + self._base_payload), model_work()
-        return {"X": X, "payload": float(payload), "dyn": self.dynamics}
+        return {"X": np.array(X, dtype=float), "payload": float(payload), "dyn": self.dynamics}
 
     def advance(self, state, q, qd, tau, payload: float, duration: float, substeps: int):
         """Advance ``duration`` [s] in ``substeps`` RK4 steps under joint torque ``tau`` [N·m].
 
         Returns ``(q, qd, X, ok)``; ``ok`` is False when the mechanism left its assembly.
         """
-        q, qd, tau = (np.array(a, dtype=float) for a in (q, qd, tau))
         h = duration / substeps
-        q_out, qd_out, work = np.empty(4), np.empty(4), np.empty((6, 4))
+        q_out, qd_out = np.empty(4), np.empty(4)
         if self.compiled is not None:
-            ctx, mw = state
-            ctx.payload[0] = float(payload) + self._base_payload
-            ok = sk.plant_step(ctx, mw, q, qd, tau, h, substeps, work, q_out, qd_out)
-            return q_out, qd_out, ctx.X.copy(), bool(ok)
+            X = np.empty(4)
+            ok = sk.advance(self.compiled, q, qd, state["X"], tau, h, substeps, float(payload) + self._base_payload,
+                            q_out, qd_out, X)
+            state["X"] = X
+            return q_out, qd_out, X, bool(ok)
+        q, qd, tau = (np.array(a, dtype=float) for a in (q, qd, tau))
+        work = np.empty((6, 4))
         if payload != state["payload"]:
             state["dyn"] = self.dynamics.with_payload(payload)
             state["payload"] = payload
@@ -98,7 +96,7 @@ class Plant:
             state["X"] = self.kinematics.forward_kinematics(q_out, X0=state["X"])
         except WorkspaceError:  # a failed assembly is reported through ok
             return q_out, qd_out, state["X"], False
-        return q_out, qd_out, state["X"].copy(), bool(np.all(np.isfinite(qd_out)))
+        return q_out, qd_out, state["X"].copy(), bool(np.isfinite(qd_out).all())
 
     def step(self, q, qd, X, tau, payload: float, duration: float, substeps: int):
         """One-off :meth:`advance` from ``(q, qd)`` at pose ``X``; returns ``(q, qd, X, ok)``."""
