@@ -80,7 +80,7 @@ class KinWork(NamedTuple):
     lin: np.ndarray
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
 def kin_work():
     """A fresh :class:`KinWork`."""
     return KinWork(
@@ -89,7 +89,7 @@ def kin_work():
     )
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def fk(q, X0, geo, X, ws):
     """Forward kinematics: Newton on the four loop equations from the guess ``X0``.
 
@@ -155,7 +155,7 @@ def ik(X, geo, margin, q):
     return -1
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def velocity(q, qd, X, geo, want_jd, ws):
     """``J``, ``J̇ q̇`` (and ``J̇`` when ``want_jd``) at a known pose ``X``, into ``ws``; False at a singularity."""
     L = geo.L

@@ -25,7 +25,7 @@ __all__ = ["solve4", "inv4", "FASTMATH"]
 FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False, no_cpython_wrapper=True)
 def _eliminate(aug, m):
     """Gauss–Jordan with partial pivoting on ``aug[:, :4 + m]`` in place; the solution ends in ``aug[:, 4:4 + m]``.
 
@@ -58,7 +58,7 @@ def _eliminate(aug, m):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False, no_cpython_wrapper=True)
 def solve4(A, b, x, work):
     """``x = A⁻¹ b`` for a 4×4 ``A`` and a 4-vector ``b``; returns False if ``A`` is singular."""
     for i in range(4):
@@ -71,7 +71,7 @@ def solve4(A, b, x, work):
     return ok
 
 
-@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False, no_cpython_wrapper=True)
 def inv4(A, out, work):
     """``out = A⁻¹`` for a 4×4 ``A``; returns False if ``A`` is singular."""
     for i in range(4):

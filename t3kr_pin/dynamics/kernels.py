@@ -54,13 +54,13 @@ class ModelWork(NamedTuple):
     aM: np.ndarray
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
 def model_work():
     """A fresh :class:`ModelWork`."""
     return ModelWork(kin_work(), np.zeros((3, 4)), np.zeros((3, 4)), np.zeros(3))
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def _middle(i, qd, sh_i, ca, sa, psid, kw, want_dot, ws):
     """``J_M,i`` (and ``J̇_M,i``) into ``ws.JM`` (``ws.JMd``) and the zero-q̈ acceleration into ``ws.aM``."""
     J, Jd, Jdqd, bp, bpp = kw.J, kw.Jd, kw.Jdqd, kw.bp, kw.bpp
@@ -84,7 +84,7 @@ def _middle(i, qd, sh_i, ca, sa, psid, kw, want_dot, ws):
     aM[2] = 0.5 * (Jdqd[2] + bpp[i, 2] * qd[i] * qd[i])
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def mass_bias(q, qd, X, geo, mm, payload, ws, M, h):
     """``M`` [kg·m²] and ``h = C q̇ + G`` [N·m] at a known pose ``X``, into ``M``, ``h``; False at a singularity."""
     kw = ws.kin
@@ -117,7 +117,7 @@ def mass_bias(q, qd, X, geo, mm, payload, ws, M, h):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def terms(q, qd, X, geo, mm, payload, ws, M, C, G):
     """``M`` [kg·m²], ``C`` [N·m·s/rad] and ``G`` [N·m] at a known pose ``X``; False at a singularity."""
     kw = ws.kin

@@ -134,7 +134,7 @@ def records(n: int) -> Records:
     return Records(*(np.zeros((n, 4)) for _ in range(7)), np.zeros((n, 4), dtype=np.bool_))
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM)
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
 def plant_context(model, q, X, payload):
     """A :class:`PlantContext` whose pose ``X`` [m, rad] is already solved for ``q`` [rad]."""
     return PlantContext(
@@ -143,7 +143,7 @@ def plant_context(model, q, X, payload):
 
 
 # ---- sensors and actuators ---------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def friction_torque(qd, fr):
     """Friction torque [N·m] of one joint at rate ``qd`` [rad/s] (:class:`Friction`)."""
     return fr.coulomb * math.tanh(qd / fr.velocity_scale) + fr.viscous * qd
@@ -231,7 +231,7 @@ def rk4_python(accel):
 
 
 # ---- the closed-form plant ---------------------------------------------------------------------
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def _pose_newton(ctx, mw, q):
     """Forward kinematics at ``q`` into ``ctx.X`` from the predictor ``X + J (q − q_prev)``."""
     X, qp = ctx.X, ctx.q_prev
@@ -255,7 +255,7 @@ def _pose_newton(ctx, mw, q):
     return True
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def solve_pose(ctx, mw, q):
     """Solve the plant's pose at ``q`` into ``ctx.X``, warm-started by ``X + J (q − q_prev)``.
 
@@ -268,7 +268,7 @@ def solve_pose(ctx, mw, q):
     return _pose_newton(ctx, mw, q)
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
 def plant_accel(ctx, mw, q, qd, tau, a):
     """Joint acceleration [rad/s²] of the closed-form plant under ``tau`` minus friction (``mw``: its scratch)."""
     if not solve_pose(ctx, mw, q):
