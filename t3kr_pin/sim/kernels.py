@@ -457,7 +457,7 @@ plant_step.__doc__ = _plant_step.__doc__
 # ---- first-run compilation ---------------------------------------------------------------------
 #: Measured wall time [s] of compiling every kernel that `t3kr reproduce` uses, once, on the
 #: 2-core machine the README quotes (benchmarks/first_run.py prints it for yours).
-COMPILE_ESTIMATE_S = 20
+COMPILE_ESTIMATE_S = 16
 
 
 def _marker() -> Path:
