@@ -9,6 +9,16 @@ boundary condition is the path speed ``ṡ_end = |v_r|`` and the brake segment s
 then finds the fastest ``s(t)`` under joint velocity, joint acceleration and joint torque
 limits, the torque coming from an ``inv_dyn(q, q̇, q̈)`` of the model carrying the
 segment's payload; the joint-side torque limit is ``N × τ_max,motor``.
+
+**Events on the control grid.** The simulator drops the payload at a sample, so a release
+between two samples throws the object with the state of the next sample: at 4.2 G that
+missed the target by up to 12 mm under perfect tracking. With ``time_step`` (the control
+period), each pick is moved to the first sample at or after the robot's arrival, and the
+dwell at the pick — the robot at rest, where waiting is always feasible — is lengthened
+until the throw that follows ends on a sample. toppra's timings of the moving pieces are
+kept as they are (no re-check of the torque is needed), and the release state at that
+sample is the throw's exact end state. Each throw costs less than two control periods of
+extra dwell (pick rounding + release rounding).
 """
 
 from __future__ import annotations
@@ -48,22 +58,31 @@ class TimedPiece:
 @dataclass
 class TimeOptimalPlan:
     """The torque-limited cycle: ``pieces`` in order, ``events`` at their new times, the
-    ``scurve_duration`` [s] it started from, its ``peak_torque`` [N·m, joint side] on the check grid
-    and the smallest ``torque_margin`` (fraction of the limit) toppra was given."""
+    ``scurve_duration`` [s] it started from, its ``peak_torque`` [N·m, joint side] on the check grid,
+    the smallest ``torque_margin`` (fraction of the limit) toppra was given, the ``time_step`` [s]
+    on whose grid every pick and release lies (``None``: not aligned) and the ``alignment_padding``
+    [s] of extra dwell that the alignment added to the cycle."""
 
     pieces: list[TimedPiece]
     events: list[Event]
     scurve_duration: float
     peak_torque: float = float("nan")  # largest |joint torque| on the check grid [N·m]
     torque_margin: float = float("nan")  # smallest fraction of the limit toppra was given
+    time_step: float | None = None
+    alignment_padding: float = 0.0
 
     @property
     def duration(self) -> float:
         """Cycle time [s]."""
         return float(sum(p.duration for p in self.pieces))
 
-    def sample(self, kinematics: T3KRKinematics, dt: float) -> JointReference:
-        """Joint reference sampled every ``dt`` [s] (pose, Cartesian rates through FK and J)."""
+    def sample(self, kinematics: T3KRKinematics, dt: float | None = None) -> JointReference:
+        """Joint reference sampled every ``dt`` [s] (default: the plan's ``time_step``); pose and
+        Cartesian rates through FK and J. A sample on a piece boundary takes the next piece's state."""
+        if dt is None:
+            dt = self.time_step
+        if dt is None or not (np.isfinite(dt) and dt > 0):
+            raise TrajectoryError(f"sampling period dt = {dt!r} s; expected > 0 (this plan has no time_step to default to)")
         n = int(np.ceil(self.duration / dt - 1e-9)) + 1
         t = np.arange(n) * dt
         q, qd, qdd = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
@@ -124,6 +143,7 @@ def time_optimal_cycle(
     path_points: int = 200,
     check_step: float = 2e-5,
     max_rounds: int = 5,
+    time_step: float | None = None,
 ) -> TimeOptimalPlan:
     """Re-time ``plan`` along its own geometric path as fast as the limits allow.
 
@@ -145,6 +165,9 @@ def time_optimal_cycle(
         path_points: Spline knots per segment.
         check_step: Time step [s] of the torque check (within each piece, ends included).
         max_rounds: Re-solves allowed before giving up.
+        time_step: The control period [s] of the run the plan feeds: every pick and release
+            then falls on a sample of that grid (see the module docstring). ``None`` keeps
+            toppra's timings end to end, with events between samples.
 
     Raises:
         TrajectoryError: a segment cannot be re-timed (e.g. the release velocity itself
@@ -152,7 +175,10 @@ def time_optimal_cycle(
             after ``max_rounds``.
     """
     params = params or T3KRParams()
-    return _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds)
+    if time_step is not None and not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
+        raise TrajectoryError(f"time_step = {time_step!r} s; expected a control period > 0 (or None)")
+    timed = _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds)
+    return _assemble(timed, plan.duration, time_step)
 
 
 def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:
@@ -165,9 +191,9 @@ def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:
     return float(np.abs(dynamics.with_payload(piece.payload).inverse_dynamics(q, qd, qdd)).max())
 
 
-def _retime(
-    kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds
-) -> TimeOptimalPlan:
+def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds):
+    """``(items, peak, margin)``: each S-curve piece re-timed, as ``(piece, pick, release)`` with the
+    pick event at its start and the release event at its end (or None)."""
     N = params.gear_ratio
     vlim = np.tile([-1.0, 1.0], (4, 1)) * params.motor_speed_limit / N
     alim = np.tile([-1.0, 1.0], (4, 1)) * params.joint_acceleration_limit
@@ -176,17 +202,15 @@ def _retime(
     worst, margins = 0.0, []
     releases = {round(e.time, 9) for e in plan.events if e.kind == "release"}
     picks = {round(e.time, 9): e for e in plan.events if e.kind == "pick"}
-    pieces, events, t_new, carried = [], [], 0.0, 0.0
+    items, carried = [], 0.0
     for k, piece in enumerate(plan.pieces):
         t_old = float(plan.start_times[k])
-        if round(t_old, 9) in picks:
-            e = picks[round(t_old, 9)]
-            events.append(Event("pick", e.index, t_new, e.mass))
-            carried = e.mass
+        pick = picks.get(round(t_old, 9))
+        if pick is not None:
+            carried = pick.mass
         if isinstance(piece, _Hold):
             q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
-            pieces.append(TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration))
-            t_new += piece.duration
+            items.append((TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration), pick, None))
             continue
         end_is_release = round(t_old + piece.duration, 9) in releases
         start_moving = np.linalg.norm(piece.start_velocity) > 0
@@ -234,10 +258,47 @@ def _retime(
             )
         worst = max(worst, peak)
         margins.append(margin)
-        pieces.append(timed)
-        t_new += float(traj.duration)
+        release = None
         if end_is_release:
-            e = next(e for e in plan.events if e.kind == "release" and abs(e.time - (t_old + piece.duration)) < 1e-9)
-            events.append(Event("release", e.index, t_new, e.mass))
+            release = next(e for e in plan.events if e.kind == "release" and abs(e.time - (t_old + piece.duration)) < 1e-9)
             carried = 0.0
-    return TimeOptimalPlan(pieces, events, plan.duration, worst, min(margins))
+        items.append((timed, pick, release))
+    return items, worst, min(margins)
+
+
+def _on_grid(t: float, time_step: float) -> float:
+    """The first instant of the ``time_step`` grid at or after ``t`` [s] (``t`` itself if on it)."""
+    return float(np.ceil(t / time_step - 1e-9)) * time_step
+
+
+def _assemble(timed, scurve_duration: float, time_step: float | None) -> TimeOptimalPlan:
+    """Chain the re-timed pieces; with ``time_step``, pad each pick's dwell so that picks and releases fall on the grid."""
+    items, worst, margin = timed
+    pieces, events, t, padding = [], [], 0.0, 0.0
+    for k, (piece, pick, release) in enumerate(items):
+        if pick is not None:
+            if time_step is not None:
+                t_pick = _on_grid(t, time_step)  # the robot is at rest from t on
+                events.append(Event("pick", pick.index, t_pick, pick.mass))
+                # the dwell (possibly none) and the throw that follows it
+                hold = piece if piece.kind == "hold" else None
+                throw = items[k + 1][0] if hold is not None else piece
+                dwell = hold.duration if hold is not None else 0.0
+                t_release = _on_grid(t_pick + dwell + throw.duration, time_step)
+                extra = t_release - throw.duration - t - dwell
+                if hold is not None:
+                    piece = TimedPiece("hold", dwell + extra, piece.payload, None, hold.q_hold, hold.scurve_duration)
+                elif extra > 0:
+                    q_rest = throw.trajectory(0.0)
+                    pieces.append(TimedPiece("hold", extra, pick.mass, None, np.asarray(q_rest, float), 0.0))
+                    t += extra
+                padding += extra
+            else:
+                events.append(Event("pick", pick.index, t, pick.mass))
+        pieces.append(piece)
+        t += piece.duration
+        if release is not None:
+            if time_step is not None:
+                t = _on_grid(t, time_step)  # equal to t to rounding: the dwell was padded for this
+            events.append(Event("release", release.index, t, release.mass))
+    return TimeOptimalPlan(pieces, events, scurve_duration, worst, margin, time_step, padding)
