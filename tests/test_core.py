@@ -24,7 +24,7 @@ NOMINAL = PlantParams().nominal()
 
 @pytest.fixture(scope="module")
 def ref(robot):
-    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
     return joint_reference(robot.kinematics, plan.sample(4e-4), plan.events).head(0.6)
 
 

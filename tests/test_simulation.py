@@ -16,7 +16,7 @@ NOMINAL = PlantParams().nominal()
 
 @pytest.fixture(scope="module")
 def plan42(robot):
-    return plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
+    return plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
 
 
 @pytest.fixture(scope="module")
@@ -44,12 +44,14 @@ def test_each_controller_tracks_the_cycle_at_4g2_without_saturation(robot, ref42
     assert m.rmse_q_deg < 0.05 * motion
 
 
-def test_model_based_tracking_converges_with_the_sampling_period(robot, plan42):
+def test_model_based_tracking_converges_with_the_sampling_period(robot):
     # nominal plant, perfect model: the only error is the zero-order hold, O(T); halving the
-    # control period (and the integration step with it) must roughly halve the error
+    # control period (and the integration step with it) must roughly halve the error. One plan
+    # for the three periods: aligned to the coarsest, its events fall on every grid.
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=8e-4)
     errs = {}
     for T in (8e-4, 4e-4, 2e-4):
-        ref = joint_reference(robot.kinematics, plan42.sample(T), plan42.events).head(0.5)
+        ref = joint_reference(robot.kinematics, plan.sample(T), plan.events).head(0.5)
         pp = dataclasses.replace(NOMINAL, control_period=T)
         for cls in (ComputedTorque, PDPlus):
             c = cls(robot.dynamics("exact", backend="closed_form"))

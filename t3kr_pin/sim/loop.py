@@ -75,6 +75,7 @@ def simulate(
         raise SimulationError(
             f"reference sampled every {t[1] - t[0] if n > 1 else float('nan'):.6g} s; expected the control period {Tc} s"
         )
+    release_samples = _release_samples(reference, t, Tc)
     qref, qdref, qddref = (np.ascontiguousarray(a, dtype=float) for a in (reference.q, reference.qd, reference.qdd))
     Xref = np.ascontiguousarray(reference.X, dtype=float)
     pay = np.ascontiguousarray(reference.payload, dtype=float)
@@ -105,9 +106,9 @@ def simulate(
             raise SimulationError(f"t = {t[k]:.4f} s: the controller failed: {err}", time=float(t[k])) from None
     if status != sk.Status.OK:
         raise _failure(status, k, t, rec, qref, max_error, _name(ctrl))
-    releases = [
-        {"time": float(t[k]), "k": k, "mass": float(pay[k - 1])} for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0
-    ]
+    if release_samples is None:  # a reference without events: releases are where the payload drops
+        release_samples = [(k, float(pay[k - 1])) for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0]
+    releases = [{"time": float(t[k]), "k": k, "mass": m} for k, m in release_samples]
     kin = robot.kinematics
     # true TCP velocity Ẋ = J(q) q̇, for all samples at once
     J = kin.jacobian(rec.q, rec.X)
@@ -136,6 +137,30 @@ def simulate(
         loop=loop_name,
         loop_reason=reason,
     )
+
+
+def _release_samples(reference, t: np.ndarray, Tc: float):
+    """``[(sample index, mass)]`` of the reference's release events, or None if it has no events.
+
+    The plant's payload changes at a sample, so each pick and release must fall on one:
+    an event between samples would throw the object with the next sample's state.
+    """
+    events = list(getattr(reference, "events", None) or [])
+    if not events:
+        return None
+    out = []
+    for e in events:
+        x = (e.time - t[0]) / Tc
+        k = int(round(x))
+        if abs(x - k) > 1e-6 or not 0 <= k < t.size:
+            raise SimulationError(
+                f"the {e.kind} of object {e.index} at t = {e.time:.6f} s is not on a sample of the reference "
+                f"(t = {t[0]:.4f} .. {t[-1]:.4f} s every {Tc} s; it falls at sample {x:.3f}); plan with "
+                f"time_step = {Tc} (plan_cycle, time_optimal_cycle) so that events fall on the control grid"
+            )
+        if e.kind == "release":
+            out.append((k, float(e.mass)))
+    return out
 
 
 def _name(ctrl) -> str:
