@@ -61,3 +61,16 @@ def test_torque_limit_below_gravity_is_infeasible(robot):
     plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
     with pytest.raises(TrajectoryError, match="toppra found no torque-feasible timing"):
         time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"), params=weak)
+
+
+@pytest.mark.parametrize("bad", [0.0, -4e-4, float("nan"), "4e-4"])
+def test_bad_time_step_is_refused(robot, plans, bad):
+    plan, _ = plans
+    with pytest.raises(TrajectoryError, match=r"time_step = .* expected a control period > 0"):
+        time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"), time_step=bad)
+
+
+def test_unaligned_plan_needs_an_explicit_sampling_period(robot, plans):
+    _, fast = plans
+    with pytest.raises(TrajectoryError, match="no time_step to default to"):
+        fast.sample(robot.kinematics)
