@@ -1,15 +1,31 @@
-"""Planning time of the 3-object pick-and-throw cycle (S-curves + release optimisation), and its figures.
+"""Planning time of the 3-object pick-and-throw cycle (S-curves + release optimisation, toppra), its figures,
+the landing of each planner's sampled reference and of a closely tracked run.
 
 Run: ``python benchmarks/planning.py``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from _machine import machine, median_s
 
-from t3kr_pin import T3KR
+from t3kr_pin import T3KR, PlantParams, SimulationError
+from t3kr_pin.control import make_controller
+from t3kr_pin.sim import simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, time_optimal_cycle
+
+
+def _sampled_misses(robot, ref, target, dt):
+    """Miss [m] of each release thrown with the sampled state at the first sample at or after it."""
+    out = []
+    for e in (e for e in ref.events if e.kind == "release"):
+        k = int(np.ceil(e.time / dt - 1e-9))
+        X = robot.kinematics.forward_kinematics(ref.q[k])
+        J = robot.kinematics.jacobian(ref.q[k][None], X[None])[0]
+        out.append(fly(X[:3], (J @ ref.qd[k])[:3], target).miss)
+    return out
 
 
 def main() -> None:
@@ -27,11 +43,34 @@ def main() -> None:
               f"peak motor torque on the reference (exact model) {np.abs(tau).max() / robot.params.gear_ratio:.2f} N m")
         dyn_cf = robot.dynamics("exact", backend="closed_form")
         time_optimal_cycle(robot.kinematics, plan, dyn_cf)  # warm up (compilation)
-        wall_topp = median_s(lambda: time_optimal_cycle(robot.kinematics, plan, dyn_cf), repeat=3)
-        fast = time_optimal_cycle(robot.kinematics, plan, dyn_cf)
-        print(f"   torque-limited time-optimal (toppra, exact model): cycle {fast.duration:.3f} s vs S-curve {plan.duration:.3f} s "
+        wall_topp = median_s(lambda: time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=4e-4), repeat=3)
+        fastest = time_optimal_cycle(robot.kinematics, plan, dyn_cf)
+        fast = time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=4e-4)
+        print(f"   torque-limited time-optimal (toppra, exact model): cycle {fast.duration:.4f} s vs S-curve {plan.duration:.4f} s "
               f"({100 * (1 - fast.duration / plan.duration):.0f} % faster), peak motor torque {fast.peak_torque / robot.params.gear_ratio:.2f} N m, "
               f"planned in {wall_topp:.2f} s (median of 3)")
+        for name, p in (("toppra's own timings", fastest), ("picks and releases on the 0.4 ms grid", fast)):
+            misses = _sampled_misses(robot, p.sample(robot.kinematics, 4e-4), spec.target, 4e-4)
+            print(f"   {name}: cycle {p.duration:.4f} s; sampled reference's releases land "
+                  f"{', '.join(f'{m * 1e3:.2g}' for m in misses)} mm from Pf")
+        # tracking: computed torque (exact model, told the payload) on the unperturbed exact plant
+        reserve = dataclasses.replace(robot.params, motor_torque_limit=0.8 * robot.params.motor_torque_limit)
+        cycles = {
+            "S-curve": ref,
+            "toppra": fast.sample(robot.kinematics),
+            "toppra, 20 % torque reserve": time_optimal_cycle(robot.kinematics, plan, dyn_cf, params=reserve, time_step=4e-4).sample(robot.kinematics),
+        }
+        for wn in (400.0, 800.0):
+            for name, r in cycles.items():
+                ct = make_controller("ct", dyn_cf, kp=wn**2, kd=2 * wn)
+                try:
+                    res = simulate(r, ct, plant=PlantParams().nominal(), inform_payload=True)
+                except SimulationError as err:
+                    print(f"   CT {wn:.0f} rad/s on {name}: failed ({err})")
+                    continue
+                misses = [fly(x["X"][:3], x["Xd"][:3], spec.target).miss * 1e3 for x in res.releases]
+                print(f"   CT {wn:.0f} rad/s on {name}: objects land {', '.join(f'{m:.3f}' for m in misses)} mm from Pf, "
+                      f"{res.metrics().saturations} saturated samples")
         for k, rel in enumerate(plan.releases):
             f = fly(rel.point, rel.velocity, spec.target)
             print(f"   object {k + 1}: release at {np.round(rel.point, 4)} m with {np.round(rel.velocity, 3)} m/s "
