@@ -8,6 +8,7 @@ loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and appl
 from .closed_chain import ClosedChain
 from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
 from .errors import (
+    ExportError,
     GainError,
     LoopClosureError,
     ModelFileError,
@@ -20,6 +21,7 @@ from .errors import (
 )
 from .kinematics import T3KRKinematics
 from .loader import ClosedChainModel, Loop, build_closed_chain, load_closed_chain
+from .mjcf import MjcfExport, export_mjcf
 from .params import PlantParams, T3KRParams, describe
 from .robot import T3KR
 
@@ -34,6 +36,8 @@ __all__ = [
     "Loop",
     "load_closed_chain",
     "build_closed_chain",
+    "export_mjcf",
+    "MjcfExport",
     "Dynamics",
     "ExactDynamics",
     "ClosedFormDynamics",
@@ -48,6 +52,7 @@ __all__ = [
     "TrajectoryError",
     "SimulationError",
     "ScenarioError",
+    "ExportError",
 ]
 
 __version__ = "0.1.0"

@@ -163,6 +163,26 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from .errors import ExportError
+    from .loader import load_closed_chain
+    from .mjcf import export_mjcf
+
+    if (args.urdf is None) != (args.yaml is None):
+        raise ExportError("--urdf and --yaml go together (a closed chain needs both files)")
+    chain = T3KR.load().chain if args.urdf is None else load_closed_chain(args.urdf, args.yaml)
+    ex = export_mjcf(
+        chain, args.out, timestep=args.timestep, integrator=args.integrator, impedance=args.impedance, overwrite=args.force
+    )
+    print(f"wrote {args.out}: {len(ex.joints)} joints, {len(ex.actuators)} motors, {len(chain.loops)} loops "
+          f"(timestep {ex.timestep:g} s, solref {ex.solref[0]:g} s, impedance {ex.solimp[0]:g})")
+    for link, host in ex.folded:
+        print(f"  massless link {link} folded into {host}")
+    for link, what in ex.regularised:
+        print(f"  {link}: {what}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``t3kr`` console script; returns the exit code."""
     from t3kr_pin.control import CONTROLLERS
@@ -193,6 +213,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
     p.add_argument("--workers", type=int, default=2)
+    p = sub.add_parser("export-mjcf", help="write the robot (or any URDF + loop YAML) as MuJoCo MJCF")
+    p.add_argument("out", help="the MJCF file to write (e.g. t3kr.xml)")
+    p.add_argument("--urdf", default=None, help="URDF of another closed chain (default: the T3KR)")
+    p.add_argument("--yaml", default=None, help="its loop-closure YAML (with --urdf)")
+    p.add_argument("--timestep", type=float, default=4e-4, help="MuJoCo step [s] (default 0.0004)")
+    p.add_argument("--integrator", default="implicitfast", help="Euler, implicit, implicitfast (default) or RK4")
+    p.add_argument("--impedance", type=float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
+    p.add_argument("--force", action="store_true", help="replace an existing file")
     args = parser.parse_args(argv)
     commands = {
         "model": _cmd_model,
@@ -201,8 +229,9 @@ def main(argv: list[str] | None = None) -> int:
         "simulate": _cmd_simulate,
         "view": _cmd_view,
         "tune-delta": _cmd_tune,
+        "export-mjcf": _cmd_export_mjcf,
     }
-    if args.command != "model":
+    if args.command not in ("model", "export-mjcf"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():

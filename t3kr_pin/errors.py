@@ -17,6 +17,7 @@ __all__ = [
     "TrajectoryError",
     "SimulationError",
     "ScenarioError",
+    "ExportError",
 ]
 
 
@@ -71,3 +72,7 @@ class SimulationError(T3KRError):
 
 class ScenarioError(T3KRError):
     """A scenario file is malformed (the message names the offending key)."""
+
+
+class ExportError(T3KRError):
+    """A model cannot be written in the requested format (the message names the element and why)."""
