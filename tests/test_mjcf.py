@@ -179,3 +179,40 @@ def test_cli_exports_and_refuses_to_overwrite(tmp_path, capsys):
     assert mujoco.MjModel.from_xml_path(str(out)).opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
     assert main(["export-mjcf", str(out), "--urdf", str(DATA / "fourbar.urdf")]) == 2
     assert "--urdf and --yaml go together" in capsys.readouterr().err
+
+
+def test_mujoco_rk4_closed_loop_follows_the_project_simulator(robot):
+    # The same held joint PD with the project's velocity estimate, 0.1 s of scenario 1 (0 g objects):
+    # MuJoCo RK4 on the exported model against the project's exact plant. Their difference is MuJoCo's
+    # soft-loop error (5e-4 relative acceleration), measured 1.1e-8 rad here; bound 1e-6 rad.
+    from t3kr_pin import PlantParams
+    from t3kr_pin.control import PD
+    from t3kr_pin.experiments import load_scenario, plan_scenario
+    from t3kr_pin.sim import simulate
+
+    _, ref = plan_scenario(load_scenario("scenario1").replace(masses=(0.0, 0.0, 0.0)))
+    ref = ref.head(0.1)
+    kp, kd, T = 33000.0, 220.0, PlantParams().control_period
+    res = simulate(ref, PD(kp=kp, kd=kd), plant=PlantParams().nominal())
+    chain = robot.chain
+    ex = export_mjcf(chain, integrator="RK4")
+    m, d = _mj(ex)
+    act = [ex.joints.index(a) for a in chain.actuated]
+    d.qpos[:] = ClosedChain(chain).closure(ref.q[0])[ex.tree_index]
+    q_hist = np.zeros((2, 4))
+    q_mj = np.zeros((len(ref), 4))
+    for k in range(len(ref)):
+        qm = d.qpos[act].copy()
+        if k == 0:  # as t3kr_pin.sim.kernels.velocity_reset / velocity_update
+            v = ref.qd[0]
+            q_hist[0], q_hist[1] = qm, qm - T * v
+        else:
+            v = (3 * qm - 4 * q_hist[0] + q_hist[1]) / (2 * T)
+            q_hist[1] = q_hist[0]
+            q_hist[0] = qm
+        q_mj[k] = qm
+        tau = np.clip(kp * (ref.q[k] - qm) + kd * (ref.qd[k] - v), -289.0, 289.0)
+        d.ctrl[:] = tau / chain.gear_ratio
+        mujoco.mj_step(m, d)
+    assert np.abs(res.q - ref.q).max() > 1e-4  # the PD really lags: the comparison is not trivial
+    np.testing.assert_allclose(q_mj, res.q, rtol=0, atol=1e-6)
