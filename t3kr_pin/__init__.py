@@ -22,13 +22,14 @@ from .errors import (
 from .kinematics import T3KRKinematics
 from .loader import ClosedChainModel, Loop, build_closed_chain, load_closed_chain
 from .mjcf import MjcfExport, export_mjcf
-from .params import PlantParams, T3KRParams, describe
+from .params import FailureCriteria, PlantParams, T3KRParams, describe
 from .robot import T3KR
 
 __all__ = [
     "T3KR",
     "T3KRParams",
     "PlantParams",
+    "FailureCriteria",
     "describe",
     "T3KRKinematics",
     "ClosedChain",

@@ -49,21 +49,24 @@ def _figures(rep, out: Path, written: list) -> None:
     for k, (name, sc) in enumerate(rep.scenarios.items()):
         recs = [rep.records[v, name, c] for c in ("rise", "ffpd", "erise+")]
         if k == 0:
-            res = recs[0].result
-            flights = [fly(r.point, r.velocity, sc.target) for r in recs[0].plan.releases]
-            fig = plots.trajectory_3d(res.X_d, res.payload, flights, sc.target, robot.kinematics.workspace_box())
+            plan = recs[0].plan
+            ref = plan.sample(sc.plant.control_period)
+            flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
+            fig = plots.trajectory_3d(ref.X, ref.payload, flights, sc.target, robot.kinematics.workspace_box())
             _save(fig, out / "fig2_trajectory.png", written)
         fe, ft = (3, 4) if k == 0 else (5, 6)
         _save(plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. {fe})"), out / f"fig{fe}_errors_{name}.png", written)
         _save(plots.torques(recs, limit, f"{sc.description}: motor torques (Fig. {ft})"), out / f"fig{ft}_torques_{name}.png", written)
 
 
-def _animation(rep, path: Path) -> None:
+def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
     from .viz import Scene, start_viewer, stop_viewer
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
+    if rec.result is None:  # the run was stopped as diverged: nothing to animate
+        return False
     viewer = start_viewer()
     try:
         scene = Scene(T3KR.load(), viewer)
@@ -71,6 +74,7 @@ def _animation(rep, path: Path) -> None:
         path.write_text(scene.static_html())
     finally:
         stop_viewer(viewer)
+    return True
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -115,8 +119,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     (out / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
     if not args.no_figures:
         _figures(rep, out, written)
-        _animation(rep, out / "animation.html")
-        written.append(out / "animation.html")
+        if _animation(rep, out / "animation.html"):
+            written.append(out / "animation.html")
     print(f"\n{len(rep.records)} runs in {t_runs:.1f} s; wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -142,10 +146,18 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     rec = run(sc, args.controller, progress=not args.no_progress)
     m = rec.metrics
     print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant: cycle {rec.cycle_time:.3f} s")
+    if rec.failed:
+        print(f"  FAILED: {rec.failure}")
+        if m is not None:
+            print(f"  (diagnosis only: peak applied motor torque {m.torque_peak_motor:.2f} N m, "
+                  f"saturated samples {m.saturations}, max |e_x| = {m.max_x_mm:.1f} mm)")
+        return 1
     print(f"  RMSE_x = {m.rmse_x_mm:.4f} mm, RMSE_q = {m.rmse_q_deg:.5f} deg, max |e_x| = {m.max_x_mm:.4f} mm")
     print(f"  motor torque RMS {m.torque_rms_motor:.2f} N m, peak {m.torque_peak_motor:.2f} N m, saturated samples {m.saturations}, energy {m.energy:.1f} J")
     for t in rec.throws:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
+    for w in rec.warnings:
+        print(f"  warning: {w}")
     return 0
 
 
@@ -157,7 +169,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     names = list(t.rows[0][1])
     print(f"{'delta':>8s}" + "".join(f"{n + ' RMSE_x [mm] (sat)':>30s}" for n in names))
     for d, row in t.rows:
-        cells = [("diverged" if sat < 0 else f"{r:.4f} ({sat})") for r, sat in row.values()]
+        cells = [("failed" if sat < 0 else f"{r:.4f} ({sat})") for r, sat in row.values()]
         print(f"{d:8.0e}" + "".join(f"{c:>30s}" for c in cells))
     print(f"rule: {t.rule}\nchosen delta = {t.chosen:.0e}")
     return 0

@@ -24,7 +24,7 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["T3KRParams", "PlantParams", "describe"]
+__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "describe"]
 
 
 def _f(value: Any, unit: str, reason: str) -> Any:
@@ -264,16 +264,18 @@ class PlantParams:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            number = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             if f.name == "substeps":
-                ok = isinstance(value, int) and value >= 1
+                ok, expected = isinstance(value, int) and not isinstance(value, bool) and value >= 1, "an integer >= 1"
             elif f.name in ("control_period", "friction_velocity_scale"):
-                ok = math.isfinite(value) and value > 0
+                ok, expected = number and value > 0, "a finite number > 0"
+            elif f.name == "arm_inertia_error":
+                ok, expected = number and value > -1, "a finite number > -1 (a relative error; -0.25 is 25 % too light)"
             else:
-                ok = math.isfinite(value) and value >= 0
+                ok, expected = number and value >= 0, "a finite number >= 0"
             if not ok:
                 raise ParameterError(
-                    f"PlantParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected "
-                    + ("an integer >= 1" if f.name == "substeps" else "a finite number >= 0")
+                    f"PlantParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected {expected}"
                 )
 
     def nominal(self) -> "PlantParams":
@@ -283,7 +285,42 @@ class PlantParams:
         )
 
 
-def describe(params: T3KRParams | PlantParams) -> list[tuple[str, Any, str, str]]:
+@dataclass(frozen=True)
+class FailureCriteria:
+    """When a closed-loop run counts as failed: it is then reported with its reason and time, never with an RMSE.
+
+    The joint-error guard stops the run where it trips; the other criteria are judged on the
+    whole run. For scale: the paper's twelve runs (both scenarios, both plants, RISE, FFPD,
+    ERISE+) peak at 0.97x the motor limit, never saturate, and stay within 1.2 mm of the path.
+    """
+
+    max_joint_error: float = _f(
+        0.2, "rad", "assumed: 11.5 deg off the reference, the mechanism is nowhere near the planned motion; the run stops"
+    )
+    overload_factor: float = _f(
+        3.0, "-", "assumed: a commanded torque beyond 3x what the motor can give is a blow-up, not a demand"
+    )
+    overload_time: float = _f(0.01, "s", "assumed: the overload counts when it lasts 10 ms (25 samples at 0.4 ms)")
+    saturation_time: float = _f(
+        0.05, "s", "assumed: one joint held at the torque limit for 50 ms without a break has lost its control authority"
+    )
+    max_tcp_error: float = _f(
+        0.02, "m", "assumed: 20 mm off the planned path (17x the worst paper run): no throw from there hits its target"
+    )
+    saturation_warning: float = _f(
+        0.01, "-", "assumed: a run that saturates on more than 1 % of its samples gets a warning"
+    )
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0):
+                raise ParameterError(
+                    f"FailureCriteria.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected a finite number > 0"
+                )
+
+
+def describe(params: T3KRParams | PlantParams | FailureCriteria) -> list[tuple[str, Any, str, str]]:
     """Rows ``(name, value, unit, reason)`` for every field of ``params`` (a parameter set)."""
     return [
         (f.name, getattr(params, f.name), f.metadata["unit"], f.metadata["reason"])

@@ -54,15 +54,23 @@ def trajectory_3d(X, payload, flights, target, box=None, title="Pick-and-throw r
     return fig
 
 
+def _label(rec) -> str:
+    """Legend entry of a run record; a failed run says so (its curves are diagnosis, not a result)."""
+    name = _LABELS.get(rec.controller, rec.controller)
+    return f"{name} (FAILED)" if getattr(rec, "failed", False) else name
+
+
 def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
     """TCP position errors [mm] along x, y, z vs time [s] for each of ``records`` (run records with results; Figs. 3 and 5), under ``title``."""
     fig = Figure(figsize=(8, 7))
     axes = fig.subplots(3, 1, sharex=True)
     for rec in records:
         r = rec.result
+        if r is None:  # stopped as diverged: nothing to draw
+            continue
         ex = 1e3 * r.e_x
         for a, ax in enumerate(axes):
-            ax.plot(r.t, ex[:, a], lw=0.8, color=_COLORS.get(rec.controller), label=_LABELS.get(rec.controller, rec.controller))
+            ax.plot(r.t, ex[:, a], lw=0.8, color=_COLORS.get(rec.controller), label=_label(rec))
     for a, ax in enumerate(axes):
         ax.set_ylabel(f"$e_{'xyz'[a]}$ [mm]")
         ax.grid(alpha=0.3)
@@ -79,9 +87,11 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
     axes = fig.subplots(4, 1, sharex=True)
     for rec in records:
         r = rec.result
+        if r is None:
+            continue
         motor = r.tau / r.gear_ratio
         for j, ax in enumerate(axes):
-            ax.plot(r.t, motor[:, j], lw=0.8, color=_COLORS.get(rec.controller), label=_LABELS.get(rec.controller, rec.controller))
+            ax.plot(r.t, motor[:, j], lw=0.8, color=_COLORS.get(rec.controller), label=_label(rec))
     for j, ax in enumerate(axes):
         for s in (-1, 1):
             ax.axhline(s * limit, color="r", ls="--", lw=0.8)

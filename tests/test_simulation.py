@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from t3kr_pin.control import ComputedTorque, PDPlus, make_controller
-from t3kr_pin import PlantParams, SimulationError, T3KRParams
+from t3kr_pin import ParameterError, PlantParams, SimulationError, T3KRParams
 from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
 
@@ -215,3 +215,17 @@ def test_compiled_loop_reports_divergence_like_the_python_loop(robot, ref42):
             simulate(ref42.head(1.0), controller(robot, "ffpd"), params=weak, plant=NOMINAL, compiled=compiled)
         msgs.append(err.value.time)
     assert msgs[0] == msgs[1]
+
+
+def test_a_negative_inertia_error_is_a_lighter_model(robot):
+    # -25 % is as legitimate as +25 %: the model's joint inertia is M + e I_arm Id, e in (-1, inf)
+    light = PlantParams(arm_inertia_error=-0.25)
+    assert light.arm_inertia_error == -0.25
+    q = robot.inverse_kinematics([0.05, 0.02, -0.72, 0.1])
+    M0 = robot.dynamics("codourey").mass_matrix(q)
+    M = robot.dynamics("codourey", arm_inertia_error=-0.25).mass_matrix(q)
+    np.testing.assert_allclose(M0 - M, 0.25 * robot.params.i_arm * np.eye(4), rtol=1e-12, atol=1e-15)
+    assert np.linalg.eigvalsh(M).min() > 0
+    for bad in (-1.0, -2.0, float("nan"), "x"):
+        with pytest.raises(ParameterError, match=r"PlantParams.arm_inertia_error = .* expected a finite number > -1"):
+            PlantParams(arm_inertia_error=bad)

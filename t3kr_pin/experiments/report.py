@@ -8,7 +8,7 @@ import io
 
 import numpy as np
 
-from ..params import T3KRParams, describe
+from ..params import FailureCriteria, T3KRParams, describe
 from .reproduce import CONTROLLERS, Reproduction, table_rows
 
 __all__ = ["table3_text", "table3_csv", "reproduction_json", "budget_text", "ordering_text"]
@@ -29,11 +29,16 @@ def table3_text(rep: Reproduction) -> str:
         out.append(head)
         for r in (r for r in table_rows(rep) if r["variant"] == v):
             label = f"{r['scenario']} {_NAMES.get(r['row'], r['row'])}"
-            if "rmse_x_mm" in r:
+            if r["failed"] and "rmse_x_mm" in r:
+                out.append(f"{label:28s} FAILED: {r['failure']}")
+            elif r["failed"]:
+                out.append(f"{label:28s} {'-':>11s}          (a run failed)")
+            elif "rmse_x_mm" in r:
                 out.append(
                     f"{label:28s} {r['rmse_x_mm']:11.4f} {r['paper_rmse_x_mm']:8.4f} {r['ratio_x']:6.2f}   "
                     f"{r['rmse_q_deg']:12.5f} {r['paper_rmse_q_deg']:8.4f} {r['ratio_q']:6.2f}   "
                     f"{r['torque_peak_motor']:10.2f} {r['saturations']:4d} {r['mean_miss_mm']:9.2f}"
+                    + (f"   warning: {r['warnings']}" if r["warnings"] else "")
                 )
             else:
                 out.append(
@@ -48,7 +53,8 @@ def ordering_text(rep: Reproduction) -> str:
     """One line per (variant, scenario, space) of ``rep``: does ERISE+ < FFPD < RISE hold?"""
     lines = []
     for (v, s, space), ok in rep.ordering().items():
-        lines.append(f"ERISE+ < FFPD < RISE, {_VARIANTS.get(v, v)}, {s}, {space} space: {'holds' if ok else 'DOES NOT HOLD'}")
+        verdict = "cannot be judged (a run failed)" if ok is None else ("holds" if ok else "DOES NOT HOLD")
+        lines.append(f"ERISE+ < FFPD < RISE, {_VARIANTS.get(v, v)}, {s}, {space} space: {verdict}")
     return "\n".join(lines)
 
 
@@ -81,7 +87,12 @@ def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> di
                 "variant": v,
                 "scenario": s,
                 "controller": c,
-                "metrics": dataclasses.asdict(rec.metrics),
+                "failed": rec.failed,
+                "failure": rec.failure,
+                "failure_time_s": rec.failure_time,
+                "warnings": list(rec.warnings),
+                # a failed run's metrics are diagnosis only (never in the table)
+                "metrics": None if rec.metrics is None else dataclasses.asdict(rec.metrics),
                 "cycle_time_s": rec.cycle_time,
                 "wall_time_s": rec.wall_time,
                 "throws": [
@@ -100,7 +111,6 @@ def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> di
                 ],
             }
         )
-    sc = next(iter(rep.scenarios.values()))
     return {
         "table3": table_rows(rep),
         "ordering_erise_lt_ffpd_lt_rise": [
@@ -108,11 +118,22 @@ def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> di
         ],
         "runs": runs,
         "assumptions": {
-            "robot": {n: {"value": val, "unit": u, "reason": r} for n, val, u, r in describe(params)},
-            "plant": {n: {"value": val, "unit": u, "reason": r} for n, val, u, r in describe(sc.plant)},
-            "controllers": {"model": sc.controller_model, "gain_side": sc.gain_side, "inform_payload": sc.inform_payload},
+            "robot": _described(params),
+            "failure_criteria": _described(FailureCriteria()),
+            "scenarios": {
+                name: {
+                    "plant": _described(sc.plant),
+                    "controllers": {"model": sc.controller_model, "gain_side": sc.gain_side, "inform_payload": sc.inform_payload},
+                    "gains": sc.gains,
+                }
+                for name, sc in rep.scenarios.items()
+            },
         },
     }
+
+
+def _described(params) -> dict:
+    return {n: {"value": val, "unit": u, "reason": r} for n, val, u, r in describe(params)}
 
 
 def budget_text(rows: list[dict]) -> str:
@@ -125,7 +146,12 @@ def budget_text(rows: list[dict]) -> str:
             cells = []
             for c in CONTROLLERS:
                 r = next(r for r in rows if r["scenario"] == s and r["effect"] == effect and r["controller"] == c)
-                cells.append(f"{r['rmse_x_mm']:12.4f} ({r['share_x_pct']:+6.1f} %)")
+                if r["failed"]:
+                    cells.append("failed")
+                elif r["share_x_pct"] is None:
+                    cells.append(f"{r['rmse_x_mm']:12.4f} (   -    )")
+                else:
+                    cells.append(f"{r['rmse_x_mm']:12.4f} ({r['share_x_pct']:+6.1f} %)")
             out.append(f"{effect:34s}" + "".join(f"{c:>26s}" for c in cells))
         out.append("")
     return "\n".join(out)

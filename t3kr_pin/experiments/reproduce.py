@@ -52,12 +52,16 @@ class Reproduction:
     variants: tuple = ("exact",)
 
     def ordering(self) -> dict:
-        """``(variant, scenario, space) -> bool``: does ERISE+ < FFPD < RISE hold?"""
+        """``(variant, scenario, space) -> bool | None``: does ERISE+ < FFPD < RISE hold (None: a run failed)?"""
         out = {}
         for v in self.variants:
             for s in self.scenarios:
+                recs = [self.records[v, s, c] for c in ("erise+", "ffpd", "rise")]
                 for space, attr in (("cartesian", "rmse_x_mm"), ("joint", "rmse_q_deg")):
-                    e, f, r = (getattr(self.records[v, s, c].metrics, attr) for c in ("erise+", "ffpd", "rise"))
+                    if any(r.failed for r in recs):
+                        out[v, s, space] = None
+                        continue
+                    e, f, r = (getattr(rec.metrics, attr) for rec in recs)
                     out[v, s, space] = bool(e < f < r)
         return out
 
@@ -92,31 +96,40 @@ def _imp(ours: float, ref: float) -> float:
 
 
 def table_rows(rep: Reproduction) -> list[dict]:
-    """Rows of the reproduction ``rep``: one per (variant, scenario, controller) plus improvement rows, ours beside the paper's."""
+    """Rows of the reproduction ``rep``: one per (variant, scenario, controller) plus improvement rows, ours beside the paper's.
+
+    A failed run's row has ``failed`` true, its ``failure`` and no figures (``None``); an
+    improvement row involving it has none either.
+    """
     rows = []
     for v in rep.variants:
         for s in rep.scenarios:
-            m = {c: rep.records[v, s, c].metrics for c in CONTROLLERS}
+            recs = {c: rep.records[v, s, c] for c in CONTROLLERS}
             for c in CONTROLLERS:
                 px, pq = PAPER_TABLE3[s, c]
-                rec = rep.records[v, s, c]
-                rows.append(
+                rec = recs[c]
+                row = {"variant": v, "scenario": s, "row": c, "failed": rec.failed, "failure": rec.failure,
+                       "warnings": "; ".join(rec.warnings)}
+                m = None if rec.failed else rec.metrics
+                row.update(
                     {
-                        "variant": v, "scenario": s, "row": c,
-                        "rmse_x_mm": m[c].rmse_x_mm, "paper_rmse_x_mm": px, "ratio_x": m[c].rmse_x_mm / px,
-                        "rmse_q_deg": m[c].rmse_q_deg, "paper_rmse_q_deg": pq, "ratio_q": m[c].rmse_q_deg / pq,
-                        "torque_peak_motor": m[c].torque_peak_motor, "saturations": m[c].saturations,
-                        "energy_J": m[c].energy,
-                        "mean_miss_mm": 1e3 * float(np.mean([t.simulated_miss for t in rec.throws])),
+                        "rmse_x_mm": m and m.rmse_x_mm, "paper_rmse_x_mm": px, "ratio_x": m and m.rmse_x_mm / px,
+                        "rmse_q_deg": m and m.rmse_q_deg, "paper_rmse_q_deg": pq, "ratio_q": m and m.rmse_q_deg / pq,
+                        "torque_peak_motor": m and m.torque_peak_motor, "saturations": m and m.saturations,
+                        "energy_J": m and m.energy,
+                        "mean_miss_mm": m and 1e3 * float(np.mean([t.simulated_miss for t in rec.throws])),
                     }
                 )
+                rows.append(row)
             for ref in ("rise", "ffpd"):
                 ix, iq = PAPER_IMPROVEMENT[s, ref]
+                ok = not (recs["erise+"].failed or recs[ref].failed)
+                e, r = recs["erise+"].metrics, recs[ref].metrics
                 rows.append(
                     {
-                        "variant": v, "scenario": s, "row": f"IMP w.r.t {ref.upper()}",
-                        "imp_x_pct": _imp(m["erise+"].rmse_x_mm, m[ref].rmse_x_mm), "paper_imp_x_pct": ix,
-                        "imp_q_pct": _imp(m["erise+"].rmse_q_deg, m[ref].rmse_q_deg), "paper_imp_q_pct": iq,
+                        "variant": v, "scenario": s, "row": f"IMP w.r.t {ref.upper()}", "failed": not ok,
+                        "imp_x_pct": _imp(e.rmse_x_mm, r.rmse_x_mm) if ok else None, "paper_imp_x_pct": ix,
+                        "imp_q_pct": _imp(e.rmse_q_deg, r.rmse_q_deg) if ok else None, "paper_imp_q_pct": iq,
                     }
                 )
     return rows
@@ -140,8 +153,9 @@ def error_budget(scenarios=PAPER_SCENARIOS, workers=None, progress=False) -> lis
     Runs every scenario of ``scenarios`` (names or objects) on ``workers`` processes, with a
     ``progress`` bar if asked.
 
-    Returns rows ``{scenario, effect, controller, rmse_x_mm, rmse_q_deg, share_x_pct}`` where
-    ``share_x_pct`` is the part of the default RMSE_x that disappears without the effect.
+    Returns rows ``{scenario, effect, controller, failed, failure, rmse_x_mm, rmse_q_deg, share_x_pct}``
+    where ``share_x_pct`` is the part of the default RMSE_x that disappears without the effect
+    (figures ``None`` where a run failed).
     """
     jobs, keys = [], []
     for s in scenarios:
@@ -154,12 +168,14 @@ def error_budget(scenarios=PAPER_SCENARIOS, workers=None, progress=False) -> lis
     recs = dict(zip(keys, run_many(jobs, workers=workers, keep_result=False, progress=progress)))
     rows = []
     for (s, effect, c), rec in recs.items():
-        base = recs[s, "all effects (default)", c].metrics.rmse_x_mm
+        base = recs[s, "all effects (default)", c]
+        ok = not (rec.failed or base.failed)
         rows.append(
             {
-                "scenario": s, "effect": effect, "controller": c,
-                "rmse_x_mm": rec.metrics.rmse_x_mm, "rmse_q_deg": rec.metrics.rmse_q_deg,
-                "share_x_pct": 100.0 * (base - rec.metrics.rmse_x_mm) / base,
+                "scenario": s, "effect": effect, "controller": c, "failed": rec.failed, "failure": rec.failure,
+                "rmse_x_mm": None if rec.failed else rec.metrics.rmse_x_mm,
+                "rmse_q_deg": None if rec.failed else rec.metrics.rmse_q_deg,
+                "share_x_pct": 100.0 * (base.metrics.rmse_x_mm - rec.metrics.rmse_x_mm) / base.metrics.rmse_x_mm if ok else None,
             }
         )
     return rows

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import SimulationError
 from ..params import T3KRParams
 from ..robot import T3KR
 from ..sim import Metrics, SimResult, simulate
@@ -55,11 +56,14 @@ class RunRecord:
 
     Attributes:
         scenario, controller, plant_model: What ran.
-        metrics: The run's :class:`~t3kr_pin.sim.Metrics`.
-        throws: One :class:`Throw` per released object.
+        metrics: The run's :class:`~t3kr_pin.sim.Metrics` (``None`` if the run was stopped as diverged).
+        throws: One :class:`Throw` per released object (none if stopped).
         cycle_time: Duration of the planned cycle [s]; wall_time: what the run took [s].
-        result: The full :class:`~t3kr_pin.sim.SimResult` (``None`` if not kept).
+        result: The full :class:`~t3kr_pin.sim.SimResult` (``None`` if not kept or stopped).
         plan: The planned cycle (:class:`t3kr_pin.trajectories.PickAndThrowPlan`) the run tracked.
+        failure, failure_time: Why and from when [s] the run failed (``""``, ``None``: it counts).
+            A failed run's metrics and throws, if any, are diagnosis, never a result.
+        warnings: One-line remarks on the run (e.g. frequent saturation).
     """
 
     scenario: str
@@ -71,6 +75,14 @@ class RunRecord:
     wall_time: float
     result: SimResult | None = field(default=None, repr=False)
     plan: object = field(default=None, repr=False)
+    failure: str = ""
+    failure_time: float | None = None
+    warnings: tuple = ()
+
+    @property
+    def failed(self) -> bool:
+        """Whether the run failed (``failure`` says why)."""
+        return bool(self.failure)
 
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
@@ -132,19 +144,29 @@ def run(
     t0 = time.perf_counter()
     plan, ref = planned if planned is not None else plan_scenario(scenario, params)
     ctrl = build_controller(scenario, controller, params)
-    res = simulate(
-        ref,
-        ctrl,
-        params=params,
-        plant=scenario.plant,
-        model=scenario.plant_model,
-        seed=scenario.seed,
-        inform_payload=scenario.inform_payload,
-        progress=progress,
-    )
+    try:
+        res = simulate(
+            ref,
+            ctrl,
+            params=params,
+            plant=scenario.plant,
+            model=scenario.plant_model,
+            seed=scenario.seed,
+            inform_payload=scenario.inform_payload,
+            progress=progress,
+        )
+    except SimulationError as err:
+        if err.time is None:  # bad input (e.g. a reference at the wrong rate), not a run that diverged
+            raise
+        return RunRecord(  # stopped as diverged: a failed run, not an error of the command
+            scenario.name, controller, scenario.plant_model if isinstance(scenario.plant_model, str) else "",
+            None, [], plan.duration, time.perf_counter() - t0, None, plan, str(err), err.time,
+        )
     target = np.asarray(scenario.target, dtype=float)
     throws = []
-    for rel, sim_rel, ev in zip(plan.releases, res.releases, [e for e in plan.events if e.kind == "release"]):
+    released = [e for e in plan.events if e.kind == "release"]
+    # a failed run throws nothing worth reporting (its objects may not even come down)
+    for rel, sim_rel, ev in [] if res.failed else zip(plan.releases, res.releases, released):
         fp = fly(rel.point, rel.velocity, target, gravity=params.gravity)
         fs = fly(sim_rel["X"][:3], sim_rel["Xd"][:3], target, gravity=params.gravity)
         throws.append(
@@ -157,6 +179,9 @@ def run(
         scenario.name, controller, res.plant_model, res.metrics(), throws, plan.duration, time.perf_counter() - t0,
         res if keep_result else None,
         plan,
+        res.failure,
+        res.failure_time,
+        res.warnings,
     )
 
 

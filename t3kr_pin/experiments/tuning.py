@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SimulationError
 from ..params import T3KRParams
 from .run import plan_scenario, run
 from .scenario import Scenario
@@ -51,11 +50,10 @@ def _evaluate(args):
     sc, delta, params, planned = args
     gains = {k: dict(v) for k, v in sc.gains.items()}
     gains.setdefault("erise+", {})["delta"] = delta
-    try:
-        rec = run(sc.replace(gains=gains), "erise+", params, planned, keep_result=False)
-        return rec.metrics.rmse_x_mm, rec.metrics.saturations
-    except SimulationError:
+    rec = run(sc.replace(gains=gains), "erise+", params, planned, keep_result=False)
+    if rec.failed:  # diverged or blew up: inadmissible
         return float("nan"), -1
+    return rec.metrics.rmse_x_mm, rec.metrics.saturations
 
 
 def tune_delta(scenarios: list[Scenario], grid=None, params: T3KRParams | None = None, workers: int = 2):

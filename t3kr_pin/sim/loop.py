@@ -14,9 +14,10 @@ import copy
 import numpy as np
 
 from ..errors import SimulationError, T3KRError
-from ..params import PlantParams, T3KRParams
+from ..params import FailureCriteria, PlantParams, T3KRParams
 from ..signals import Measurement, ModelPoint, Setpoint
 from . import kernels as sk
+from .failure import assess
 from .plant import Plant
 from .result import SimResult
 
@@ -32,9 +33,10 @@ def simulate(
     backend: str = "closed_form",
     seed: int = 0,
     inform_payload: bool = False,
-    max_error: float = 0.2,
+    max_error: float | None = None,
     progress: bool = False,
     compiled: bool = True,
+    criteria: FailureCriteria | None = None,
 ) -> SimResult:
     """Run ``controller`` on the simulated T3KR along ``reference``; a pure function of its inputs.
 
@@ -54,10 +56,13 @@ def simulate(
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper
             does not: default False).
-        max_error: Joint tracking error [rad] beyond which the run is declared diverged.
+        max_error: Joint tracking error [rad] beyond which the run is stopped as diverged
+            (default: ``criteria.max_joint_error``).
         progress: Show a progress bar (tqdm; the Python loop only).
         compiled: Use the compiled loop when possible; ``False`` forces the Python loop.
             Both compute the same run (tested).
+        criteria: When the finished run counts as failed (default :class:`FailureCriteria`);
+            a failed run comes back with ``failure`` set.
 
     Returns:
         A :class:`SimResult`; its metrics use the plant's true state, never the measurement.
@@ -68,6 +73,9 @@ def simulate(
     """
     params = params or T3KRParams()
     plant_p = plant or PlantParams()
+    criteria = criteria or FailureCriteria()
+    if max_error is None:
+        max_error = criteria.max_joint_error
     Tc = plant_p.control_period
     t = np.asarray(reference.t, dtype=float)
     n = t.size
@@ -116,6 +124,7 @@ def simulate(
     for i, r in enumerate(releases):
         k = r.pop("k")
         r.update(index=i, X=rec.X[k].copy(), Xd=Xd_all[k].copy())
+    failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, Xref[:, :3] - rec.X[:, :3], robot.limit, criteria)
     return SimResult(
         t=t,
         q=rec.q,
@@ -136,6 +145,9 @@ def simulate(
         releases=releases,
         loop=loop_name,
         loop_reason=reason,
+        failure=failure,
+        failure_time=failure_time,
+        warnings=warnings,
     )
 
 

@@ -46,7 +46,11 @@ class SimResult:
     ``releases`` the true TCP state at each release event (``index``, ``time``, ``X``, ``Xd``);
     ``Xd`` the true TCP velocity [m/s, rad/s]; ``gear_ratio`` the drive's N (motor torque =
     ``tau / gear_ratio``); ``controller`` and ``plant_model`` name what ran; ``loop`` is
-    ``"compiled"`` or ``"python"``, the loop that ran, and ``loop_reason`` why.
+    ``"compiled"`` or ``"python"``, the loop that ran, and ``loop_reason`` why. ``failure`` is
+    empty for a run that counts, else the reason it failed (see
+    :class:`~t3kr_pin.params.FailureCriteria`) from ``failure_time`` [s]; ``warnings`` are one-line
+    remarks (e.g. frequent saturation). The arrays of a failed run are kept for diagnosis; its
+    metrics are no result.
     """
 
     t: np.ndarray
@@ -68,6 +72,14 @@ class SimResult:
     releases: list = field(default_factory=list)
     loop: str = ""
     loop_reason: str = ""
+    failure: str = ""
+    failure_time: float | None = None
+    warnings: tuple = ()
+
+    @property
+    def failed(self) -> bool:
+        """Whether the run failed (``failure`` says why)."""
+        return bool(self.failure)
 
     @property
     def e(self) -> np.ndarray:
