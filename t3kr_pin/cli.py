@@ -79,17 +79,26 @@ def _animation(rep, path: Path) -> bool:
 
 def _cmd_view(args: argparse.Namespace) -> int:
     from .experiments import load_scenario, plan_scenario, run
+    from .output import check_file, staged_file
     from .viz import Scene, start_viewer, stop_viewer
 
+    if args.html:
+        check_file(args.html, args.force, "--html")  # before the work, not after it
     sc = load_scenario(args.scenario)
     planned = plan_scenario(sc)
     rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
+    if rec.result is None:
+        print(f"t3kr: the run failed before its end, nothing to show: {rec.failure}", file=sys.stderr)
+        return 1
+    if rec.failed:
+        print(f"warning: the run failed ({rec.failure}); showing it for diagnosis", file=sys.stderr)
     viewer = start_viewer()
     try:
         scene = Scene(T3KR.load(), viewer)
         scene.animate(rec.result, [e for e in planned[0].events if e.kind == "pick"], sc.target, slow_down=args.slow_down)
         if args.html:
-            Path(args.html).write_text(scene.static_html())
+            with staged_file(args.html, args.force, "--html") as tmp:
+                tmp.write_text(scene.static_html())
             print(f"wrote {args.html}")
             return 0
         print(f"live viewer: {viewer.url()}  (Ctrl-C to stop)")
@@ -105,36 +114,47 @@ def _cmd_view(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.report import ordering_text, reproduction_json, table3_csv, table3_text
     from .experiments.reproduce import reproduce
+    from .output import check_directory, staged_directory
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(args.out or ("out-quick" if args.quick else "out"))
+    check_directory(out, args.force)  # before the runs: a bad --out loses nothing
     variants = ("exact",) if args.quick else ("exact", "codourey")
     t0 = time.perf_counter()
     rep = reproduce(variants=variants, workers=args.workers, progress=not args.no_progress)
     t_runs = time.perf_counter() - t0
     print(table3_text(rep))
     print(ordering_text(rep))
-    written = [out / "table3.csv", out / "table3.json"]
-    (out / "table3.csv").write_text(table3_csv(rep))
-    (out / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
-    if not args.no_figures:
-        _figures(rep, out, written)
-        if _animation(rep, out / "animation.html"):
-            written.append(out / "animation.html")
-    print(f"\n{len(rep.records)} runs in {t_runs:.1f} s; wrote " + ", ".join(str(p) for p in written))
+    names = ["table3.csv", "table3.json"]
+    with staged_directory(out, args.force) as stage:
+        (stage / "table3.csv").write_text(table3_csv(rep))
+        (stage / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
+        if not args.no_figures:
+            written: list = []
+            _figures(rep, stage, written)
+            names += [p.name for p in written]
+            if _animation(rep, stage / "animation.html"):
+                names.append("animation.html")
+    failed = [f"{v}/{s}/{c}" for (v, s, c), r in rep.records.items() if r.failed]
+    print(f"\n{len(rep.records)} runs in {t_runs:.1f} s; wrote " + ", ".join(str(out / n) for n in names))
+    if failed:
+        print(f"t3kr: {len(failed)} run(s) failed: {', '.join(failed)} (see the table)", file=sys.stderr)
+        return 1
     return 0
 
 
 def _cmd_budget(args: argparse.Namespace) -> int:
     from .experiments.report import budget_text
     from .experiments.reproduce import error_budget
+    from .output import check_directory, staged_directory
 
+    if args.out:
+        check_directory(args.out, args.force)
     rows = error_budget(workers=args.workers, progress=not args.no_progress)
     print(budget_text(rows))
     if args.out:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        (Path(args.out) / "error_budget.json").write_text(json.dumps(rows, indent=1))
-    return 0
+        with staged_directory(args.out, args.force) as stage:
+            (stage / "error_budget.json").write_text(json.dumps(rows, indent=1))
+    return 1 if any(r["failed"] for r in rows) else 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -158,6 +178,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
     for w in rec.warnings:
         print(f"  warning: {w}")
+    return 0
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .experiments import load_scenario, plan_scenario
+
+    for source in args.scenarios:
+        sc = load_scenario(source)
+        plan, ref = plan_scenario(sc)
+        print(f"{source}: ok - {len(sc.picks)} objects, cycle {plan.duration:.3f} s, {len(ref)} samples of "
+              f"{sc.plant.control_period * 1e3:g} ms, controllers on the {sc.controller_model} model")
     return 0
 
 
@@ -195,6 +226,28 @@ def _cmd_export_mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (np.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number > 0")
+    return value
+
+
+def _workers(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected at least 1 worker process")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``t3kr`` console script; returns the exit code."""
     from t3kr_pin.control import CONTROLLERS
@@ -203,14 +256,16 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("model", help="print every parameter, with the reason for every assumed value")
     p = sub.add_parser("reproduce", help="reproduce Table 3 and Figures 2-6 of the paper")
-    p.add_argument("--out", default="out", help="output directory (default: out)")
+    p.add_argument("--out", default=None, help="output directory (default: out, or out-quick with --quick)")
     p.add_argument("--quick", action="store_true", help="the default (exact-plant) variant only")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures and the HTML animation")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--workers", type=_workers, default=None, help="processes (default: all cores)")
+    p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn")
-    p.add_argument("--out", default=None, help="also write error_budget.json here")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--out", default=None, help="also write error_budget.json into this directory")
+    p.add_argument("--workers", type=_workers, default=None)
+    p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("simulate", help="run one controller on a scenario file")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
@@ -220,18 +275,21 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("view", help="simulate a scenario and show it in the meshcat viewer")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
     p.add_argument("--controller", default="erise+", help=f"one of {sorted(CONTROLLERS)} (default erise+)")
-    p.add_argument("--slow-down", type=float, default=1.0, help="playback slower by this factor")
+    p.add_argument("--slow-down", type=_positive_float, default=1.0, help="playback slower by this factor (> 0)")
     p.add_argument("--html", default=None, help="write a static HTML file instead of serving")
+    p.add_argument("--force", action="store_true", help="replace an existing --html file")
     p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("check", help="validate scenario files and plan their cycles, without simulating")
+    p.add_argument("scenarios", nargs="+", help="scenario TOML files, or scenario1 / scenario2")
     p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=_workers, default=2)
     p = sub.add_parser("export-mjcf", help="write the robot (or any URDF + loop YAML) as MuJoCo MJCF")
     p.add_argument("out", help="the MJCF file to write (e.g. t3kr.xml)")
     p.add_argument("--urdf", default=None, help="URDF of another closed chain (default: the T3KR)")
     p.add_argument("--yaml", default=None, help="its loop-closure YAML (with --urdf)")
-    p.add_argument("--timestep", type=float, default=4e-4, help="MuJoCo step [s] (default 0.0004)")
+    p.add_argument("--timestep", type=_positive_float, default=4e-4, help="MuJoCo step [s] (default 0.0004)")
     p.add_argument("--integrator", default="implicitfast", help="Euler, implicit, implicitfast (default) or RK4")
-    p.add_argument("--impedance", type=float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
+    p.add_argument("--impedance", type=_positive_float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
     p.add_argument("--force", action="store_true", help="replace an existing file")
     args = parser.parse_args(argv)
     commands = {
@@ -242,8 +300,9 @@ def main(argv: list[str] | None = None) -> int:
         "view": _cmd_view,
         "tune-delta": _cmd_tune,
         "export-mjcf": _cmd_export_mjcf,
+        "check": _cmd_check,
     }
-    if args.command not in ("model", "export-mjcf"):
+    if args.command not in ("model", "export-mjcf", "check"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():
@@ -257,6 +316,9 @@ def main(argv: list[str] | None = None) -> int:
     except T3KRError as err:
         print(f"t3kr: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("t3kr: interrupted; nothing was written, earlier results are unchanged", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -15,6 +15,7 @@ __all__ = [
     "ParameterError",
     "GainError",
     "TrajectoryError",
+    "PlanningError",
     "SimulationError",
     "ScenarioError",
     "ExportError",
@@ -56,6 +57,10 @@ class GainError(T3KRError):
 
 class TrajectoryError(T3KRError):
     """A trajectory cannot be planned with the given points and limits."""
+
+
+class PlanningError(TrajectoryError):
+    """A solver inside planning (ruckig, toppra, scipy) failed; the message names the segment and the limits."""
 
 
 class SimulationError(T3KRError):

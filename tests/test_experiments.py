@@ -45,16 +45,16 @@ def test_run_records_landing_of_every_throw():
 @pytest.mark.parametrize(
     "text,pattern",
     [
-        ("[motion]\nacceleration_g = -1\n", r"motion.acceleration_g = -1; expected a positive number"),
-        ("[motion]\npicks = [[0, 0]]\n", r"motion.picks\[0\] = \[0, 0\]; expected a list of 3 numbers"),
-        ("[motion]\nspeed = 2\n", r"motion.speed is not a motion key"),
-        ("[plant]\nmodel = 'mujoco'\n", r"plant.model = 'mujoco'; expected one of \['exact', 'codourey'\]"),
-        ("[plant]\nnoise = 1e-6\n", r"plant.noise is not a plant parameter"),
+        ("[motion]\nacceleration_g = -1\n", r"motion.acceleration_g = -1; expected a number > 0"),
+        ("[motion]\npicks = [[0, 0]]\n", r"motion.picks\[0\] = \[0, 0\]; expected a list of at least 3 entries"),
+        ("[motion]\nspeed = 2\n", r"motion.speed is not a key of \[motion\]; expected one of \['acceleration_g', 'dwell'"),
+        ("[plant]\nmodel = 'mujoco'\n", r"plant.model = 'mujoco'; expected 'exact' or 'codourey'"),
+        ("[plant]\nnoise = 1e-6\n", r"plant.noise is not a key of \[plant\]; expected one of \['arm_inertia_error'"),
         ("[plant]\nnoise_std = -1.0\n", r"\[plant\]: PlantParams.noise_std = -1.0"),
         ("[controllers]\ngain_side = 'both'\n", r"controllers.gain_side = 'both'"),
         ("[gains.lqr]\nk = 1\n", r"gains.lqr names no controller"),
         ("[motion\n", r"malformed TOML"),
-        ("color = 'red'\n", r"unknown key 'color'"),
+        ("color = 'red'\n", r"color is not a key of the top level; expected one of \['controllers'"),
     ],
 )
 def test_malformed_scenarios_name_the_key(tmp_path, text, pattern):

@@ -18,7 +18,24 @@ from .limits import Limits
 from .release import Release, plan_release
 from .scurve import plan_segment
 
-__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "CartesianSamples"]
+__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
+
+#: Most samples a plan may be sampled into: 400 s at the 0.4 ms control period, ~0.5 GB of
+#: reference and simulation records. A longer cycle is almost surely a typo (a 1e9 s dwell).
+MAX_SAMPLES = 1_000_000
+
+
+def sample_count(duration: float, dt: float) -> int:
+    """Samples from 0 to the first at or after ``duration`` [s] every ``dt`` [s]; refuses more than :data:`MAX_SAMPLES`."""
+    if not (np.isfinite(dt) and dt > 0):
+        raise TrajectoryError(f"sampling period dt = {dt!r} s; expected > 0")
+    n = duration / dt
+    if not n < MAX_SAMPLES:
+        raise TrajectoryError(
+            f"the cycle lasts {duration:.6g} s: {n:.3g} samples of {dt:g} s, more than the {MAX_SAMPLES} allowed "
+            f"({MAX_SAMPLES * dt:g} s); check the dwell and the limits"
+        )
+    return int(np.ceil(n - 1e-9)) + 1
 
 
 @dataclass(frozen=True)
@@ -121,9 +138,7 @@ class PickAndThrowPlan:
 
     def sample(self, dt: float) -> CartesianSamples:
         """Sample the plan every ``dt`` [s] from 0 until the first sample at or after the cycle's end (at rest there)."""
-        if not dt > 0:
-            raise TrajectoryError(f"sampling period dt = {dt!r} s; expected > 0")
-        n = int(np.ceil(self.duration / dt - 1e-9)) + 1
+        n = sample_count(self.duration, dt)
         t = np.arange(n) * dt
         X = np.zeros((n, 4))
         Xd = np.zeros((n, 4))

@@ -10,9 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from ruckig import InputParameter, Result, Ruckig, Trajectory
+from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
-from t3kr_pin.errors import TrajectoryError
+from t3kr_pin.errors import PlanningError, TrajectoryError
 
 from .limits import Limits
 
@@ -63,6 +63,19 @@ class Segment:
 _OTG = Ruckig(3)
 
 
+def _calculate(inp: InputParameter, traj: Trajectory):
+    """ruckig's result, or a description of the exception it raised (an error code its binding has no
+    name for, e.g. -101, or a RuckigError on limits it cannot handle)."""
+    try:
+        return _OTG.calculate(inp, traj)
+    except (ValueError, RuntimeError, RuckigError) as err:
+        return f"{type(err).__name__}: {str(err).splitlines()[0] if str(err).strip() else 'no message'}"
+
+
+def _ok(result) -> bool:
+    return result in (Result.Working, Result.Finished)
+
+
 class _FastDuration:
     """Reusable ruckig objects for the release search: duration and position extrema only."""
 
@@ -80,7 +93,7 @@ class _FastDuration:
         inp = self.inp
         inp.current_position, inp.current_velocity = p0, v0
         inp.target_position, inp.target_velocity = p1, v1
-        if _OTG.calculate(inp, self.traj) not in (Result.Working, Result.Finished):
+        if not _ok(_calculate(inp, self.traj)):
             return None
         return self.traj.duration, [(e.min, e.max) for e in self.traj.position_extrema]
 
@@ -96,8 +109,8 @@ def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_
             minimum duration), so that the segment ends on a sampling instant.
 
     Raises:
-        TrajectoryError: a boundary velocity exceeds the velocity limit, or ruckig finds no
-            profile.
+        TrajectoryError: a boundary velocity exceeds the velocity limit.
+        PlanningError: ruckig finds no profile (the message gives the states and limits).
     """
     arrays = [np.asarray(x, dtype=float).reshape(3) for x in (start, start_velocity, end, end_velocity)]
     for name, v in (("start_velocity", arrays[1]), ("end_velocity", arrays[3])):
@@ -112,13 +125,17 @@ def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_
     inp.max_acceleration = [limits.acceleration] * 3
     inp.max_jerk = [limits.jerk] * 3
     traj = Trajectory(3)
-    result = _OTG.calculate(inp, traj)
-    if result in (Result.Working, Result.Finished) and time_step:
+    result = _calculate(inp, traj)
+    if _ok(result) and time_step:
         steps = np.ceil(traj.duration / time_step - 1e-9)
         inp.minimum_duration = float(steps * time_step)
-        result = _OTG.calculate(inp, traj)
-    if result not in (Result.Working, Result.Finished):
-        raise TrajectoryError(f"ruckig found no jerk-limited profile from {arrays[0]} to {arrays[2]}: {result}")
+        result = _calculate(inp, traj)
+    if not _ok(result):
+        raise PlanningError(
+            f"ruckig found no jerk-limited profile from {arrays[0]} m ({arrays[1]} m/s) to {arrays[2]} m "
+            f"({arrays[3]} m/s) under {limits.velocity:g} m/s, {limits.acceleration:g} m/s^2, {limits.jerk:g} m/s^3 "
+            f"per axis: {result}"
+        )
     seg = Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj)
     seg.time_step = time_step
     return seg

@@ -35,7 +35,7 @@ from t3kr_pin.errors import TrajectoryError
 from t3kr_pin.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
-from .cycle import Event, PickAndThrowPlan, _Hold
+from .cycle import Event, PickAndThrowPlan, _Hold, sample_count
 from .reference import JointReference
 
 __all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
@@ -81,9 +81,9 @@ class TimeOptimalPlan:
         Cartesian rates through FK and J. A sample on a piece boundary takes the next piece's state."""
         if dt is None:
             dt = self.time_step
-        if dt is None or not (np.isfinite(dt) and dt > 0):
-            raise TrajectoryError(f"sampling period dt = {dt!r} s; expected > 0 (this plan has no time_step to default to)")
-        n = int(np.ceil(self.duration / dt - 1e-9)) + 1
+        if dt is None:
+            raise TrajectoryError("sampling period dt = None s; expected > 0 (this plan has no time_step to default to)")
+        n = sample_count(self.duration, dt)
         t = np.arange(n) * dt
         q, qd, qdd = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
         pay = np.zeros(n)

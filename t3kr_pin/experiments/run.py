@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import inspect
 import os
+import signal
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -21,7 +22,7 @@ from ..sim import Metrics, SimResult, simulate
 from ..sim.kernels import kernels_cached, mark_kernels_cached
 from .scenario import Scenario
 
-__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up"]
+__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up", "pool_map"]
 
 
 @dataclass
@@ -204,6 +205,25 @@ def _job(args):
     return rec
 
 
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+
+
+def pool_map(fn, tasks, workers: int):
+    """``fn`` over ``tasks`` on ``workers`` processes, in order; Ctrl-C cancels what has not started.
+
+    The workers ignore SIGINT (no traceback from each of them); the parent gets the
+    ``KeyboardInterrupt``, drops the pending tasks and does not wait for the pool.
+    """
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    try:
+        yield from pool.map(fn, tasks)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
 def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None, keep_result: bool = True, progress: bool = False):
     """Run ``jobs`` (pairs ``(scenario, controller)``) on ``workers`` processes (default: all cores).
 
@@ -236,10 +256,14 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
             out.append(_job(task))
             bar and bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for rec in pool.map(_job, tasks):
+        try:
+            for rec in pool_map(_job, tasks, workers):
                 out.append(rec)
                 bar and bar.update()
+        finally:
+            if bar is not None:
+                bar.close()
+                bar = None
     if bar is not None:
         bar.close()
     for rec, (sc, _, _, planned, _) in zip(out, tasks):

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 from ..errors import ScenarioError, T3KRError
 from ..params import PlantParams
@@ -16,11 +16,6 @@ __all__ = ["Scenario", "load_scenario", "PAPER_SCENARIOS"]
 
 #: Scenario files shipped with the package (the paper's two scenarios).
 PAPER_SCENARIOS = ("scenario1", "scenario2")
-
-_SECTIONS = {"name", "description", "motion", "plant", "controllers", "gains"}
-_MOTION = {"acceleration_g", "velocity", "jerk_ramp_time", "home", "picks", "masses", "target", "dwell"}
-_CONTROLLERS = {"model", "gain_side", "inform_payload"}
-_PLANT_FIELDS = {f.name for f in dataclasses.fields(PlantParams)}
 
 
 @dataclass(frozen=True)
@@ -66,86 +61,78 @@ class Scenario:
         return out
 
 
-def _vec(where: str, value: Any, n: int = 3) -> tuple:
-    if not isinstance(value, (list, tuple)) or len(value) != n or not all(isinstance(x, (int, float)) for x in value):
-        raise ScenarioError(f"{where} = {value!r}; expected a list of {n} numbers")
-    return tuple(float(x) for x in value)
-
-
 def load_scenario(source: str | Path) -> Scenario:
     """Load a scenario: ``source`` is a TOML file path, or a shipped one's name (``"scenario1"``, ``"scenario2"``).
 
+    The whole file is checked before anything runs (:mod:`t3kr_pin.experiments.schema`: every
+    key's type, finiteness and range; then the plant's ranges and every gain table, also of
+    controllers that will not run).
+
     Raises:
-        ScenarioError: missing file, malformed TOML, or an offending key (named with its section).
+        ScenarioError: missing or unreadable file, malformed TOML, or an offending key (one line
+            naming the file, the key, its value and what was expected).
     """
-    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415  (layer 3 may import layer 1)
+    from pydantic import ValidationError  # noqa: PLC0415
+
+    from .schema import ScenarioFile, format_error  # noqa: PLC0415
 
     text, where = _read(source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{where}: malformed TOML: {err}") from None
-    unknown = sorted(set(data) - _SECTIONS)
-    if unknown:
-        raise ScenarioError(f"{where}: unknown key {unknown[0]!r}; expected {sorted(_SECTIONS)}")
-    kw: dict[str, Any] = {"name": str(data.get("name", Path(str(source)).stem)), "description": str(data.get("description", ""))}
-    motion = data.get("motion", {})
-    for key, value in motion.items():
-        k = f"{where}: motion.{key}"
-        if key not in _MOTION:
-            raise ScenarioError(f"{k} is not a motion key; expected one of {sorted(_MOTION)}")
-        if key in ("home", "target"):
-            kw[key] = _vec(k, value)
-        elif key == "picks":
-            if not isinstance(value, list) or not value:
-                raise ScenarioError(f"{k} = {value!r}; expected a non-empty list of [x, y, z] points")
-            kw[key] = tuple(_vec(f"{k}[{i}]", p) for i, p in enumerate(value))
-        elif key == "masses":
-            if not isinstance(value, list) or not all(isinstance(m, (int, float)) and m >= 0 for m in value):
-                raise ScenarioError(f"{k} = {value!r}; expected a list of masses >= 0 [kg]")
-            kw[key] = tuple(float(m) for m in value)
-        else:
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
-                raise ScenarioError(f"{k} = {value!r}; expected a positive number")
-            kw[key] = float(value)
-    plant = dict(data.get("plant", {}))
-    model = plant.pop("model", "exact")
-    if model not in ("exact", "codourey"):
-        raise ScenarioError(f"{where}: plant.model = {model!r}; expected one of ['exact', 'codourey']")
-    kw["plant_model"] = model
-    seed = plant.pop("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise ScenarioError(f"{where}: plant.seed = {seed!r}; expected an integer")
-    kw["seed"] = seed
-    bad = sorted(set(plant) - _PLANT_FIELDS)
-    if bad:
-        raise ScenarioError(f"{where}: plant.{bad[0]} is not a plant parameter; expected one of {sorted(_PLANT_FIELDS)}")
     try:
-        kw["plant"] = PlantParams(**plant)
+        f = ScenarioFile.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(format_error(err, where)) from None
+    m = f.motion
+    plant = {k: v for k, v in f.plant.model_dump().items() if v is not None and k not in ("model", "seed")}
+    try:
+        plant_params = PlantParams(**plant)
     except T3KRError as err:
         raise ScenarioError(f"{where}: [plant]: {err}") from None
-    ctl = data.get("controllers", {})
-    for key, value in ctl.items():
-        k = f"{where}: controllers.{key}"
-        if key not in _CONTROLLERS:
-            raise ScenarioError(f"{k} is not a controllers key; expected one of {sorted(_CONTROLLERS)}")
-        if key == "model" and value not in ("exact", "codourey"):
-            raise ScenarioError(f"{k} = {value!r}; expected one of ['exact', 'codourey']")
-        if key == "gain_side" and value not in ("motor", "joint"):
-            raise ScenarioError(f"{k} = {value!r}; expected one of ['motor', 'joint']")
-        if key == "inform_payload" and not isinstance(value, bool):
-            raise ScenarioError(f"{k} = {value!r}; expected true or false")
-    kw["controller_model"] = ctl.get("model", "codourey")
-    kw["gain_side"] = ctl.get("gain_side", "motor")
-    kw["inform_payload"] = ctl.get("inform_payload", False)
-    gains = data.get("gains", {})
-    for cname, g in gains.items():
-        if cname not in CONTROLLERS:
-            raise ScenarioError(f"{where}: gains.{cname} names no controller; valid: {sorted(CONTROLLERS)}")
-        if not isinstance(g, dict):
-            raise ScenarioError(f"{where}: gains.{cname} must be a table of gain = value")
-    kw["gains"] = {k: dict(v) for k, v in gains.items()}
-    return Scenario(**kw)
+    _check_gains(f.gains, where)
+    return Scenario(
+        name=f.name if f.name is not None else Path(str(source)).stem,
+        description=f.description,
+        acceleration_g=m.acceleration_g,
+        velocity=m.velocity,
+        jerk_ramp_time=m.jerk_ramp_time,
+        home=tuple(m.home),
+        picks=tuple(tuple(p) for p in m.picks),
+        masses=tuple(m.masses),
+        target=tuple(m.target),
+        dwell=m.dwell,
+        plant_model=f.plant.model,
+        plant=plant_params,
+        seed=f.plant.seed,
+        controller_model=f.controllers.model,
+        gain_side=f.controllers.gain_side,
+        inform_payload=f.controllers.inform_payload,
+        gains={k: dict(v) for k, v in f.gains.items()},
+    )
+
+
+@functools.lru_cache(maxsize=1)
+def _gain_check_model():
+    """A dynamics model to build model-based controllers with, only to check their gains."""
+    from ..robot import T3KR  # noqa: PLC0415
+
+    return T3KR.load().dynamics("codourey")
+
+
+def _check_gains(gains: dict, where: str) -> None:
+    """Build every controller of ``gains`` once: unknown names and bad values fail here, before any run."""
+    from t3kr_pin.control import CONTROLLERS, make_controller  # noqa: PLC0415  (layer 3 may import layer 1)
+
+    for name, table in gains.items():
+        if name not in CONTROLLERS:
+            raise ScenarioError(f"{where}: gains.{name} names no controller; valid: {sorted(CONTROLLERS)}")
+        model = _gain_check_model() if CONTROLLERS[name].model_based else None
+        try:
+            make_controller(name, model, **table)
+        except T3KRError as err:
+            raise ScenarioError(f"{where}: [gains.{name}]: {err}") from None
 
 
 def _read(source: str | Path) -> tuple[str, str]:
@@ -154,7 +141,11 @@ def _read(source: str | Path) -> tuple[str, str]:
         return ref.read_text(), f"scenario '{source}' (shipped)"
     path = Path(source)
     try:
-        return path.read_text(), f"scenario file '{path}'"
+        return path.read_text(encoding="utf-8"), f"scenario file '{path}'"
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"scenario file '{path}' is not UTF-8 text (byte {err.start}: {err.reason}); save it as UTF-8") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario file '{path}' is a directory; expected a TOML file") from None
     except FileNotFoundError:
         raise ScenarioError(
             f"scenario file '{path}' does not exist (shipped scenarios: {list(PAPER_SCENARIOS)})"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..params import T3KRParams
-from .run import plan_scenario, run
+from .run import plan_scenario, pool_map, run
 from .scenario import Scenario
 
 __all__ = ["DeltaTuning", "tune_delta", "delta_grid", "RULE"]
@@ -61,14 +61,11 @@ def tune_delta(scenarios: list[Scenario], grid=None, params: T3KRParams | None =
 
     ``params`` is the robot, ``workers`` the number of processes.
     """
-    from concurrent.futures import ProcessPoolExecutor
-
     grid = tuple(grid or delta_grid())
     planned = {sc.name: plan_scenario(sc, params) for sc in scenarios}
     tasks = [(sc, d, params, planned[sc.name]) for d in grid for sc in scenarios]
     if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            out = list(pool.map(_evaluate, tasks))
+        out = list(pool_map(_evaluate, tasks, workers))
     else:
         out = [_evaluate(t) for t in tasks]
     rows, k = [], 0

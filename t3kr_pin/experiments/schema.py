@@ -1,0 +1,153 @@
+"""The scenario file's schema (pydantic): every key's type, finiteness and range, checked before any work.
+
+Ranges the physics does not fix are bounds on sanity, not on the robot: they keep a typo
+(a dwell of 1e9 s, a 1e6 G cap) from reaching the planner. The plant's own ranges are
+:class:`~t3kr_pin.params.PlantParams`' and the gains' are the controllers'; both are applied by
+:func:`~t3kr_pin.experiments.load_scenario` after this schema.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, ValidationError, create_model, model_validator
+
+from ..params import PlantParams
+
+__all__ = ["ScenarioFile", "format_error"]
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Point = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+_STRICT = ConfigDict(extra="forbid", strict=True)
+
+
+class Motion(BaseModel):
+    """``[motion]``: the cycle and its TCP limits (SI; positions [m] in the base frame)."""
+
+    model_config = _STRICT
+    acceleration_g: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] = 4.2  # [G]
+    velocity: Annotated[float, Field(gt=0, le=20, allow_inf_nan=False)] = 3.0  # [m/s] per axis
+    jerk_ramp_time: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.02  # [s]
+    home: Point = [0.0, 0.0, -0.74]
+    picks: Annotated[list[Point], Field(min_length=1, max_length=20)] = [
+        [-0.20, -0.20, -0.80], [-0.15, 0.20, -0.80], [0.10, -0.15, -0.80],
+    ]
+    masses: Annotated[list[Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)]], Field(min_length=1, max_length=20)] = [
+        0.05, 0.10, 0.15,
+    ]  # [kg]
+    target: Point = [0.90, 0.10, -0.80]
+    dwell: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.05  # [s] a gripper closes in well under 10 s
+
+    @model_validator(mode="after")
+    def _one_mass_per_pick(self) -> "Motion":
+        if len(self.masses) != len(self.picks):
+            raise ValueError(f"motion.masses has {len(self.masses)} entries for {len(self.picks)} picks; expected one mass per pick")
+        return self
+
+
+def _plant_model() -> type[BaseModel]:
+    """``[plant]``: every :class:`PlantParams` field (typed here; ranged by PlantParams), the model and the seed."""
+    fields: dict[str, Any] = {
+        "model": (Literal["exact", "codourey"], "exact"),
+        "seed": (Annotated[StrictInt, Field(ge=0)], 0),
+    }
+    for f in dataclasses.fields(PlantParams):
+        typ = StrictInt if f.type in (int, "int") else Finite
+        fields[f.name] = (typ | None, None)
+    return create_model("Plant", __config__=_STRICT, **fields)
+
+
+Plant = _plant_model()
+
+
+class Controllers(BaseModel):
+    """``[controllers]``: the controllers' model and setting."""
+
+    model_config = _STRICT
+    model: Literal["exact", "codourey"] = "codourey"
+    gain_side: Literal["motor", "joint"] = "motor"
+    inform_payload: StrictBool = False
+
+
+GainValue = Finite | Annotated[list[Finite], Field(min_length=4, max_length=4)]
+
+
+class ScenarioFile(BaseModel):
+    """The whole file."""
+
+    model_config = _STRICT
+    name: StrictStr | None = None
+    description: StrictStr = ""
+    motion: Motion = Motion()
+    plant: Plant = Plant()  # type: ignore[valid-type]
+    controllers: Controllers = Controllers()
+    gains: dict[str, dict[str, GainValue]] = {}
+
+
+_SECTION_KEYS = {
+    (): sorted(ScenarioFile.model_fields),
+    ("motion",): sorted(Motion.model_fields),
+    ("plant",): sorted(Plant.model_fields),
+    ("controllers",): sorted(Controllers.model_fields),
+}
+
+
+def _key(loc: tuple) -> tuple:
+    """The location without pydantic's names of union branches and validators."""
+    return tuple(p for p in loc if not (isinstance(p, str) and p.startswith(("function-", "list[", "float", "constrained"))))
+
+
+def _path(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif not str(part).startswith(("function-", "list[", "float", "constrained")):
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def format_error(err: ValidationError, where: str) -> str:
+    """One line for the first problem of ``err``: ``where``, the key, its value and what was expected."""
+    errors = err.errors()
+    e = errors[0]
+    loc = _key(e["loc"])
+    key, value, kind = _path(loc), e.get("input"), e["type"]
+    # the branches of a union (a number, or a list of 4) fail at the same key: one problem, several wants
+    same = [x for x in errors if _key(x["loc"]) == loc]
+    rest = len(errors) - len(same)
+    more = f" (and {rest} more problem{'s' if rest > 1 else ''})" if rest else ""
+    if len(same) > 1:
+        wants = " or ".join(dict.fromkeys(_expected(x["type"], x.get("ctx") or {}, x["msg"]) for x in same))
+        return f"{where}: {key} = {value!r}; expected {wants}{more}"
+    if kind == "extra_forbidden":
+        section = loc[:-1]
+        valid = _SECTION_KEYS.get(section)
+        table = f"[{'.'.join(map(str, section))}]" if section else "the top level"
+        hint = f"; expected one of {valid}" if valid else ""
+        return f"{where}: {key} is not a key of {table}{hint}{more}"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"{where}: {key} = {value!r}; expected a table (e.g. [{key}] with key = value lines){more}"
+    if kind == "value_error":
+        return f"{where}: {e['msg'].removeprefix('Value error, ')}{more}"
+    return f"{where}: {key} = {value!r}; expected {_expected(kind, e.get('ctx') or {}, e['msg'])}{more}"
+
+
+def _expected(kind: str, ctx: dict, msg: str) -> str:
+    """What the schema wanted, in the words of the error messages of the rest of the project."""
+    words = {
+        "float_type": "a number", "float_parsing": "a number", "int_type": "an integer", "bool_type": "true or false",
+        "string_type": "a string", "list_type": "a list", "finite_number": "a finite number", "dict_type": "a table",
+    }
+    if kind in words:
+        return words[kind]
+    bounds = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
+    if kind in bounds:
+        limit = next(iter(ctx.values()), "?")
+        return f"a number {bounds[kind]} {limit}"
+    if kind == "too_short":
+        return f"a list of at least {ctx.get('min_length')} entries"
+    if kind == "too_long":
+        return f"a list of at most {ctx.get('max_length')} entries"
+    return msg.removeprefix("Input should be ")
