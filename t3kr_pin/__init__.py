@@ -8,6 +8,7 @@ loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and appl
 from .closed_chain import ClosedChain
 from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
 from .errors import (
+    ArgumentError,
     ExportError,
     GainError,
     LoopClosureError,
@@ -56,6 +57,7 @@ __all__ = [
     "SimulationError",
     "ScenarioError",
     "ExportError",
+    "ArgumentError",
 ]
 
 __version__ = "0.1.0"

@@ -19,6 +19,7 @@ __all__ = [
     "SimulationError",
     "ScenarioError",
     "ExportError",
+    "ArgumentError",
 ]
 
 
@@ -81,3 +82,11 @@ class ScenarioError(T3KRError):
 
 class ExportError(T3KRError):
     """A model cannot be written in the requested format (the message names the element and why)."""
+
+
+class ArgumentError(T3KRError, TypeError, ValueError):
+    """A public function got an argument of the wrong type or shape (the message names both).
+
+    Also a :class:`TypeError` and a :class:`ValueError`, so code written against NumPy's
+    conventions still catches it.
+    """

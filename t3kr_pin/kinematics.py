@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import kinematics_kernels as kk
-from .errors import WorkspaceError
+from .errors import ArgumentError, WorkspaceError
 from .params import T3KRParams
 
 __all__ = ["T3KRKinematics"]
@@ -94,6 +94,18 @@ class T3KRKinematics:
         return self.A + self._L * (c * self.e + s * _Z)
 
     # ---- inverse kinematics -----------------------------------------------------
+    def _array(self, value, name: str, method: str, batch_ok: bool = True) -> np.ndarray:
+        """``value`` as floats of shape ``(4,)`` (or ``(..., 4)`` if ``batch_ok``), else :class:`ArgumentError`."""
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise ArgumentError(f"{method}: {name} = {value!r} is not numeric; expected 4 numbers") from None
+        if a.ndim == 0 or a.shape[-1] != 4 or (not batch_ok and a.shape != (4,)):
+            shape = "(4,)" if not batch_ok else "(4,) or (n, 4)"
+            meaning = "poses (x, y, z [m], psi [rad])" if name.startswith("X") else "joint values, one per actuator"
+            raise ArgumentError(f"{method}: {name} has shape {a.shape}; expected {shape} {meaning}")
+        return a
+
     def inverse_kinematics(self, X):
         """Actuated angles ``q`` [rad] of pose ``X = (x, y, z, ψ)`` [m, m, m, rad].
 
@@ -104,8 +116,9 @@ class T3KRKinematics:
         Raises:
             WorkspaceError: a chain cannot reach its attachment point, or its rear arm
                 and forearm are aligned (serial singularity).
+            ArgumentError: ``X`` is not of shape ``(4,)`` or ``(n, 4)``.
         """
-        Xa = np.asarray(X, dtype=float)
+        Xa = X = self._array(X, "X", "inverse_kinematics")
         if Xa.shape == (4,):
             q = np.empty(4)
             if kk.ik(Xa, self.geometry, self.SERIAL_MARGIN, q) < 0:
@@ -166,8 +179,10 @@ class T3KRKinematics:
             q: Actuated angles [rad].
             X: The pose of ``q`` if already known (skips forward kinematics).
         """
+        q = self._array(q, "q", "jacobian")
         if X is None:
-            X = self.forward_kinematics(q)
+            X = self.forward_kinematics(q) if q.ndim == 1 else self.forward_kinematics_batch(q.reshape(-1, 4)).reshape(q.shape)
+        X = self._array(X, "X", "jacobian")
         AX, b, *_ = self._velocity_matrices(q, X)
         return np.linalg.solve(AX, b[..., None, :] * np.eye(4))
 
@@ -180,10 +195,10 @@ class T3KRKinematics:
 
         ``Ẍ = J q̈ + J̇ q̇`` for actuated velocity ``q̇`` [rad/s].
         """
+        q, qd = self._array(q, "q", "acceleration_bias"), self._array(qd, "qd", "acceleration_bias")
         if X is None:
             X = self.forward_kinematics(q)
         AX, b, w, dp, bprime = self._velocity_matrices(q, X)
-        qd = np.asarray(qd, dtype=float)
         Xd = np.linalg.solve(AX, (b * qd)[..., None])[..., 0]
         psid = Xd[..., 3]
         d = self.link_direction(np.asarray(X, dtype=float)[..., 3])
@@ -204,6 +219,7 @@ class T3KRKinematics:
 
         ``J̇`` has units of ``J`` per second; ``J̇ q̇`` equals :meth:`acceleration_bias`.
         """
+        q, qd = self._array(q, "q", "jacobian_derivative"), self._array(qd, "qd", "jacobian_derivative")
         if X is None:
             X = self.forward_kinematics(q)
         return _jacobian_derivative(self, q, qd, X)
@@ -239,8 +255,8 @@ class T3KRKinematics:
                 :data:`~t3kr_pin.kinematics_kernels.FK_MAX_ITER` steps (no assembly near the
                 guess, or a parallel singularity).
         """
-        q = np.asarray(q, dtype=float)
-        if q.shape != (4,) or not np.isfinite(q).all():
+        q = self._array(q, "q", "forward_kinematics", batch_ok=False)
+        if not np.isfinite(q).all():
             raise WorkspaceError(f"forward_kinematics expects 4 finite joint angles, got {q!r}")
         guess = self.home if X0 is None else np.asarray(X0, dtype=float)
         if guess.shape != (4,) or not np.isfinite(guess).all():
@@ -260,7 +276,9 @@ class T3KRKinematics:
             q: Actuated angles [rad], ``(n, 4)``.
             X0: Starting guess for the first [m, rad]; ``None`` for the home pose.
         """
-        q = np.asarray(q, dtype=float)
+        q = self._array(q, "q", "forward_kinematics_batch")
+        if q.ndim != 2:
+            raise ArgumentError(f"forward_kinematics_batch: q has shape {q.shape}; expected (n, 4)")
         out = np.empty_like(q)
         X = X0
         for k in range(q.shape[0]):

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import xml.etree.ElementTree as ET
+
 import numpy as np
 import pinocchio as pin
 import yaml as _yaml
@@ -67,6 +69,7 @@ def build_closed_chain(
         yaml_text: The loop-closure YAML document, or ``None`` for a serial robot.
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
     """
+    _check_inertials(urdf_text, urdf_name)
     try:
         model = pin.buildModelFromXML(urdf_text)
     except (RuntimeError, ValueError) as err:
@@ -188,6 +191,55 @@ def build_closed_chain(
     )
     _check_mobility(chain)
     return chain
+
+
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def _check_inertials(urdf_text: str, urdf_name: str) -> None:
+    """Every ``<inertial>``: a finite mass >= 0, a finite, symmetric positive semi-definite inertia
+    whose principal moments satisfy the triangle inequality (a rigid body's do), a massless link
+    having no inertia. Pinocchio's parser accepts ``mass="nan"``, ``"heavy"`` or ``"-3"`` silently."""
+    try:
+        root = ET.fromstring(urdf_text)
+    except ET.ParseError as err:
+        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
+    for link in root.iter("link"):
+        name = link.get("name", "?")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        where = f"URDF file '{urdf_name}': link '{name}'"
+        mass_el = inertial.find("mass")
+        try:
+            mass = float(mass_el.get("value")) if mass_el is not None else float("nan")
+        except (TypeError, ValueError):
+            raise ModelFileError(f"{where}: mass value = {mass_el.get('value')!r}; expected a number [kg]") from None
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ModelFileError(f"{where}: mass = {mass!r} kg; expected a finite mass >= 0")
+        el = inertial.find("inertia")
+        if el is None:
+            raise ModelFileError(f"{where}: <inertial> has no <inertia>; expected ixx ixy ixz iyy iyz izz [kg m^2]")
+        try:
+            v = {k: float(el.get(k, "0")) for k in _INERTIA_KEYS}
+        except ValueError:
+            raise ModelFileError(f"{where}: inertia {dict(el.attrib)} has a non-number; expected numbers [kg m^2]") from None
+        if not all(np.isfinite(x) for x in v.values()):
+            raise ModelFileError(f"{where}: inertia {v} is not finite")
+        I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
+        w = np.linalg.eigvalsh(I)
+        tol = 1e-9 * max(1e-12, np.abs(w).max())
+        if mass == 0 and np.abs(w).max() > 0:
+            raise ModelFileError(f"{where}: mass 0 kg with inertia {v}; a massless link has no inertia")
+        if w.min() < -tol:
+            raise ModelFileError(
+                f"{where}: inertia {v} is not positive semi-definite (principal moments {np.round(w, 9).tolist()} kg m^2)"
+            )
+        if w[0] + w[1] < w[2] - tol:
+            raise ModelFileError(
+                f"{where}: principal moments {np.round(w, 9).tolist()} kg m^2 violate the triangle inequality "
+                "(I1 + I2 >= I3 for any rigid body)"
+            )
 
 
 def _check_mobility(chain: ClosedChainModel) -> None:

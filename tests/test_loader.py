@@ -154,3 +154,42 @@ def test_files_that_do_not_match_the_parameters_are_refused(tmp_path):
     with pytest.raises(ModelFileError, match=r"does not match the geometry of the given T3KRParams: .* residual of"):
         T3KR.load(u, y)  # default params: R = 0.25 m
     T3KR.load(u, y, params=dataclasses.replace(T3KRParams(), base_radius=0.27))  # consistent: loads
+
+
+_REAR_ARM_INERTIAL = '<mass value="3.28"/>'
+_REAR_ARM_INERTIA = 'ixx="0.0014759999999999999" ixy="0" ixz="0" iyy="0.04252299999999998" iyz="0" izz="0.04252299999999998"'
+
+
+@pytest.mark.parametrize(
+    "old,new,pattern",
+    [
+        (_REAR_ARM_INERTIAL, '<mass value="nan"/>', r"link 'rear_arm_1': mass = nan kg; expected a finite mass >= 0"),
+        (_REAR_ARM_INERTIAL, '<mass value="heavy"/>', r"link 'rear_arm_1': mass value = 'heavy'; expected a number \[kg\]"),
+        (_REAR_ARM_INERTIAL, '<mass value="-3.0"/>', r"link 'rear_arm_1': mass = -3.0 kg; expected a finite mass >= 0"),
+        (_REAR_ARM_INERTIA, 'ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"', r"link 'rear_arm_1': inertia .* is not positive semi-definite"),
+        (_REAR_ARM_INERTIA, 'ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01"', r"link 'rear_arm_1': principal moments .* violate the triangle inequality"),
+        (_REAR_ARM_INERTIA, 'ixx="inf" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.04"', r"link 'rear_arm_1': inertia .* is not finite"),
+    ],
+)
+def test_implausible_inertials_are_refused_naming_the_link(files, old, new, pattern):
+    u, y = files
+    text = u.read_text()
+    assert old in text
+    u.write_text(text.replace(old, new, 1))
+    with pytest.raises(ModelFileError, match=r"URDF file '.*r.urdf': " + pattern):
+        load_closed_chain(u, y)
+
+
+def test_wrong_shapes_at_the_api_are_the_projects_errors(robot):
+    from t3kr_pin import ArgumentError
+    from t3kr_pin.sim import simulate
+
+    with pytest.raises(ArgumentError, match=r"inverse_kinematics: X has shape \(3,\); expected \(4,\) or \(n, 4\)"):
+        robot.inverse_kinematics([0.1, 0.1, -0.7])
+    with pytest.raises(ValueError):  # also a ValueError, as NumPy users expect
+        robot.forward_kinematics(np.zeros(3))
+    with pytest.raises(TypeError, match=r"simulate: controller 'x' \(str\) has no reset\(\) and __call__\(\)"):
+        simulate(object.__new__(type("R", (), {"t": np.zeros(3), "q": np.zeros((3, 4)), "qd": np.zeros((3, 4)),
+                                               "qdd": np.zeros((3, 4)), "X": np.zeros((3, 4)), "payload": np.zeros(3)})), "x")
+    with pytest.raises(ArgumentError, match=r"simulate: reference list has no \['t'"):
+        simulate([1, 2, 3], "x")

@@ -13,7 +13,7 @@ import copy
 
 import numpy as np
 
-from ..errors import SimulationError, T3KRError
+from ..errors import ArgumentError, SimulationError, T3KRError
 from ..params import FailureCriteria, PlantParams, T3KRParams
 from ..signals import Measurement, ModelPoint, Setpoint
 from . import kernels as sk
@@ -71,6 +71,7 @@ def simulate(
         SimulationError: the run diverged (non-finite torque, error above ``max_error``,
             the mechanism left its assembly); the message says when and why.
     """
+    _check_inputs(reference, controller, params, plant, criteria)
     params = params or T3KRParams()
     plant_p = plant or PlantParams()
     criteria = criteria or FailureCriteria()
@@ -149,6 +150,29 @@ def simulate(
         failure_time=failure_time,
         warnings=warnings,
     )
+
+
+def _check_inputs(reference, controller, params, plant, criteria) -> None:
+    """Duck types and shapes of :func:`simulate`'s arguments, as one clear error each."""
+    missing = [a for a in ("t", "q", "qd", "qdd", "X", "payload") if not hasattr(reference, a)]
+    if missing:
+        raise ArgumentError(
+            f"simulate: reference {type(reference).__name__} has no {missing}; expected a JointReference "
+            "(t, q, qd, qdd, X, payload, events)"
+        )
+    n = np.shape(reference.t)[0] if np.ndim(reference.t) == 1 else -1
+    for name, shape in (("t", (n,)), ("q", (n, 4)), ("qd", (n, 4)), ("qdd", (n, 4)), ("X", (n, 4)), ("payload", (n,))):
+        got = np.shape(getattr(reference, name))
+        if n < 0 or got != shape:
+            raise ArgumentError(f"simulate: reference.{name} has shape {got}; expected {shape} (one row per sample of t)")
+    if not all(callable(getattr(controller, a, None)) for a in ("reset", "__call__")):
+        raise ArgumentError(
+            f"simulate: controller {controller!r} ({type(controller).__name__}) has no reset() and __call__(); "
+            "expected a t3kr_pin.control controller (e.g. make_controller('pd'))"
+        )
+    for name, value, cls in (("params", params, T3KRParams), ("plant", plant, PlantParams), ("criteria", criteria, FailureCriteria)):
+        if value is not None and not isinstance(value, cls):
+            raise ArgumentError(f"simulate: {name} = {value!r}; expected a {cls.__name__} or None")
 
 
 def _release_samples(reference, t: np.ndarray, Tc: float):
