@@ -39,6 +39,15 @@ def _save(fig, path: Path, written: list) -> None:
     written.append(path)
 
 
+def _carrying(plan, t) -> np.ndarray:
+    """Samples ``t`` [s] between each pick and its release (a 0 g object is carried too)."""
+    picks = {e.index: e.time for e in plan.events if e.kind == "pick"}
+    mask = np.zeros(t.size, dtype=bool)
+    for e in (e for e in plan.events if e.kind == "release"):
+        mask |= (t >= picks[e.index] - 1e-9) & (t < e.time - 1e-9)
+    return mask
+
+
 def _figures(rep, out: Path, written: list) -> None:
     from . import plots
     from t3kr_pin.trajectories import fly
@@ -52,7 +61,10 @@ def _figures(rep, out: Path, written: list) -> None:
             plan = recs[0].plan
             ref = plan.sample(sc.plant.control_period)
             flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
-            fig = plots.trajectory_3d(ref.X, ref.payload, flights, sc.target, robot.kinematics.workspace_box())
+            fig = plots.trajectory_3d(
+                ref.X, _carrying(plan, ref.t), flights, sc.target, robot.kinematics.workspace_box(),
+                picks=plan.spec.picks, releases=[r.point for r in plan.releases],
+            )
             _save(fig, out / "fig2_trajectory.png", written)
         fe, ft = (3, 4) if k == 0 else (5, 6)
         _save(plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. {fe})"), out / f"fig{fe}_errors_{name}.png", written)

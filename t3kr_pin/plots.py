@@ -12,27 +12,42 @@ __all__ = ["trajectory_3d", "cartesian_errors", "torques"]
 
 _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
+# the three controllers' torques nearly coincide: wide solid, dashed, thin solid on top keep each visible
+_STYLES = {"rise": {"lw": 1.8, "ls": "-"}, "ffpd": {"lw": 1.1, "ls": (0, (4, 2))}, "erise+": {"lw": 0.6, "ls": "-"}}
 
 
-def trajectory_3d(X, payload, flights, target, box=None, title="Pick-and-throw reference (Fig. 2)") -> Figure:
+def _style(rec) -> dict:
+    return {"color": _COLORS.get(rec.controller), "label": _label(rec), **_STYLES.get(rec.controller, {"lw": 0.8})}
+
+
+def trajectory_3d(
+    X, payload, flights, target, box=None, title="Pick-and-throw reference (Fig. 2)", picks=None, releases=None
+) -> Figure:
     """3-D view of the TCP reference [m]: carried portions red, free portions green, flights dashed.
 
     Args:
         X: Reference TCP poses (n, ≥3) [m] in the base frame.
-        payload: Carried mass at each sample (n,) [kg] (> 0: carrying).
+        payload: Whether an object is carried at each sample: a boolean mask (n,), or the carried
+            mass [kg] (then > 0 counts as carrying; a 0 g object would not show).
         flights: Ballistic flights (objects with ``path`` (m, 3) [m]).
         target: The target point [m].
         box: Optional workspace bounds ``(lower, upper)`` [m] to draw as a wireframe.
         title: Figure title.
+        picks, releases: Optional pick and release points (k, 3) [m] to mark.
     """
     fig = Figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
-    X, carried = np.asarray(X)[:, :3], np.asarray(payload) > 0
+    payload = np.asarray(payload)
+    X, carried = np.asarray(X)[:, :3], (payload if payload.dtype == bool else payload > 0)
     for mask, color, label in ((carried, "red", "carrying"), (~carried, "green", "free")):
         seg = np.where(mask, 0.0, np.nan)
         ax.plot(X[:, 0] + seg, X[:, 1] + seg, X[:, 2] + seg, color=color, lw=1.5, label=label)
-    for f in flights:
-        ax.plot(*f.path.T, "k--", lw=1)
+    for k, f in enumerate(flights):
+        ax.plot(*f.path.T, "k--", lw=1, label="ballistic flights" if k == 0 else None)
+    if picks is not None and len(picks):
+        ax.scatter(*np.asarray(picks, dtype=float).T, color="red", marker="o", s=30, label="picks $P_1..P_n$")
+    if releases is not None and len(releases):
+        ax.scatter(*np.asarray(releases, dtype=float).T, color="k", marker="^", s=30, label="releases")
     ax.scatter(*np.asarray(target)[:, None], color="k", marker="x", s=60, label="target $P_f$")
     if box is not None:
         lo, hi = (np.asarray(b)[:3] for b in box)
@@ -70,13 +85,13 @@ def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
             continue
         ex = 1e3 * r.e_x
         for a, ax in enumerate(axes):
-            ax.plot(r.t, ex[:, a], lw=0.8, color=_COLORS.get(rec.controller), label=_label(rec))
+            ax.plot(r.t, ex[:, a], **_style(rec))
     for a, ax in enumerate(axes):
         ax.set_ylabel(f"$e_{'xyz'[a]}$ [mm]")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8, ncol=3)
     axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(title)
+    fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return fig
 
@@ -91,7 +106,7 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
             continue
         motor = r.tau / r.gear_ratio
         for j, ax in enumerate(axes):
-            ax.plot(r.t, motor[:, j], lw=0.8, color=_COLORS.get(rec.controller), label=_label(rec))
+            ax.plot(r.t, motor[:, j], **_style(rec))
     for j, ax in enumerate(axes):
         for s in (-1, 1):
             ax.axhline(s * limit, color="r", ls="--", lw=0.8)
@@ -99,6 +114,6 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8, ncol=3)
     axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(f"{title}; limit ±{limit} N m")
+    fig.suptitle(f"{title}\nmotor limit ±{limit} N m (red dashes)", fontsize=11)
     fig.tight_layout()
     return fig

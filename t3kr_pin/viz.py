@@ -16,10 +16,19 @@ _G = np.array([0.0, 0.0, -9.81])
 
 
 def start_viewer():
-    """A ``meshcat.Visualizer`` with its own zmq/web server (a subprocess)."""
+    """A ``meshcat.Visualizer`` with its own zmq/web server (a subprocess), started quietly.
+
+    meshcat prints the server's URL when it starts, also for a scene that is only exported as
+    static HTML and whose server is gone a moment later; that line is swallowed here. A caller
+    that serves the live viewer prints ``viewer.url()`` itself.
+    """
+    import contextlib
+    import io
+
     import meshcat
 
-    return meshcat.Visualizer()
+    with contextlib.redirect_stdout(io.StringIO()):
+        return meshcat.Visualizer()
 
 
 def stop_viewer(viewer) -> None:
@@ -62,6 +71,36 @@ class Scene:
         Q = self.robot.closure(np.asarray(q, dtype=float))
         self.viz.display(Q)
         return Q
+
+    def frame(self, target) -> None:
+        """Point the default camera at the robot and the ``target`` [m], the floor grid at the target's height.
+
+        The camera looks from the side the objects fly across (−y), slightly from above, far
+        enough back to show the robot's base, the workspace and the landing point.
+        """
+        import meshcat.transformations as tf
+
+        target = np.asarray(target, dtype=float)
+        lo, hi = (b[:3] for b in self.robot.kinematics.workspace_box())
+        pts = np.array([lo, hi, target, [0.0, 0.0, 0.0]])  # workspace, target, base
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        span = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+        self.viewer["/Cameras/default"].set_transform(tf.translation_matrix(centre))
+        # the camera node is y-up (three.js): (x, y, z) here is (x, -z, y) in the base frame
+        d = 1.1 * span
+        self.viewer["/Cameras/default/rotated/<object>"].set_property("position", [0.25 * d, 0.35 * d, d])
+        # meshcat's own grid sits at z = 0, the base height: the robot would hang under the floor.
+        # Hide it and draw a floor at the target's height, where the objects land.
+        self.viewer["/Grid"].set_property("visible", False)
+        floor = min(float(target[2]), float(lo[2]))
+        xs = np.arange(np.floor(pts[:, 0].min() - 0.5), np.ceil(pts[:, 0].max() + 0.5) + 1e-9, 0.25)
+        ys = np.arange(np.floor(pts[:, 1].min() - 0.5), np.ceil(pts[:, 1].max() + 0.5) + 1e-9, 0.25)
+        seg = [[[x, ys[0], floor], [x, ys[-1], floor]] for x in xs] + [[[xs[0], y, floor], [xs[-1], y, floor]] for y in ys]
+        import meshcat.geometry as g
+
+        self.viewer["floor"].set_object(
+            g.LineSegments(g.PointsGeometry(np.asarray(seg, dtype=np.float32).reshape(-1, 3).T), g.LineBasicMaterial(color=0x777777))
+        )
 
     def add_workspace(self, color: int = 0x888888) -> None:
         """Draw the workspace box [m] as a wireframe."""
@@ -124,6 +163,7 @@ class Scene:
         import pinocchio as pin
 
         target = np.asarray(target, dtype=float)
+        self.frame(target)
         self.add_target(target)
         self.add_workspace()
         self.add_paths(result.X_d[:, :3], result.X[:, :3])

@@ -68,5 +68,15 @@ def test_animation_exports_html_that_renders_in_a_real_browser(robot, viewer, ru
     # the rear arms are drawn orange (0.85, 0.45, 0.1): count their pixels against meshcat's blue-grey background
     r, g, b = img[..., 0], img[..., 1], img[..., 2]
     orange = (r > 150) & (g > 60) & (g < 160) & (b < 90)
-    assert orange.sum() > 300, f"only {orange.sum()} robot-coloured pixels: the scene did not render"
+    # the camera is framed on the robot and the target: the rear arms alone cover 3050 pixels
+    # (0.5 % of the frame) where meshcat's default view showed 934
+    assert orange.sum() > 2000, f"only {orange.sum()} robot-coloured pixels: the scene did not render, or the camera is far"
     assert img.std() > 10  # not a blank page
+
+
+def test_a_viewer_that_does_not_serve_prints_nothing(capfd):
+    v = start_viewer()
+    try:
+        assert "You can open the visualizer" not in capfd.readouterr().out
+    finally:
+        stop_viewer(v)
