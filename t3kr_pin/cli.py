@@ -26,10 +26,10 @@ def _cmd_model(args: argparse.Namespace) -> int:
             print(f"  {name:24s} {value!s:>10} {unit:9s} {reason}")
         print()
     lo, hi = robot.kinematics.workspace_box()
-    rng = np.random.default_rng(0)
-    X = lo + (hi - lo) * rng.random((20000, 4))
-    cond = robot.kinematics.condition_number(robot.inverse_kinematics(X), X)
-    print(f"worst cond(J) over the workspace box ({lo} .. {hi}), 20000 samples: {cond.max():.1f}")
+    cond, X = robot.kinematics.worst_condition_number()
+    print(f"worst cond(J) over the workspace box ({lo} .. {hi}): {cond:.1f} at X = {np.round(X, 3)}")
+    med, worst = robot.codourey_inertia_gap()
+    print(f"Codourey vs exact M over the box: overestimates by {100 * med:.1f} % (median) to {100 * worst:.1f} % (max)")
     print(f"Codourey: m_tp = {p.m_tp:.4f} kg, i_tp = {p.i_tp:.6f} kg m^2, I_arm = {p.i_arm:.6f} kg m^2, m_req = {p.m_req:.4f} kg m")
     return 0
 

@@ -312,6 +312,21 @@ class T3KRKinematics:
             )
         return q
 
+    def worst_condition_number(self, points_per_axis: int = 9) -> tuple[float, np.ndarray]:
+        """``(cond, X)``: the largest 2-norm condition number of ``J`` over the workspace box and where.
+
+        Evaluated on a grid of ``points_per_axis`` values per coordinate, bounds included: the
+        worst pose is a corner of the box (the grid of 5 finds the same value as that of 13).
+        """
+        import itertools  # noqa: PLC0415
+
+        lo, hi = self.workspace_box()
+        axes = [np.linspace(lo[i], hi[i], points_per_axis) for i in range(4)]
+        X = np.array(list(itertools.product(*axes)))
+        cond = self.condition_number(self.inverse_kinematics(X), X)
+        k = int(np.argmax(cond))
+        return float(cond[k]), X[k]
+
     def workspace_box(self):
         """Bounds ``(lower, upper)`` of the nominal workspace in X [m, rad], each shape ``(4,)``."""
         p = self.params

@@ -175,6 +175,23 @@ class T3KR:
         return S @ np.asarray(qdd, dtype=float) + self._closed.acceleration_correction(Q, Qd, factor)
 
     # ---- dynamics ----------------------------------------------------------------------------
+    def codourey_inertia_gap(self, points_per_axis: int = 5) -> tuple[float, float]:
+        """``(median, max)`` over the workspace box of ``max|M_codourey − M_exact| / max|M_exact|`` [-].
+
+        Both models without payload or inertia error, on a grid of ``points_per_axis`` values per
+        pose coordinate, bounds included.
+        """
+        import itertools  # noqa: PLC0415
+
+        exact, cod = self.dynamics("exact"), self.dynamics("codourey")
+        lo, hi = self.kinematics.workspace_box()
+        X = np.array(list(itertools.product(*[np.linspace(lo[i], hi[i], points_per_axis) for i in range(4)])))
+        gaps = []
+        for q in self.inverse_kinematics(X):
+            Me = exact.mass_matrix(q)
+            gaps.append(np.abs(cod.mass_matrix(q) - Me).max() / np.abs(Me).max())
+        return float(np.median(gaps)), float(np.max(gaps))
+
     def dynamics(
         self, name: str = "exact", payload: float = 0.0, arm_inertia_error: float = 0.0, backend: str = "pinocchio"
     ) -> Dynamics:
