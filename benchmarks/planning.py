@@ -14,18 +14,7 @@ from _machine import machine, median_s
 from t3kr_pin import T3KR, PlantParams, SimulationError
 from t3kr_pin.control import make_controller
 from t3kr_pin.sim import simulate
-from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, time_optimal_cycle
-
-
-def _sampled_misses(robot, ref, target, dt):
-    """Miss [m] of each release thrown with the sampled state at the first sample at or after it."""
-    out = []
-    for e in (e for e in ref.events if e.kind == "release"):
-        k = int(np.ceil(e.time / dt - 1e-9))
-        X = robot.kinematics.forward_kinematics(ref.q[k])
-        J = robot.kinematics.jacobian(ref.q[k][None], X[None])[0]
-        out.append(fly(X[:3], (J @ ref.qd[k])[:3], target).miss)
-    return out
+from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, sampled_release_misses, time_optimal_cycle
 
 
 def main() -> None:
@@ -50,7 +39,7 @@ def main() -> None:
               f"({100 * (1 - fast.duration / plan.duration):.0f} % faster), peak motor torque {fast.peak_torque / robot.params.gear_ratio:.2f} N m, "
               f"planned in {wall_topp:.2f} s (median of 3)")
         for name, p in (("toppra's own timings", fastest), ("picks and releases on the 0.4 ms grid", fast)):
-            misses = _sampled_misses(robot, p.sample(robot.kinematics, 4e-4), spec.target, 4e-4)
+            misses = sampled_release_misses(robot.kinematics, p.sample(robot.kinematics, 4e-4), spec.target)
             print(f"   {name}: cycle {p.duration:.4f} s; sampled reference's releases land "
                   f"{', '.join(f'{m * 1e3:.2g}' for m in misses)} mm from Pf")
         # tracking: computed torque (exact model, told the payload) on the unperturbed exact plant

@@ -97,25 +97,12 @@ def _sig3(x: float) -> str:
     return np.format_float_positional(x, precision=3, unique=False, fractional=False, trim="k")
 
 
-def _sampled_misses(robot, ref, target, dt):
-    """Miss [m] of each release thrown with the sampled reference's state at the first sample at or after it."""
-    from t3kr_pin.trajectories import fly
-
-    out = []
-    for e in (e for e in ref.events if e.kind == "release"):
-        k = int(np.ceil(e.time / dt - 1e-9))
-        X = robot.kinematics.forward_kinematics(ref.q[k])
-        J = robot.kinematics.jacobian(ref.q[k][None], X[None])[0]
-        out.append(fly(X[:3], (J @ ref.qd[k])[:3], target).miss)
-    return out
-
-
 def compute(workers: int | None = None) -> tuple[dict[str, str], dict[str, str]]:
     """``(values, blocks)``: every quoted number, formatted as the README writes it."""
     from t3kr_pin import T3KR
     from t3kr_pin.experiments import load_scenario, plan_scenario
     from t3kr_pin.experiments.reproduce import error_budget, reproduce, table_rows
-    from t3kr_pin.trajectories import time_optimal_cycle
+    from t3kr_pin.trajectories import sampled_release_misses, time_optimal_cycle
 
     robot = T3KR.load()
     values, blocks = {}, {}
@@ -144,7 +131,7 @@ def compute(workers: int | None = None) -> tuple[dict[str, str], dict[str, str]]
         T = sc.plant.control_period
         fast = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=T)
         fastest = time_optimal_cycle(robot.kinematics, plan, dyn)
-        unaligned += _sampled_misses(robot, fastest.sample(robot.kinematics, T), sc.target, T)
+        unaligned += sampled_release_misses(robot.kinematics, fastest.sample(robot.kinematics, T), sc.target)
         pads.append(fast.alignment_padding)
         tau = np.array([dyn.with_payload(m).inverse_dynamics(a, b, c) for a, b, c, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
         s = name[-1]

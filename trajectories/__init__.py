@@ -3,7 +3,7 @@
 Layer 1: imports the model layer (:mod:`t3kr_pin`) only.
 """
 
-from .ballistic import Flight, fly, release_velocity
+from .ballistic import Flight, fly, release_velocity, sampled_release_misses
 from .cycle import CycleSpec, PickAndThrowPlan, plan_cycle
 from .limits import Limits
 from .reference import JointReference, joint_reference
@@ -18,6 +18,7 @@ __all__ = [
     "Flight",
     "fly",
     "release_velocity",
+    "sampled_release_misses",
     "Release",
     "plan_release",
     "CycleSpec",

@@ -9,7 +9,7 @@ from scipy.integrate import solve_ivp
 
 from t3kr_pin.errors import TrajectoryError
 
-__all__ = ["Flight", "fly", "release_velocity"]
+__all__ = ["Flight", "fly", "release_velocity", "sampled_release_misses"]
 
 
 def release_velocity(release_point, target, flight_time: float, gravity: float = 9.81) -> np.ndarray:
@@ -69,3 +69,26 @@ def fly(release_point, velocity, target, gravity: float = 9.81, drag: float = 0.
     land = sol.y_events[0][0][:3]
     path = sol.sol(np.linspace(0, T, n_path))[:3].T
     return Flight(p0, v0, land, T, float(np.linalg.norm(land - pf)), path)
+
+
+def sampled_release_misses(kinematics, reference, target, gravity: float = 9.81) -> list[float]:
+    """Miss [m] of each release of a sampled ``reference``, thrown with its own state at the release sample.
+
+    The sample is the first at or after the release instant (where the simulator drops the
+    payload); the state is the forward kinematics and ``J q̇`` of the sampled ``q, q̇``. A plan
+    whose releases fall on its samples misses by rounding only; one whose releases fall between
+    them misses by what a sample's delay costs.
+
+    Args:
+        kinematics: The robot's :class:`~t3kr_pin.T3KRKinematics`.
+        reference: A :class:`~t3kr_pin.trajectories.JointReference` with its events.
+        target: The target point [m]; gravity: [m/s²].
+    """
+    dt = float(reference.t[1] - reference.t[0])
+    out = []
+    for e in (e for e in reference.events if e.kind == "release"):
+        k = int(np.ceil((e.time - reference.t[0]) / dt - 1e-9))
+        X = kinematics.forward_kinematics(reference.q[k])
+        J = kinematics.jacobian(reference.q[k][None], X[None])[0]
+        out.append(fly(X[:3], (J @ reference.qd[k])[:3], target, gravity=gravity).miss)
+    return out

@@ -31,7 +31,7 @@ import toppra.algorithm as algo
 import toppra.constraint as constraint
 
 from t3kr_pin.dynamics import Dynamics
-from t3kr_pin.errors import TrajectoryError
+from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
@@ -170,9 +170,10 @@ def time_optimal_cycle(
             toppra's timings end to end, with events between samples.
 
     Raises:
-        TrajectoryError: a segment cannot be re-timed (e.g. the release velocity itself
+        PlanningError: a segment cannot be re-timed (e.g. the release velocity itself
             is not reachable under the torque limit), or the torque check still fails
-            after ``max_rounds``.
+            after ``max_rounds`` (both name the segment and the limit).
+        TrajectoryError: a bad ``time_step``.
     """
     params = params or T3KRParams()
     if time_step is not None and not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
@@ -241,7 +242,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
             inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
             traj = inst.compute_trajectory(sd_start, sd_end)
             if traj is None:
-                raise TrajectoryError(
+                raise PlanningError(
                     f"toppra found no torque-feasible timing for the {kind} segment starting at t = {t_old:.4f} s "
                     f"of the S-curve plan (boundary path speeds {sd_start:.3f} -> {sd_end:.3f} m/s: the release "
                     "velocity may exceed what the torque limit allows)"
@@ -252,7 +253,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
                 break
             margin *= 0.999 * limit / peak
         else:
-            raise TrajectoryError(
+            raise PlanningError(
                 f"the {kind} segment at t = {t_old:.4f} s still needs {peak / N:.2f} N m at the motor after "
                 f"{max_rounds} re-solves (limit {params.motor_torque_limit} N m); raise gridpoints_per_second"
             )
