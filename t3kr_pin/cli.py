@@ -193,6 +193,91 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _driving_parameter(rows) -> str:
+    """The sampled parameter whose top third fails most more often than its bottom third."""
+    from .studies.perturbations import PERTURBATIONS
+
+    names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
+    best, gap = "noise_std", -1.0
+    for k in names:
+        x = np.array([float(r[k]) for r in rows])
+        if np.ptp(x) == 0:
+            continue
+        f = np.array([r["failed"] == "true" for r in rows])
+        lo, hi = np.quantile(x, [1 / 3, 2 / 3])
+        d = f[x >= hi].mean() - f[x <= lo].mean() if np.any(x >= hi) and np.any(x <= lo) else 0.0
+        if d > gap:
+            best, gap = k, d
+    return best
+
+
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    import shutil
+
+    from . import plots
+    from .experiments import load_scenario
+    from .experiments.run import warm_up
+    from .output import check_directory
+    from .errors import ScenarioError
+    from .studies import MonteCarloStudy, dask_client, montecarlo, summarize
+
+    sc = _with_gains(load_scenario(args.scenario), args.gains)
+    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+    from t3kr_pin.control import CONTROLLERS
+
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad or not controllers:
+        raise ScenarioError(f"--controllers {args.controllers!r}: unknown {bad}; valid: {sorted(CONTROLLERS)}")
+    out = Path(args.out)
+    if not args.resume:
+        check_directory(out, args.force)
+        if args.force and out.exists():
+            shutil.rmtree(out)
+    study = MonteCarloStudy(sc, args.runs, controllers, args.seed)
+    warm_up(sc, controllers)  # compile once here; the workers load the kernels from numba's cache
+    t0 = time.perf_counter()
+    with dask_client(args.workers, args.scheduler) as client:
+        rows = montecarlo(study, out, client=client, resume=args.resume, progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    summary = summarize(rows, controllers)
+    _write_csv(out / "summary.csv", summary)
+    plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
+    param = _driving_parameter(rows)
+    plots.failure_rate_against(rows, controllers, param).savefig(out / f"failure_vs_{param}.png", dpi=110)
+    print(f"{sc.name}: {args.runs} cases x {len(controllers)} controllers in {wall:.1f} s ({out})")
+    print(f"{'controller':>10s} {'failed':>8s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
+    for r in summary:
+        fx = "-" if r["rmse_x_mm_median"] is None else f"{r['rmse_x_mm_median']:.4f} / {r['rmse_x_mm_p95']:.4f}"
+        fq = "-" if r["rmse_q_deg_median"] is None else f"{r['rmse_q_deg_median']:.5f} / {r['rmse_q_deg_p95']:.5f}"
+        print(f"{r['controller']:>10s} {100 * r['failure_rate']:7.1f}% {fx:>26s} {fq:>27s}")
+    if summary and summary[0]["ordering_win_rate"] is not None:
+        print(f"ERISE+ < FFPD < RISE in {100 * summary[0]['ordering_win_rate']:.1f} % of the cases")
+    if summary and summary[0]["planning_failures"]:
+        print(f"{summary[0]['planning_failures']} case(s) could not be planned (see runs.csv)")
+    return 0
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    import csv
+
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _with_gains(sc, gains_file):
+    """``sc`` with the ``[gains.NAME]`` tables of ``gains_file`` (e.g. a tuning's gains.toml) over its own."""
+    if not gains_file:
+        return sc
+    from .experiments.scenario import load_gains
+
+    merged = {k: dict(v) for k, v in sc.gains.items()}
+    for name, table in load_gains(gains_file).items():
+        merged.setdefault(name, {}).update(table)
+    return sc.replace(gains=merged)
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     from .experiments import load_scenario, plan_scenario
 
@@ -291,6 +376,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--html", default=None, help="write a static HTML file instead of serving")
     p.add_argument("--force", action="store_true", help="replace an existing --html file")
     p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("montecarlo", help="the controllers on many perturbed cases (on Dask): failure rates, distributions")
+    p.add_argument("scenario", help="a scenario TOML file (its [montecarlo] table), or scenario1 / scenario2")
+    p.add_argument("--runs", type=_workers, required=True, help="number of perturbed cases")
+    p.add_argument("--controllers", default="rise,ffpd,erise+", help="comma-separated (default rise,ffpd,erise+)")
+    p.add_argument("--seed", type=int, default=0, help="study seed: case k is drawn from (seed, k) only")
+    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
+    p.add_argument("--out", required=True, help="the study's directory")
+    p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
+    p.add_argument("--force", action="store_true", help="discard a previous study in --out")
+    p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("check", help="validate scenario files and plan their cycles, without simulating")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files, or scenario1 / scenario2")
     p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
@@ -313,6 +410,7 @@ def main(argv: list[str] | None = None) -> int:
         "tune-delta": _cmd_tune,
         "export-mjcf": _cmd_export_mjcf,
         "check": _cmd_check,
+        "montecarlo": _cmd_montecarlo,
     }
     if args.command not in ("model", "export-mjcf", "check"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["trajectory_3d", "cartesian_errors", "torques"]
+__all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against"]
 
 _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
@@ -115,5 +115,47 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
     axes[0].legend(loc="upper right", fontsize=8, ncol=3)
     axes[-1].set_xlabel("t [s]")
     fig.suptitle(f"{title}\nmotor limit ±{limit} N m (red dashes)", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def study_distributions(rows, controllers, title="Monte Carlo: tracking error per controller") -> Figure:
+    """Box plots of RMSE_x [mm] (log scale) per controller over the runs that count, with the failure count."""
+    fig = Figure(figsize=(7, 4))
+    ax = fig.add_subplot()
+    data, labels = [], []
+    for c in controllers:
+        mine = [r for r in rows if r["controller"] == c]
+        ok = [float(r["rmse_x_mm"]) for r in mine if r["failed"] not in (True, "true")]
+        data.append(ok if ok else [np.nan])
+        labels.append(f"{_LABELS.get(c, c)}\n{len(mine) - len(ok)} failed of {len(mine)}")
+    ax.boxplot(data, whis=(5, 95), showfliers=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.set_yscale("log")
+    ax.set_ylabel("RMSE$_x$ [mm] (whiskers: 5-95 %)")
+    ax.grid(alpha=0.3, which="both")
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def failure_rate_against(rows, controllers, parameter: str, bins: int = 6, unit: str = "") -> Figure:
+    """Failure rate [%] of each controller against the sampled ``parameter`` (equal-count bins)."""
+    fig = Figure(figsize=(7, 4))
+    ax = fig.add_subplot()
+    x = np.array([float(r[parameter]) for r in rows])
+    edges = np.unique(np.quantile(x, np.linspace(0, 1, bins + 1)))
+    for c in controllers:
+        mine = [r for r in rows if r["controller"] == c]
+        xs = np.array([float(r[parameter]) for r in mine])
+        f = np.array([r["failed"] in (True, "true") for r in mine])
+        idx = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, len(edges) - 2)
+        rate = [100 * f[idx == b].mean() if np.any(idx == b) else np.nan for b in range(len(edges) - 1)]
+        ax.plot(0.5 * (edges[1:] + edges[:-1]), rate, "o-", color=_COLORS.get(c), label=_LABELS.get(c, c))
+    ax.set_xlabel(f"{parameter}" + (f" [{unit}]" if unit else ""))
+    ax.set_ylabel("failure rate [%]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle(f"Failures against {parameter}", fontsize=11)
     fig.tight_layout()
     return fig

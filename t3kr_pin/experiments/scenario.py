@@ -12,7 +12,7 @@ from pathlib import Path
 from ..errors import ScenarioError, T3KRError
 from ..params import PlantParams
 
-__all__ = ["Scenario", "load_scenario", "PAPER_SCENARIOS"]
+__all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS"]
 
 #: Scenario files shipped with the package (the paper's two scenarios).
 PAPER_SCENARIOS = ("scenario1", "scenario2")
@@ -30,6 +30,8 @@ class Scenario:
         controller_model: Dynamics model of the controllers; gain_side: ``"motor"`` or ``"joint"``.
         inform_payload: Whether controllers are told the payload.
         gains: Per-controller gain overrides ``{name: {gain: value}}``.
+        montecarlo: The ``[montecarlo]`` table of a study's perturbations (validated; see
+            :mod:`t3kr_pin.studies.perturbations`), ``{}`` for the defaults.
     """
 
     name: str = "scenario"
@@ -49,6 +51,7 @@ class Scenario:
     gain_side: str = "motor"
     inform_payload: bool = False
     gains: dict = field(default_factory=dict)
+    montecarlo: dict = field(default_factory=dict)
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed (``plant`` fields may be given as ``plant={...}``)."""
@@ -92,6 +95,9 @@ def load_scenario(source: str | Path) -> Scenario:
     except T3KRError as err:
         raise ScenarioError(f"{where}: [plant]: {err}") from None
     _check_gains(f.gains, where)
+    from ..studies.perturbations import Perturbations  # noqa: PLC0415
+
+    Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
     return Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
         description=f.description,
@@ -110,6 +116,7 @@ def load_scenario(source: str | Path) -> Scenario:
         gain_side=f.controllers.gain_side,
         inform_payload=f.controllers.inform_payload,
         gains={k: dict(v) for k, v in f.gains.items()},
+        montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
     )
 
 
@@ -135,20 +142,45 @@ def _check_gains(gains: dict, where: str) -> None:
             raise ScenarioError(f"{where}: [gains.{name}]: {err}") from None
 
 
-def _read(source: str | Path) -> tuple[str, str]:
+def load_gains(source: str | Path) -> dict:
+    """``{controller: {gain: value}}`` from a TOML file of ``[gains.NAME]`` tables (e.g. a tuning's ``gains.toml``).
+
+    Raises:
+        ScenarioError: unreadable file, malformed TOML, other keys, or a bad gain (checked as in a scenario).
+    """
+    from pydantic import ValidationError  # noqa: PLC0415
+
+    from .schema import ScenarioFile, format_error  # noqa: PLC0415
+
+    text, where = _read(source, "gains file")
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{where}: malformed TOML: {err}") from None
+    if set(data) - {"gains"}:
+        raise ScenarioError(f"{where}: holds {sorted(set(data) - {'gains'})}; expected only [gains.NAME] tables")
+    try:
+        f = ScenarioFile.model_validate({"gains": data.get("gains", {})})
+    except ValidationError as err:
+        raise ScenarioError(format_error(err, where)) from None
+    _check_gains(f.gains, where)
+    return {k: dict(v) for k, v in f.gains.items()}
+
+
+def _read(source: str | Path, what: str = "scenario file") -> tuple[str, str]:
     if isinstance(source, str) and source in PAPER_SCENARIOS:
         ref = resources.files("t3kr_pin").joinpath("scenarios", f"{source}.toml")
         return ref.read_text(), f"scenario '{source}' (shipped)"
     path = Path(source)
     try:
-        return path.read_text(encoding="utf-8"), f"scenario file '{path}'"
+        return path.read_text(encoding="utf-8"), f"{what} '{path}'"
     except UnicodeDecodeError as err:
-        raise ScenarioError(f"scenario file '{path}' is not UTF-8 text (byte {err.start}: {err.reason}); save it as UTF-8") from None
+        raise ScenarioError(f"{what} '{path}' is not UTF-8 text (byte {err.start}: {err.reason}); save it as UTF-8") from None
     except IsADirectoryError:
-        raise ScenarioError(f"scenario file '{path}' is a directory; expected a TOML file") from None
+        raise ScenarioError(f"{what} '{path}' is a directory; expected a TOML file") from None
     except FileNotFoundError:
         raise ScenarioError(
-            f"scenario file '{path}' does not exist (shipped scenarios: {list(PAPER_SCENARIOS)})"
+            f"{what} '{path}' does not exist" + (f" (shipped scenarios: {list(PAPER_SCENARIOS)})" if what == "scenario file" else "")
         ) from None
     except OSError as err:
-        raise ScenarioError(f"scenario file '{path}' cannot be read: {err}") from None
+        raise ScenarioError(f"{what} '{path}' cannot be read: {err}") from None

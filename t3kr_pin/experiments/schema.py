@@ -83,6 +83,7 @@ class ScenarioFile(BaseModel):
     plant: Plant = Plant()  # type: ignore[valid-type]
     controllers: Controllers = Controllers()
     gains: dict[str, dict[str, GainValue]] = {}
+    montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.studies.perturbations
 
 
 _SECTION_KEYS = {

@@ -1,0 +1,24 @@
+"""Studies beyond Table 3: Monte-Carlo robustness and equal-budget gain tuning, on Dask.
+
+:mod:`~t3kr_pin.studies.perturbations` declares what is perturbed and draws each case from
+``(seed, case index)``; :mod:`~t3kr_pin.studies.montecarlo` runs the controllers on the cases;
+:mod:`~t3kr_pin.studies.tuning` tunes gains with Optuna on training cases and judges them on
+held-out ones; :mod:`~t3kr_pin.studies.cluster` gives the Dask client they run on.
+"""
+
+from .cluster import dask_client
+from .montecarlo import MonteCarloStudy, montecarlo, run_case, summarize
+from .perturbations import DEFAULTS, PERTURBATIONS, Case, Perturbations, draw_case
+
+__all__ = [
+    "dask_client",
+    "MonteCarloStudy",
+    "montecarlo",
+    "run_case",
+    "summarize",
+    "PERTURBATIONS",
+    "DEFAULTS",
+    "Perturbations",
+    "Case",
+    "draw_case",
+]

@@ -1,0 +1,34 @@
+"""Running a study's tasks on Dask.distributed: a local cluster by default, or an existing one."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from collections.abc import Iterator
+
+__all__ = ["dask_client"]
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[object]:
+    """A ``dask.distributed.Client``: on ``scheduler`` (an address such as ``tcp://host:8786``, used
+    as it is), else on a ``LocalCluster`` of ``workers`` processes with one thread each (default:
+    one per core), closed on exit."""
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        client = Client(scheduler)
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR,
+    )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()

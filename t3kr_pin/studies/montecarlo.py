@@ -1,0 +1,248 @@
+"""Monte Carlo: the controllers on many perturbed cases, failure rates and error distributions.
+
+Each case is drawn from ``(seed, case index)`` only (:func:`~t3kr_pin.studies.perturbations.draw_case`)
+and runs every controller; the rows are appended to ``runs.csv`` as the cases finish, so an
+interrupted study keeps what it finished and :func:`montecarlo` with ``resume=True`` completes it.
+At the end the table is rewritten in (case, controller) order, so the same seed gives the same
+file whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ScenarioError, T3KRError
+from ..experiments.run import plan_scenario, run
+from .perturbations import Perturbations, draw_case
+
+__all__ = ["MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
+
+#: Columns of ``runs.csv`` before the sampled parameters.
+METRIC_COLUMNS = (
+    "run", "controller", "failed", "failure", "rmse_x_mm", "rmse_q_deg", "max_error_x_mm", "peak_motor_torque_nm",
+    "saturated_fraction", "mean_landing_miss_mm", "warnings",
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class MonteCarloStudy:
+    """What a study runs: ``scenario`` (its ``[montecarlo]`` table gives the perturbations), ``runs``
+    cases, ``controllers``, ``seed``. ``study.json`` holds it so a resumed study can be checked."""
+
+    scenario: object
+    runs: int
+    controllers: tuple
+    seed: int = 0
+
+    def key(self) -> dict:
+        """JSON-ready identity of the study (a resume must match it)."""
+        sc = self.scenario
+        return {
+            "scenario": sc.name, "runs": self.runs, "controllers": list(self.controllers), "seed": self.seed,
+            "perturbations": Perturbations.parse(sc.montecarlo, sc.name).as_dict(),
+            "motion": [sc.acceleration_g, sc.velocity, sc.jerk_ramp_time, list(sc.home), [list(p) for p in sc.picks],
+                       list(sc.target), sc.dwell],
+            "plant": dataclasses.asdict(sc.plant), "plant_model": sc.plant_model,
+            "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
+        }
+
+
+def _with_masses(planned, masses):
+    """The planned cycle with other object masses (the path does not depend on them)."""
+    plan, ref = planned
+    events = [dataclasses.replace(e, mass=float(masses[e.index])) for e in plan.events]
+    plan = dataclasses.replace(plan, events=events, spec=dataclasses.replace(plan.spec, masses=tuple(masses)))
+    return plan, dataclasses.replace(ref, payload=plan.payload_at(ref.t), events=list(events))
+
+
+def run_case(case, controllers, planned=None) -> list[dict]:
+    """Rows (one per controller) of one perturbed ``case``; ``planned`` is the unperturbed cycle to reuse.
+
+    A cycle that cannot be planned makes every controller's row a failure (``"planning: ..."``).
+    """
+    try:
+        if case.replan or planned is None:
+            pl = plan_scenario(case.scenario, case.params)
+        else:
+            pl = _with_masses(planned, case.scenario.masses)
+    except T3KRError as err:
+        return [_row(case, c, None, f"planning: {err}", 0) for c in controllers]
+    rows = []
+    for c in controllers:
+        rec = run(case.scenario, c, case.params, pl, keep_result=False)
+        rows.append(_row(case, c, rec, rec.failure, len(pl[1])))
+    return rows
+
+
+def _row(case, controller, rec, failure, n_samples) -> dict:
+    row = {"run": case.index, "controller": controller, "failed": bool(failure), "failure": failure or ""}
+    m = None if rec is None or rec.metrics is None or failure else rec.metrics
+    row.update(
+        rmse_x_mm=m.rmse_x_mm if m else None,
+        rmse_q_deg=m.rmse_q_deg if m else None,
+        max_error_x_mm=m.max_x_mm if m else None,
+        peak_motor_torque_nm=m.torque_peak_motor if m else None,
+        saturated_fraction=(m.saturations / (4 * n_samples)) if m else None,
+        mean_landing_miss_mm=(1e3 * float(np.mean([t.simulated_miss for t in rec.throws])) if m and rec.throws else None),
+        warnings="; ".join(rec.warnings) if rec is not None else "",
+    )
+    row.update(case.sampled)
+    return row
+
+
+def _cell(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _read_rows(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _task(args):
+    study_case, controllers, planned = args
+    return run_case(study_case, controllers, planned)
+
+
+def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, progress: bool = False) -> list[dict]:
+    """Run ``study`` into directory ``out`` (``runs.csv``, ``study.json``); returns the rows, in order.
+
+    Args:
+        study: What to run.
+        out: The study's directory (created). A new study refuses a directory with another
+            study's files; ``resume`` continues the study there (the same :meth:`MonteCarloStudy.key`).
+        client: A ``dask.distributed.Client`` to run the cases on (``None``: in this process).
+        resume: Complete an interrupted study instead of starting one.
+        progress: A progress bar (cases done / failed).
+
+    Raises:
+        ScenarioError: ``resume`` on a directory without the same study, or a new study on one with results.
+    """
+    from ..robot import T3KR  # noqa: PLC0415
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    key, meta, table = study.key(), out / "study.json", out / "runs.csv"
+    if resume:
+        if not meta.exists() or json.loads(meta.read_text()) != json.loads(json.dumps(key)):
+            raise ScenarioError(f"--resume: '{out}' holds no study or another one (study.json differs from this study)")
+        old = _read_rows(table) if table.exists() else []
+    else:
+        if meta.exists() or table.exists():
+            raise ScenarioError(f"'{out}' already holds a study; pass --resume to complete it or --force to start over")
+        meta.write_text(json.dumps(key, indent=1))
+        old = []
+    perturb = Perturbations.parse(study.scenario.montecarlo, study.scenario.name)
+    box = T3KR.load().kinematics.workspace_box()
+    cases = [draw_case(study.scenario, perturb, study.seed, k, box) for k in range(study.runs)]
+    done = {}
+    for r in old:
+        done.setdefault(int(r["run"]), set()).add(r["controller"])
+    todo = [c for c in cases if done.get(c.index, set()) != set(study.controllers)]
+    columns = list(METRIC_COLUMNS) + list(cases[0].sampled) if cases else list(METRIC_COLUMNS)
+    # rows of half-finished cases (interrupted between controllers) are dropped: the case is re-run whole
+    keep = [r for r in old if done.get(int(r["run"])) == set(study.controllers)]
+    _rewrite(table, columns, keep)
+    planned = plan_scenario(study.scenario) if any(not c.replan for c in todo) else None
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm  # noqa: PLC0415
+
+        bar = tqdm(total=len(cases), initial=len(cases) - len(todo), desc="cases", unit="case")
+    failed = 0
+    with open(table, "a", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        for rows in _results(todo, study.controllers, planned, client):
+            writer.writerows({k: _cell(r.get(k)) for k in columns} for r in rows)
+            fh.flush()
+            failed += sum(r["failed"] for r in rows)
+            if bar is not None:
+                bar.update()
+                bar.set_postfix(failed_runs=failed)
+    if bar is not None:
+        bar.close()
+    rows = sorted(_read_rows(table), key=lambda r: (int(r["run"]), study.controllers.index(r["controller"])))
+    _rewrite(table, columns, rows)
+    return rows
+
+
+def _results(todo, controllers, planned, client):
+    """Each case's rows as it finishes (in this process, or on the Dask ``client``)."""
+    if client is None:
+        for case in todo:
+            yield run_case(case, controllers, planned)
+        return
+    from dask.distributed import as_completed  # noqa: PLC0415
+
+    shared = client.scatter([planned], broadcast=True)[0] if planned is not None else None  # one copy per worker
+    futures = [client.submit(_task, (case, controllers, shared), pure=False) for case in todo]
+    try:
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        client.cancel(futures)
+
+
+def _rewrite(path: Path, columns, rows) -> None:
+    """Write ``rows`` (dicts of cells) to ``path`` atomically."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns)
+        w.writeheader()
+        w.writerows({k: r.get(k, "") if isinstance(r.get(k), str) else _cell(r.get(k)) for k in columns} for r in rows)
+    os.replace(tmp, path)
+
+
+def _f(x) -> float | None:
+    return None if x in ("", None) else float(x)
+
+
+def summarize(rows: list[dict], controllers) -> list[dict]:
+    """Per controller: runs, failures (planning failures apart), failure rate, median and p95 of RMSE_x and
+    RMSE_q over the runs that count, and the win rate of the paper's ordering ERISE+ < FFPD < RISE
+    (share of the cases where the three all ran and the ordering held)."""
+    def failed(r):
+        return r["failed"] in (True, "true")
+
+    out = []
+    by_case: dict = {}
+    for r in rows:
+        by_case.setdefault(int(r["run"]), {})[r["controller"]] = r
+    planning = {k for k, rs in by_case.items() if any(str(r["failure"]).startswith("planning:") for r in rs.values())}
+    order = ("erise+", "ffpd", "rise")
+    cases_all = [rs for k, rs in by_case.items() if k not in planning and all(c in rs for c in order)]
+    ok3 = [rs for rs in cases_all if not any(failed(rs[c]) for c in order)]
+    wins = sum(_f(rs["erise+"]["rmse_x_mm"]) < _f(rs["ffpd"]["rmse_x_mm"]) < _f(rs["rise"]["rmse_x_mm"]) for rs in ok3)
+    for c in controllers:
+        mine = [r for k, rs in by_case.items() for cc, r in rs.items() if cc == c and k not in planning]
+        good = [r for r in mine if not failed(r)]
+        ex = np.array([_f(r["rmse_x_mm"]) for r in good]) if good else np.array([])
+        eq = np.array([_f(r["rmse_q_deg"]) for r in good]) if good else np.array([])
+        out.append(
+            {
+                "controller": c,
+                "runs": len(mine),
+                "planning_failures": len(planning),
+                "failures": len(mine) - len(good),
+                "failure_rate": (len(mine) - len(good)) / len(mine) if mine else None,
+                "rmse_x_mm_median": float(np.median(ex)) if ex.size else None,
+                "rmse_x_mm_p95": float(np.percentile(ex, 95)) if ex.size else None,
+                "rmse_q_deg_median": float(np.median(eq)) if eq.size else None,
+                "rmse_q_deg_p95": float(np.percentile(eq, 95)) if eq.size else None,
+                "ordering_win_rate": (wins / len(cases_all)) if cases_all and set(order) <= set(controllers) else None,
+            }
+        )
+    return out

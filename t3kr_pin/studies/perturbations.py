@@ -1,0 +1,166 @@
+"""What a study perturbs, within which ranges, and how each perturbed case is drawn.
+
+A scenario's ``[montecarlo]`` table declares a distribution per perturbed quantity as a one-key
+table, e.g. ``noise_std = {loguniform = [5e-7, 5e-6]}``, ``gear_ratio = {fixed = 10.0}``,
+``picks = {jitter = 0.05}``. Every declared range must lie inside the quantity's admissible range
+(below); a key left out takes its default from :data:`DEFAULTS`. Case ``k`` of a study with seed
+``s`` is drawn from ``numpy.random.default_rng([s, k])`` alone, so a study's results do not depend
+on how many workers ran it or in which order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..params import T3KRParams
+
+__all__ = ["PERTURBATIONS", "DEFAULTS", "Perturbations", "Case", "draw_case"]
+
+#: Perturbable quantities: ``name -> (unit, admissible (low, high), meaning)``.
+PERTURBATIONS = {
+    "noise_std": ("rad", (0.0, 1e-3), "measurement noise sigma on each joint angle"),
+    "coulomb_friction": ("N m", (0.0, 50.0), "joint-side Coulomb friction"),
+    "viscous_friction": ("N m s/rad", (0.0, 20.0), "joint-side viscous friction"),
+    "arm_inertia_error": ("-", (-0.99, 10.0), "relative error on I_arm in the controllers' model"),
+    "masses": ("kg", (0.0, 10.0), "mass of each object, drawn independently"),
+    "gear_ratio": ("-", (1.0, 100.0), "drive ratio (motor limit and rotor inertia scale with it)"),
+    "picks": ("m", (0.0, 0.3), "jitter: each pick moved uniformly by up to this in x and y (kept in the workspace box)"),
+    "target": ("m", (0.0, 0.5), "jitter: the target moved uniformly by up to this in x and y"),
+}
+
+#: Defaults when a study declares nothing: ``name -> (distribution, reason)``.
+DEFAULTS = {
+    "noise_std": ({"loguniform": [5e-7, 5e-6]}, "x0.5 to x5 the assumed 1 urad encoder noise"),
+    "coulomb_friction": ({"uniform": [0.0, 1.5]}, "none to x3 the assumed 0.5 N m"),
+    "viscous_friction": ({"uniform": [0.0, 0.6]}, "none to x3 the assumed 0.2 N m s/rad"),
+    "arm_inertia_error": ({"uniform": [-0.25, 0.5]}, "the paper's +25 % both ways, and twice it"),
+    "masses": ({"uniform": [0.0, 0.3]}, "empty gripper to twice the heaviest object of the paper"),
+    "gear_ratio": ({"fixed": 10.0}, "the robot as modelled; vary it explicitly (a new robot per case)"),
+    "picks": ({"fixed": 0.0}, "the scenario's picks; a jitter re-plans every case (~0.2 s each)"),
+    "target": ({"fixed": 0.0}, "the scenario's target; a jitter re-plans every case"),
+}
+
+_KINDS = ("uniform", "loguniform", "fixed", "jitter")
+
+
+def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
+    if name not in PERTURBATIONS:
+        raise ScenarioError(f"{where}: montecarlo.{name} is not a perturbation; expected one of {sorted(PERTURBATIONS)}")
+    unit, (amin, amax), _ = PERTURBATIONS[name]
+    if not isinstance(spec, dict) or len(spec) != 1:
+        raise ScenarioError(
+            f"{where}: montecarlo.{name} = {spec!r}; expected one distribution as a table, e.g. "
+            f"{{uniform = [low, high]}}, {{loguniform = [low, high]}}, {{fixed = value}}"
+            + (" or {jitter = max}" if name in ("picks", "target") else "")
+        )
+    kind, value = next(iter(spec.items()))
+    jitter_ok = name in ("picks", "target")
+    if kind not in _KINDS or (kind == "jitter") != jitter_ok and kind != "fixed":
+        valid = ["jitter", "fixed"] if jitter_ok else ["uniform", "loguniform", "fixed"]
+        raise ScenarioError(f"{where}: montecarlo.{name} uses {kind!r}; expected one of {valid}")
+    vals = value if isinstance(value, list) else [value]
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in vals):
+        raise ScenarioError(f"{where}: montecarlo.{name}.{kind} = {value!r}; expected finite numbers [{unit}]")
+    if kind in ("uniform", "loguniform") and (len(vals) != 2 or vals[0] > vals[1]):
+        raise ScenarioError(f"{where}: montecarlo.{name}.{kind} = {value!r}; expected [low, high] with low <= high [{unit}]")
+    if kind in ("fixed", "jitter") and len(vals) != 1:
+        raise ScenarioError(f"{where}: montecarlo.{name}.{kind} = {value!r}; expected one number [{unit}]")
+    if kind == "loguniform" and vals[0] <= 0:
+        raise ScenarioError(f"{where}: montecarlo.{name}.loguniform = {value!r}; expected low > 0 [{unit}]")
+    if not all(amin <= v <= amax for v in vals):
+        raise ScenarioError(
+            f"{where}: montecarlo.{name}.{kind} = {value!r} [{unit}] leaves the admissible range "
+            f"[{amin:g}, {amax:g}] of {PERTURBATIONS[name][2]}"
+        )
+    return kind, tuple(float(v) for v in vals)
+
+
+@dataclass(frozen=True)
+class Perturbations:
+    """The distributions of a study, ``name -> (kind, values)`` (see the module docstring)."""
+
+    dists: tuple
+
+    @classmethod
+    def parse(cls, table: dict | None, where: str = "scenario") -> "Perturbations":
+        """From a ``[montecarlo]`` table (``None``: all defaults).
+
+        Raises:
+            ScenarioError: an unknown key, a malformed distribution or a range outside the admissible one.
+        """
+        table = dict(table or {})
+        out = {}
+        for name in PERTURBATIONS:
+            out[name] = _parse(name, table.pop(name, DEFAULTS[name][0]), where)
+        if table:
+            bad = sorted(table)[0]
+            _parse(bad, table[bad], where)  # raises, naming the key
+        return cls(tuple(out.items()))
+
+    def as_dict(self) -> dict:
+        """``name -> {kind: values}`` (what a scenario file would say)."""
+        return {n: {k: list(v) if k in ("uniform", "loguniform") else v[0]} for n, (k, v) in self.dists}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One perturbed case: the ``scenario`` and robot ``params`` to run, the ``sampled`` values (column -> value)."""
+
+    index: int
+    scenario: object
+    params: T3KRParams
+    sampled: dict
+    replan: bool
+
+
+def _sample(rng, kind: str, vals: tuple) -> float:
+    if kind == "uniform":
+        return float(rng.uniform(vals[0], vals[1]))
+    if kind == "loguniform":
+        return float(np.exp(rng.uniform(np.log(vals[0]), np.log(vals[1]))))
+    return vals[0]
+
+
+def draw_case(base, perturbations: Perturbations, seed: int, index: int, box=None) -> Case:
+    """Case ``index`` of the study of ``base`` (a :class:`~t3kr_pin.experiments.Scenario`) with ``seed``.
+
+    Every random draw comes from ``default_rng([seed, index])``, in a fixed order, whatever is
+    perturbed. ``box`` is the workspace box ``(lo, hi)`` [m] that jittered picks stay inside.
+    """
+    rng = np.random.default_rng([int(seed), int(index)])
+    d = dict(perturbations.dists)
+    sampled = {}
+    plant = {}
+    for name in ("noise_std", "coulomb_friction", "viscous_friction", "arm_inertia_error"):
+        sampled[name] = plant[name] = _sample(rng, *d[name])
+    masses = tuple(_sample(rng, *d["masses"]) for _ in base.masses)
+    for k, m in enumerate(masses):
+        sampled[f"mass_{k + 1}"] = m
+    gear = _sample(rng, *d["gear_ratio"])
+    sampled["gear_ratio"] = gear
+    jit = d["picks"][1][0]
+    steps = rng.uniform(-1.0, 1.0, (len(base.picks), 2))  # drawn always: the stream does not depend on the spec
+    picks = []
+    for k, p in enumerate(base.picks):
+        q = np.array(p, dtype=float)
+        q[:2] += jit * steps[k]
+        if box is not None:
+            q[:2] = np.clip(q[:2], box[0][:2], box[1][:2])
+        picks.append(tuple(float(v) for v in q))
+        sampled[f"pick_{k + 1}_x"], sampled[f"pick_{k + 1}_y"] = picks[-1][0], picks[-1][1]
+    tstep = rng.uniform(-1.0, 1.0, 2)
+    target = np.array(base.target, dtype=float)
+    target[:2] += d["target"][1][0] * tstep
+    sampled["target_x"], sampled["target_y"] = float(target[0]), float(target[1])
+    noise_seed = int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
+    sampled["noise_seed"] = noise_seed
+    scenario = base.replace(
+        masses=masses, picks=tuple(picks), target=tuple(float(v) for v in target),
+        plant=dataclasses.replace(base.plant, **plant), seed=noise_seed,
+    )
+    replan = jit > 0 or d["target"][1][0] > 0
+    return Case(index, scenario, dataclasses.replace(T3KRParams(), gear_ratio=gear), sampled, replan)

@@ -1,0 +1,117 @@
+"""Studies: cases drawn from (seed, index) only, the same table with 1 or 2 Dask workers, resumable."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from t3kr_pin import ScenarioError
+from t3kr_pin.experiments import load_scenario
+from t3kr_pin.studies import DEFAULTS, MonteCarloStudy, Perturbations, dask_client, draw_case, montecarlo, summarize
+
+CONTROLLERS = ("rise", "ffpd", "erise+")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("scenario1")
+
+
+def test_a_case_depends_on_seed_and_index_only(scenario):
+    p = Perturbations.parse({})
+    a = draw_case(scenario, p, seed=7, index=3)
+    draw_case(scenario, p, seed=7, index=0)  # drawing others in between changes nothing
+    b = draw_case(scenario, p, seed=7, index=3)
+    assert a.sampled == b.sampled and a.scenario == b.scenario
+    c = draw_case(scenario, p, seed=8, index=3)
+    assert c.sampled["noise_std"] != a.sampled["noise_std"]
+    # every draw lies in its declared default range
+    lo, hi = DEFAULTS["noise_std"][0]["loguniform"]
+    draws = [draw_case(scenario, p, 0, k) for k in range(200)]
+    x = np.array([d.sampled["noise_std"] for d in draws])
+    assert lo <= x.min() and x.max() <= hi and x.max() / x.min() > 5  # spread over the decade
+    assert all(d.scenario.plant.noise_std == d.sampled["noise_std"] for d in draws)
+    assert not any(d.replan for d in draws)  # picks and target fixed by default
+
+
+@pytest.mark.parametrize(
+    "table,pattern",
+    [
+        ({"noise_std": {"uniform": [-1e-6, 1e-6]}}, r"montecarlo.noise_std.uniform = \[-1e-06, 1e-06\] \[rad\] leaves the admissible range \[0, 0.001\]"),
+        ({"arm_inertia_error": {"uniform": [-1.5, 0.2]}}, r"leaves the admissible range \[-0.99, 10\]"),
+        ({"masses": {"uniform": [0.3, 0.1]}}, r"expected \[low, high\] with low <= high"),
+        ({"picks": {"uniform": [0.0, 0.1]}}, r"uses 'uniform'; expected one of \['jitter', 'fixed'\]"),
+        ({"friction": {"fixed": 1.0}}, r"montecarlo.friction is not a perturbation"),
+        ({"noise_std": {"loguniform": [0.0, 1e-6]}}, r"expected low > 0"),
+    ],
+)
+def test_a_perturbation_outside_its_range_is_refused(tmp_path, table, pattern):
+    lines = ["[montecarlo]"]
+    for k, v in table.items():
+        (kind, val), = v.items()
+        lines.append(f"{k} = {{{kind} = {val!r}}}".replace("'", '"'))
+    f = tmp_path / "s.toml"
+    f.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ScenarioError, match=pattern):
+        load_scenario(f)
+
+
+def _table(path):
+    return (path / "runs.csv").read_text()
+
+
+@pytest.fixture(scope="module")
+def reference_study(tmp_path_factory, scenario):
+    """A tiny study run in this process: the reference table."""
+    out = tmp_path_factory.mktemp("mc") / "local"
+    study = MonteCarloStudy(scenario, 5, CONTROLLERS, seed=3)
+    rows = montecarlo(study, out)
+    return study, out, rows
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_real_local_cluster_gives_the_same_table(reference_study, tmp_path, workers):
+    study, ref_out, _ = reference_study
+    with dask_client(workers) as client:
+        assert len(client.scheduler_info()["workers"]) == workers
+        montecarlo(study, tmp_path / "mc", client=client)
+    assert _table(tmp_path / "mc") == _table(ref_out)
+
+
+def test_an_interrupted_study_resumes_to_the_same_table(reference_study, tmp_path):
+    study, ref_out, _ = reference_study
+    out = tmp_path / "mc"
+    out.mkdir()
+    (out / "study.json").write_text((ref_out / "study.json").read_text())
+    # what an interruption leaves: the first cases streamed out of order, the last one half done
+    rows = list(csv.DictReader(open(ref_out / "runs.csv")))
+    kept = [r for r in rows if int(r["run"]) in (2, 0)] + [r for r in rows if int(r["run"]) == 4][:1]
+    with open(out / "runs.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(kept)
+    montecarlo(study, out, resume=True)
+    assert _table(out) == _table(ref_out)
+    with pytest.raises(ScenarioError, match="already holds a study; pass --resume"):
+        montecarlo(study, out)
+    other = MonteCarloStudy(study.scenario, 6, CONTROLLERS, seed=3)
+    with pytest.raises(ScenarioError, match="holds no study or another one"):
+        montecarlo(other, out, resume=True)
+
+
+def test_the_summary_counts_failures_apart_and_the_ordering_on_complete_cases(reference_study):
+    _, _, rows = reference_study
+    s = {r["controller"]: r for r in summarize(rows, CONTROLLERS)}
+    assert all(s[c]["runs"] == 5 and s[c]["failures"] == 0 for c in CONTROLLERS)
+    ex = {c: sorted(float(r["rmse_x_mm"]) for r in rows if r["controller"] == c) for c in CONTROLLERS}
+    assert s["ffpd"]["rmse_x_mm_median"] == pytest.approx(ex["ffpd"][2])
+    by = {}
+    for r in rows:
+        by.setdefault(r["run"], {})[r["controller"]] = float(r["rmse_x_mm"])
+    wins = np.mean([v["erise+"] < v["ffpd"] < v["rise"] for v in by.values()])
+    assert s["rise"]["ordering_win_rate"] == pytest.approx(wins)
+    # a failed row is counted, and takes no part in the statistics
+    failed = [dict(r) for r in rows]
+    failed[0].update(failed="true", failure="commanded torque above 3x", rmse_x_mm="")
+    s2 = {r["controller"]: r for r in summarize(failed, CONTROLLERS)}
+    assert s2[failed[0]["controller"]]["failures"] == 1 and s2[failed[0]["controller"]]["failure_rate"] == pytest.approx(0.2)
