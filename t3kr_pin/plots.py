@@ -120,7 +120,10 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
 
 
 def study_distributions(rows, controllers, title="Monte Carlo: tracking error per controller") -> Figure:
-    """Box plots of RMSE_x [mm] (log scale) per controller over the runs that count, with the failure count."""
+    """Box plots of RMSE_x [mm] (log scale) per controller over the runs that count, with the failure count.
+
+    ``rows`` are a study's ``runs.csv`` rows, ``controllers`` the order to show them in, ``title`` the figure's.
+    """
     fig = Figure(figsize=(7, 4))
     ax = fig.add_subplot()
     data, labels = [], []
@@ -140,7 +143,8 @@ def study_distributions(rows, controllers, title="Monte Carlo: tracking error pe
 
 
 def failure_rate_against(rows, controllers, parameter: str, bins: int = 6, unit: str = "") -> Figure:
-    """Failure rate [%] of each controller against the sampled ``parameter`` (equal-count bins)."""
+    """Failure rate [%] of each of ``controllers`` against the sampled ``parameter`` of a study's ``rows``
+    (``bins`` equal-count bins; ``unit`` labels the axis)."""
     fig = Figure(figsize=(7, 4))
     ax = fig.add_subplot()
     x = np.array([float(r[parameter]) for r in rows])
