@@ -130,9 +130,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out or ("out-quick" if args.quick else "out"))
     check_directory(out, args.force)  # before the runs: a bad --out loses nothing
+    from .experiments import PAPER_SCENARIOS, load_scenario
+
     variants = ("exact",) if args.quick else ("exact", "codourey")
+    scenarios = [_with_gains(load_scenario(s), args.gains) for s in PAPER_SCENARIOS]
     t0 = time.perf_counter()
-    rep = reproduce(variants=variants, workers=args.workers, progress=not args.no_progress)
+    rep = reproduce(variants=variants, scenarios=scenarios, workers=args.workers, progress=not args.no_progress)
     t_runs = time.perf_counter() - t0
     print(table3_text(rep))
     print(ordering_text(rep))
@@ -172,7 +175,7 @@ def _cmd_budget(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .experiments import load_scenario, run
 
-    sc = load_scenario(args.scenario)
+    sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model:
         sc = sc.replace(plant_model=args.model)
     rec = run(sc, args.controller, progress=not args.no_progress)
@@ -254,6 +257,60 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         print(f"ERISE+ < FFPD < RISE in {100 * summary[0]['ordering_win_rate']:.1f} % of the cases")
     if summary and summary[0]["planning_failures"]:
         print(f"{summary[0]['planning_failures']} case(s) could not be planned (see runs.csv)")
+    return 0
+
+
+def _cmd_tune_gains(args: argparse.Namespace) -> int:
+    import shutil
+
+    from .errors import ScenarioError
+    from .experiments import load_scenario, plan_scenario
+    from .experiments.run import warm_up
+    from .output import check_directory
+    from .studies import dask_client, heldout_cases, heldout_rows, tune
+    from .studies.tuning import _defaults
+    from t3kr_pin.control import CONTROLLERS
+
+    sc = load_scenario(args.scenario)
+    controllers = tuple(c.strip() for c in args.controller.split(",") if c.strip())
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad or not controllers:
+        raise ScenarioError(f"--controller {args.controller!r}: unknown {bad}; valid: {sorted(CONTROLLERS)}")
+    out = Path(args.out)
+    if not args.resume:
+        check_directory(out, args.force)
+        if args.force and out.exists():
+            shutil.rmtree(out)
+    warm_up(sc, controllers)
+    t0 = time.perf_counter()
+    results, held = [], []
+    with dask_client(args.workers, args.scheduler) as client:
+        for c in controllers:
+            results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, progress=not args.no_progress))
+        t_tune = time.perf_counter() - t0
+        cases = heldout_cases(sc, args.heldout, args.seed)
+        planned = client.scatter([plan_scenario(sc)], broadcast=True)[0]
+        for r in results:
+            held.append(heldout_rows(r.controller, _defaults(r.controller), "table2", cases, planned, client))
+            held.append(heldout_rows(r.controller, r.best, "tuned", cases, planned, client))
+    _write_csv(out / "heldout.csv", held)
+    lines = ["# Gains tuned by `t3kr tune` (equal budget per controller; see tuning.csv and heldout.csv)"]
+    for r in results:
+        lines.append(f"[gains.\"{r.controller}\"]")
+        lines += [f"{k} = {v!r}" for k, v in r.best.items()]
+    (out / "gains.toml").write_text("\n".join(lines) + "\n")
+    _write_csv(out / "tuning.csv", [
+        {"controller": r.controller, "trials": r.trials, "train_cases": args.train, "table2_train_score_mm": r.default_score,
+         "tuned_train_score_mm": r.best_score} for r in results
+    ])
+    wall = time.perf_counter() - t0
+    print(f"{sc.name}: {args.trials} trials x {args.train} training cases per controller in {t_tune:.0f} s; "
+          f"held-out on {args.heldout} other cases; total {wall:.0f} s ({out})")
+    print(f"{'controller':>10s} {'gains':>7s} {'failed':>7s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
+    for h in held:
+        fx = "-" if h["rmse_x_mm_median"] is None else f"{h['rmse_x_mm_median']:.4f} / {h['rmse_x_mm_p95']:.4f}"
+        fq = "-" if h["rmse_q_deg_median"] is None else f"{h['rmse_q_deg_median']:.5f} / {h['rmse_q_deg_p95']:.5f}"
+        print(f"{h['controller']:>10s} {h['gains']:>7s} {100 * h['failure_rate']:6.1f}% {fx:>26s} {fq:>27s}")
     return 0
 
 
@@ -358,6 +415,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures and the HTML animation")
     p.add_argument("--workers", type=_workers, default=None, help="processes (default: all cores)")
     p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
+    p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables over Table 2's (e.g. a tuning's gains.toml)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn")
     p.add_argument("--out", default=None, help="also write error_budget.json into this directory")
@@ -368,6 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
     p.add_argument("--controller", required=True, help=f"one of {sorted(CONTROLLERS)}")
     p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
+    p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("view", help="simulate a scenario and show it in the meshcat viewer")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
@@ -387,6 +446,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="the study's directory")
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     p.add_argument("--force", action="store_true", help="discard a previous study in --out")
+    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("tune", help="equal-budget gain tuning (Optuna) on training cases, judged on held-out cases")
+    p.add_argument("scenario", help="a scenario TOML file (its [montecarlo] table perturbs the cases), or scenario1 / scenario2")
+    p.add_argument("--controller", default="rise,ffpd,erise+", help="comma-separated; each gets the same budget")
+    p.add_argument("--trials", type=_workers, required=True, help="trials per controller")
+    p.add_argument("--train", type=_workers, default=8, help="training cases per trial (default 8)")
+    p.add_argument("--heldout", type=_workers, default=50, help="held-out cases (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the cases and the sampler")
+    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--out", required=True, help="directory: optuna.journal, tuning.csv, heldout.csv, gains.toml")
+    p.add_argument("--resume", action="store_true", help="continue the studies in --out (up to --trials)")
+    p.add_argument("--force", action="store_true", help="discard earlier results in --out")
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("check", help="validate scenario files and plan their cycles, without simulating")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files, or scenario1 / scenario2")
@@ -411,6 +483,7 @@ def main(argv: list[str] | None = None) -> int:
         "export-mjcf": _cmd_export_mjcf,
         "check": _cmd_check,
         "montecarlo": _cmd_montecarlo,
+        "tune": _cmd_tune_gains,
     }
     if args.command not in ("model", "export-mjcf", "check"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached

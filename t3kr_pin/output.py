@@ -42,7 +42,8 @@ def _check_parent(path: Path, what: str) -> None:
 
 
 def check_directory(path: str | Path, force: bool, what: str = "--out") -> Path:
-    """Check, before any work, that results can go to directory ``path`` [created if missing].
+    """Check, before any work, that results can go to directory ``path`` [created if missing]; ``what``
+    names the option in messages and ``force`` allows replacing earlier results.
 
     Raises:
         OutputError: ``path`` is a file, its parent is missing or read-only, or it holds earlier
@@ -63,7 +64,7 @@ def check_directory(path: str | Path, force: bool, what: str = "--out") -> Path:
 
 
 def check_file(path: str | Path, force: bool, what: str) -> Path:
-    """Check, before any work, that file ``path`` can be written (and replaced only with ``force``)."""
+    """Check, before any work, that file ``path`` can be written (and replaced only with ``force``); ``what`` names the option."""
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{what} '{path}' is a directory; expected a file name")
@@ -75,7 +76,8 @@ def check_file(path: str | Path, force: bool, what: str) -> Path:
 
 @contextlib.contextmanager
 def staged_directory(path: str | Path, force: bool, what: str = "--out") -> Iterator[Path]:
-    """Yield a staging directory; on success it replaces ``path`` as a whole, on any exit else it vanishes."""
+    """Yield a staging directory; on success it replaces ``path`` as a whole, on any exit else it vanishes
+    (``force`` and ``what`` as in :func:`check_directory`)."""
     path = check_directory(path, force, what).absolute()
     stage = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=path.parent))
     os.chmod(stage, 0o777 & ~_umask())  # mkdtemp's 0700 would outlive the rename
@@ -95,7 +97,8 @@ def staged_directory(path: str | Path, force: bool, what: str = "--out") -> Iter
 
 @contextlib.contextmanager
 def staged_file(path: str | Path, force: bool, what: str) -> Iterator[Path]:
-    """Yield a temporary file beside ``path``; renamed onto it on success, removed otherwise."""
+    """Yield a temporary file beside ``path``; renamed onto it on success, removed otherwise (``force``
+    and ``what`` as in :func:`check_file`)."""
     path = check_file(path, force, what).absolute()
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
     os.close(fd)

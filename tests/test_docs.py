@@ -8,7 +8,7 @@ import pytest
 MODULES = [
     "t3kr_pin", "t3kr_pin.sim", "t3kr_pin.experiments", "t3kr_pin.experiments.reproduce",
     "t3kr_pin.experiments.tuning", "t3kr_pin.experiments.report", "t3kr_pin.plots", "t3kr_pin.viz",
-    "control", "trajectories",
+    "t3kr_pin.control", "t3kr_pin.trajectories", "t3kr_pin.studies", "t3kr_pin.mjcf", "t3kr_pin.output",
 ]
 
 

@@ -115,3 +115,52 @@ def test_the_summary_counts_failures_apart_and_the_ordering_on_complete_cases(re
     failed[0].update(failed="true", failure="commanded torque above 3x", rmse_x_mm="")
     s2 = {r["controller"]: r for r in summarize(failed, CONTROLLERS)}
     assert s2[failed[0]["controller"]]["failures"] == 1 and s2[failed[0]["controller"]]["failure_rate"] == pytest.approx(0.2)
+
+
+def test_gain_spaces_are_a_decade_around_table_2():
+    from t3kr_pin.studies import gain_space
+
+    assert gain_space("ffpd") == {"kp": pytest.approx((286.3, 28630.0)), "kd": pytest.approx((2.2, 220.0))}
+    s = gain_space("erise+")
+    assert s["delta"] == (1e9, 1e14) and s["lambda1"] == pytest.approx((15.0, 1500.0)) and "feedback_scale" not in s
+
+
+def test_tuned_ffpd_beats_table_2_on_held_out_cases_and_the_study_resumes(scenario, tmp_path):
+    from t3kr_pin.experiments import plan_scenario
+    from t3kr_pin.studies import heldout_cases, heldout_rows, training_cases, tune
+    from t3kr_pin.studies.tuning import _defaults
+
+    train = training_cases(scenario, 3, seed=0)
+    held = heldout_cases(scenario, 5, seed=0)
+    assert not {c.sampled["noise_seed"] for c in train} & {c.sampled["noise_seed"] for c in held}  # disjoint sets
+    r = tune(scenario, "ffpd", trials=8, train=3, seed=0, out=tmp_path)
+    assert r.trials == 8 and r.best_score <= r.default_score  # trial 0 is Table 2
+    planned = plan_scenario(scenario)
+    t2 = heldout_rows("ffpd", _defaults("ffpd"), "table2", held, planned)
+    tuned = heldout_rows("ffpd", r.best, "tuned", held, planned)
+    assert tuned["failure_rate"] == 0 and tuned["mean_score_mm"] < t2["mean_score_mm"], (tuned, t2)
+    again = tune(scenario, "ffpd", trials=10, train=3, seed=0, out=tmp_path)  # continued from the journal
+    assert again.trials == 10 and again.best_score <= r.best_score
+
+
+def test_the_study_commands_end_to_end(tmp_path, capsys):
+    from t3kr_pin.cli import main
+
+    out = tmp_path / "mc"
+    assert main(["montecarlo", "scenario1", "--runs", "3", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == [
+        "failure_vs_noise_std.png", "rmse_distributions.png", "runs.csv", "study.json", "summary.csv",
+    ]
+    assert "ERISE+ < FFPD < RISE in" in capsys.readouterr().out
+    assert main(["montecarlo", "scenario1", "--runs", "3", "--out", str(out)]) == 2  # a study is there
+    assert "holds earlier results" in capsys.readouterr().err
+    assert main(["montecarlo", "scenario1", "--runs", "3", "--controllers", "lqr", "--out", str(tmp_path / "x")]) == 2
+    tune_dir = tmp_path / "tune"
+    argv = ["tune", "scenario1", "--controller", "ffpd", "--trials", "3", "--train", "2", "--heldout", "2",
+            "--workers", "1", "--out", str(tune_dir), "--no-progress"]
+    assert main(argv) == 0
+    assert {"heldout.csv", "gains.toml", "tuning.csv", "optuna.journal"} <= {p.name for p in tune_dir.iterdir()}
+    capsys.readouterr()
+    # the tuned gains are a gains file the other commands take
+    assert main(["simulate", "scenario1", "--controller", "ffpd", "--gains", str(tune_dir / "gains.toml"), "--no-progress"]) == 0
+    assert "RMSE_x" in capsys.readouterr().out

@@ -9,6 +9,7 @@ held-out ones; :mod:`~t3kr_pin.studies.cluster` gives the Dask client they run o
 from .cluster import dask_client
 from .montecarlo import MonteCarloStudy, montecarlo, run_case, summarize
 from .perturbations import DEFAULTS, PERTURBATIONS, Case, Perturbations, draw_case
+from .tuning import TuningResult, gain_space, heldout_cases, heldout_rows, training_cases, tune
 
 __all__ = [
     "dask_client",
@@ -21,4 +22,10 @@ __all__ = [
     "Perturbations",
     "Case",
     "draw_case",
+    "TuningResult",
+    "gain_space",
+    "tune",
+    "training_cases",
+    "heldout_cases",
+    "heldout_rows",
 ]

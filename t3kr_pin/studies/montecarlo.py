@@ -63,7 +63,7 @@ def _with_masses(planned, masses):
 
 
 def run_case(case, controllers, planned=None) -> list[dict]:
-    """Rows (one per controller) of one perturbed ``case``; ``planned`` is the unperturbed cycle to reuse.
+    """Rows (one per name in ``controllers``) of one perturbed ``case``; ``planned`` is the unperturbed cycle to reuse.
 
     A cycle that cannot be planned makes every controller's row a failure (``"planning: ..."``).
     """
@@ -211,7 +211,7 @@ def _f(x) -> float | None:
 
 
 def summarize(rows: list[dict], controllers) -> list[dict]:
-    """Per controller: runs, failures (planning failures apart), failure rate, median and p95 of RMSE_x and
+    """Per name in ``controllers``, from a study's ``rows``: runs, failures (planning failures apart), failure rate, median and p95 of RMSE_x and
     RMSE_q over the runs that count, and the win rate of the paper's ordering ERISE+ < FFPD < RISE
     (share of the cases where the three all ran and the ordering held)."""
     def failed(r):

@@ -81,7 +81,7 @@ def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
 
 @dataclass(frozen=True)
 class Perturbations:
-    """The distributions of a study, ``name -> (kind, values)`` (see the module docstring)."""
+    """The distributions of a study: ``dists`` holds ``(name, (kind, values))`` pairs (see the module docstring)."""
 
     dists: tuple
 
@@ -108,7 +108,9 @@ class Perturbations:
 
 @dataclass(frozen=True)
 class Case:
-    """One perturbed case: the ``scenario`` and robot ``params`` to run, the ``sampled`` values (column -> value)."""
+    """One perturbed case: its ``index`` in the study, the ``scenario`` and robot ``params`` to run, the
+    ``sampled`` values (column -> value), and whether its cycle must be planned anew (``replan``: a
+    pick or the target moved)."""
 
     index: int
     scenario: object
@@ -126,7 +128,7 @@ def _sample(rng, kind: str, vals: tuple) -> float:
 
 
 def draw_case(base, perturbations: Perturbations, seed: int, index: int, box=None) -> Case:
-    """Case ``index`` of the study of ``base`` (a :class:`~t3kr_pin.experiments.Scenario`) with ``seed``.
+    """Case ``index`` of the study of ``base`` (a :class:`~t3kr_pin.experiments.Scenario`) with ``seed``, under ``perturbations``.
 
     Every random draw comes from ``default_rng([seed, index])``, in a fixed order, whatever is
     perturbed. ``box`` is the workspace box ``(lo, hi)`` [m] that jittered picks stay inside.

@@ -1,0 +1,195 @@
+"""Equal-budget gain tuning with Optuna on training cases, judged on held-out cases.
+
+Every controller gets the same number of trials, each trial evaluating the same training cases
+(perturbed cycles drawn as in the Monte Carlo, from the training seed). The best gains are then
+run, beside the Table 2 gains, on held-out cases drawn from another seed and never seen while
+tuning. The search space is log-uniform over each gain from a tenth to ten times its Table 2
+value (:func:`gain_space`); ERISE+'s δ is one tuned gain among the others.
+
+**Objective.** The mean over the training cases of ``RMSE_x × (1 + 10 s)``, ``s`` the saturated
+fraction of (sample, joint) pairs, where a failed case scores :data:`FAILURE_PENALTY_MM`. A
+failure is worth nothing, so it must cost more than any success: 10 mm is 20× the worst RMSE_x
+of any Table 3 run (0.47 mm). The saturation factor makes a law that leans on the limit pay for
+it before it fails (10 % saturated doubles the score). The mean (not the median) keeps a rare
+failure visible to the sampler.
+
+**Sampler.** Optuna's TPE (multivariate, seeded); the first trial is the Table 2 gains, so
+tuning can only improve on them on the training set. The study history lives in an Optuna
+journal file (``DIR/optuna.journal``), so a tuning run can be resumed or extended.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .montecarlo import run_case
+from .perturbations import Perturbations, draw_case
+
+__all__ = ["FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
+
+#: Score of a failed case [mm] (see the module docstring).
+FAILURE_PENALTY_MM = 10.0
+#: The ERISE+ δ range [N·m/(rad³·s)]: its Table-2-like default is the paper-procedure's 1e12.
+_DELTA_RANGE = (1e9, 1e14)
+
+
+def gain_space(controller: str) -> dict[str, tuple[float, float]]:
+    """``gain -> (low, high)`` searched log-uniformly for ``controller``: ÷10 .. ×10 its Table 2 value."""
+    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+
+    cls = CONTROLLERS[controller]
+    out = {}
+    for name, p in inspect.signature(cls).parameters.items():
+        if name in ("model", "feedback_scale"):
+            continue
+        if name == "delta":
+            out[name] = _DELTA_RANGE
+        elif isinstance(p.default, (int, float)) and p.default > 0:
+            out[name] = (p.default / 10.0, p.default * 10.0)
+    return out
+
+
+def _defaults(controller: str) -> dict[str, float]:
+    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+
+    cls = CONTROLLERS[controller]
+    out = {}
+    for name, p in inspect.signature(cls).parameters.items():
+        if name in gain_space(controller):
+            out[name] = float(p.default) if p.default is not None else float(cls.DEFAULT_DELTA)
+    return out
+
+
+def score(row: dict) -> float:
+    """A case's score [mm] (see the module docstring)."""
+    if row["failed"] in (True, "true"):
+        return FAILURE_PENALTY_MM
+    return float(row["rmse_x_mm"]) * (1.0 + 10.0 * float(row["saturated_fraction"]))
+
+
+def training_cases(scenario, n: int, seed: int):
+    """The ``n`` training cases of a tuning of ``scenario`` with ``seed`` (drawn with study seed ``2 seed``)."""
+    return _cases(scenario, n, 2 * seed)
+
+
+def heldout_cases(scenario, n: int, seed: int):
+    """The ``n`` held-out cases of ``scenario`` (study seed ``2 seed + 1``: never a training case of the same tuning)."""
+    return _cases(scenario, n, 2 * seed + 1)
+
+
+def _cases(scenario, n: int, seed: int):
+    from ..robot import T3KR  # noqa: PLC0415
+
+    box = T3KR.load().kinematics.workspace_box()
+    p = Perturbations.parse(scenario.montecarlo, scenario.name)
+    return [draw_case(scenario, p, seed, k, box) for k in range(n)]
+
+
+def _run(args):
+    case, controller, gains, planned = args
+    sc = case.scenario.replace(gains={**case.scenario.gains, controller: dict(gains)})
+    return run_case(dataclasses.replace(case, scenario=sc), (controller,), planned)[0]
+
+
+def evaluate(cases, controller: str, gains: dict, planned, client=None) -> list[dict]:
+    """Rows of ``controller`` with ``gains`` on ``cases`` (on the Dask ``client`` if given)."""
+    tasks = [(c, controller, gains, planned) for c in cases]
+    if client is None:
+        return [_run(t) for t in tasks]
+    return client.gather(client.map(_run, tasks, pure=False))
+
+
+@dataclass
+class TuningResult:
+    """One controller's tuning: ``best`` gains, their training ``best_score`` [mm], the Table 2
+    ``default_score`` [mm] on the same cases, and the number of ``trials`` run."""
+
+    controller: str
+    best: dict
+    best_score: float
+    default_score: float
+    trials: int
+
+
+def tune(scenario, controller: str, trials: int, train: int, seed: int, out, client=None, progress: bool = False):
+    """Tune ``controller``'s gains on ``train`` training cases of ``scenario`` for ``trials`` trials.
+
+    Args:
+        scenario: The base scenario (its ``[montecarlo]`` table perturbs the training cases).
+        controller: The controller's name.
+        trials: The trial budget (the same for every controller of a comparison). A study found
+            in ``out`` is continued up to that many finished trials.
+        train: Number of training cases (:func:`training_cases`).
+        seed: Seed of the training cases and of the sampler.
+        out: Directory of the Optuna journal.
+        client: A Dask client for the cases of each trial (``None``: this process).
+        progress: A progress bar of trials.
+    """
+    import optuna  # noqa: PLC0415
+    from optuna.storages import JournalStorage  # noqa: PLC0415
+    from optuna.storages.journal import JournalFileBackend  # noqa: PLC0415
+
+    from ..experiments.run import plan_scenario  # noqa: PLC0415
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = training_cases(scenario, train, seed)
+    planned = plan_scenario(scenario) if any(not c.replan for c in cases) else None
+    if client is not None and planned is not None:
+        planned = client.scatter([planned], broadcast=True)[0]
+    space = {k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gain_space(controller).items()}
+    storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
+    study = optuna.create_study(
+        study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}", storage=storage, load_if_exists=True,
+        direction="minimize", sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True),
+    )
+    defaults = _defaults(controller)
+    finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if not study.trials:
+        study.enqueue_trial(defaults)
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm  # noqa: PLC0415
+
+        bar = tqdm(total=trials, initial=len(finished), desc=f"tune {controller}", unit="trial")
+    for _ in range(max(0, trials - len(finished))):
+        trial = study.ask(space)
+        rows = evaluate(cases, controller, trial.params, planned, client)
+        value = float(np.mean([score(r) for r in rows]))
+        trial.set_user_attr("failures", int(sum(r["failed"] in (True, "true") for r in rows)))
+        study.tell(trial, value)
+        if bar is not None:
+            bar.update()
+            bar.set_postfix(best=f"{study.best_value:.4f} mm")
+    if bar is not None:
+        bar.close()
+    first = min((t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE), key=lambda t: t.number)
+    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    return TuningResult(controller, dict(study.best_params), float(study.best_value), float(first.value), done)
+
+
+def heldout_rows(controller: str, gains: dict, label: str, cases, planned, client=None) -> dict:
+    """One row of ``heldout.csv``: ``controller`` with ``gains`` (``label``: 'table2' or 'tuned') on ``cases``
+    (``planned``: the unperturbed cycle, or a Dask future of it; ``client``: as in :func:`evaluate`)."""
+    rows = evaluate(cases, controller, gains, planned, client)
+    ok = [r for r in rows if r["failed"] not in (True, "true")]
+    ex = np.array([float(r["rmse_x_mm"]) for r in ok])
+    eq = np.array([float(r["rmse_q_deg"]) for r in ok])
+
+    def stat(a, f):
+        return float(f(a)) if a.size else None  # every case failed: no statistic, not a NaN
+
+    return {
+        "controller": controller, "gains": label, "cases": len(rows),
+        "failure_rate": 1.0 - len(ok) / len(rows),
+        "rmse_x_mm_median": stat(ex, np.median), "rmse_x_mm_p95": stat(ex, lambda a: np.percentile(a, 95)),
+        "rmse_q_deg_median": stat(eq, np.median), "rmse_q_deg_p95": stat(eq, lambda a: np.percentile(a, 95)),
+        "mean_score_mm": float(np.mean([score(r) for r in rows])),
+        **{f"gain_{k}": v for k, v in gains.items()},
+    }
