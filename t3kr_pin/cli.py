@@ -197,20 +197,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _driving_parameter(rows) -> str:
-    """The sampled parameter whose top third fails most more often than its bottom third."""
+    """The sampled parameter along which the failure rate varies most (spread over 5 equal-count bins).
+
+    Bins, not a correlation: a failure band inside the range (ERISE+ at 9 G fails for I_arm errors
+    of +0.05..+0.2 and not on either side) would be invisible to a trend.
+    """
     from .studies.perturbations import PERTURBATIONS
 
     names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
-    best, gap = "noise_std", -1.0
+    f = np.array([r["failed"] == "true" for r in rows])
+    best, spread = "noise_std", -1.0
     for k in names:
         x = np.array([float(r[k]) for r in rows])
         if np.ptp(x) == 0:
             continue
-        f = np.array([r["failed"] == "true" for r in rows])
-        lo, hi = np.quantile(x, [1 / 3, 2 / 3])
-        d = f[x >= hi].mean() - f[x <= lo].mean() if np.any(x >= hi) and np.any(x <= lo) else 0.0
-        if d > gap:
-            best, gap = k, d
+        edges = np.quantile(x, np.linspace(0, 1, 6))
+        idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 4)
+        rates = [f[idx == b].mean() for b in range(5) if np.any(idx == b)]
+        if max(rates) - min(rates) > spread:
+            best, spread = k, max(rates) - min(rates)
     return best
 
 
@@ -246,7 +251,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     _write_csv(out / "summary.csv", summary)
     plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
     param = _driving_parameter(rows)
-    plots.failure_rate_against(rows, controllers, param).savefig(out / f"failure_vs_{param}.png", dpi=110)
+    bins = int(np.clip(args.runs // 60, 4, 15))  # about 60 cases per bin
+    plots.failure_rate_against(rows, controllers, param, bins=bins).savefig(out / f"failure_vs_{param}.png", dpi=110)
     print(f"{sc.name}: {args.runs} cases x {len(controllers)} controllers in {wall:.1f} s ({out})")
     print(f"{'controller':>10s} {'failed':>8s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
     for r in summary:
@@ -317,8 +323,9 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
 def _write_csv(path: Path, rows: list[dict]) -> None:
     import csv
 
+    fields = list(dict.fromkeys(k for r in rows for k in r))  # rows may differ (each controller its gains)
     with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=fields)
         w.writeheader()
         w.writerows(rows)
 
