@@ -292,7 +292,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
     results, held = [], []
     with dask_client(args.workers, args.scheduler) as client:
         for c in controllers:
-            results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, progress=not args.no_progress))
+            results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, not args.no_progress, args.sampler))
         t_tune = time.perf_counter() - t0
         cases = heldout_cases(sc, args.heldout, args.seed)
         planned = client.scatter([plan_scenario(sc)], broadcast=True)[0]
@@ -306,7 +306,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         lines += [f"{k} = {v!r}" for k, v in r.best.items()]
     (out / "gains.toml").write_text("\n".join(lines) + "\n")
     _write_csv(out / "tuning.csv", [
-        {"controller": r.controller, "trials": r.trials, "train_cases": args.train, "table2_train_score_mm": r.default_score,
+        {"controller": r.controller, "sampler": args.sampler, "trials": r.trials, "train_cases": args.train, "table2_train_score_mm": r.default_score,
          "tuned_train_score_mm": r.best_score} for r in results
     ])
     wall = time.perf_counter() - t0
@@ -461,6 +461,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--train", type=_workers, default=8, help="training cases per trial (default 8)")
     p.add_argument("--heldout", type=_workers, default=50, help="held-out cases (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the cases and the sampler")
+    p.add_argument("--sampler", choices=["tpe", "cmaes"], default="tpe", help="Optuna sampler (default tpe)")
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     p.add_argument("--out", required=True, help="directory: optuna.journal, tuning.csv, heldout.csv, gains.toml")

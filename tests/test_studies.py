@@ -176,3 +176,13 @@ def test_the_study_commands_end_to_end(tmp_path, capsys):
     # the tuned gains are a gains file the other commands take
     assert main(["simulate", "scenario1", "--controller", "ffpd", "--gains", str(tune_dir / "gains.toml"), "--no-progress"]) == 0
     assert "RMSE_x" in capsys.readouterr().out
+
+
+def test_the_cmaes_sampler_runs_and_a_wrong_one_is_refused(scenario, tmp_path):
+    from t3kr_pin import ArgumentError
+    from t3kr_pin.studies import tune
+
+    r = tune(scenario, "ffpd", trials=4, train=2, seed=1, out=tmp_path, sampler="cmaes")
+    assert r.trials == 4 and r.best_score <= r.default_score
+    with pytest.raises(ArgumentError, match=r"sampler = 'anneal'; expected one of \['tpe', 'cmaes'\]"):
+        tune(scenario, "ffpd", trials=1, train=1, seed=1, out=tmp_path / "x", sampler="anneal")
