@@ -14,6 +14,8 @@ extrema inside the path box. This follows the minimum-time throw idea of Hassan 
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,27 +82,43 @@ def plan_release(
     seg = _FastDuration(limits)
     Pl, Nl, zl = P.tolist(), N.tolist(), [0.0, 0.0, 0.0]
 
+    # the objective in plain floats: it runs ~1500 times per release, and NumPy's per-call cost on
+    # 3-vectors was 4/5 of it (same arithmetic, same order as the array version)
+    Fx, Fy, Fz = F.tolist()
+    Px, Py, Pz = P.tolist()
+    rlo_l, rhi_l, plo_l, phi_l = rlo.tolist(), rhi.tolist(), plo.tolist(), phi.tolist()
+    gz = 0.5 * -gravity
+
     def evaluate(y):
-        Pr, T = y[:3], y[3]
+        x, yy, z, T = float(y[0]), float(y[1]), float(y[2]), float(y[3])
         if not T > 1e-3:
             return 1e3 + (1e-3 - T), None
-        v = release_velocity(Pr, F, T, gravity)
-        pen = _violation(rlo, rhi, Pr) + float(np.sum(np.maximum(np.abs(v) - vmax, 0.0)))
-        pen += max(0.0, 1e-3 - float(v @ (Pr - P)))
+        T2 = T**2
+        vx, vy, vz = ((Fx - x) - 0.0 * T2) / T, ((Fy - yy) - 0.0 * T2) / T, ((Fz - z) - gz * T2) / T
+        Prl, vl = [x, yy, z], [vx, vy, vz]
+        pen = 0.0
+        for k in range(3):
+            pen += max(rlo_l[k] - Prl[k], 0.0)
+        for k in range(3):
+            pen += max(Prl[k] - rhi_l[k], 0.0)
+        over = 0.0
+        for k in range(3):
+            over += max(abs(vl[k]) - vmax, 0.0)
+        pen += over
+        pen += max(0.0, 1e-3 - (vx * (x - Px) + vy * (yy - Py) + vz * (z - Pz)))
         if pen > 0:
             return 100.0 + 10.0 * pen, None
-        Prl, vl = Pr.tolist(), v.tolist()
         a, b = seg(Pl, zl, Prl, vl), seg(Prl, vl, Nl, zl)
         if a is None or b is None:
             return 100.0 + 1.0, None
         ext = 0.0
         for _, extrema in (a, b):
             for k, (lo_k, hi_k) in enumerate(extrema):
-                ext += max(0.0, plo[k] - lo_k) + max(0.0, hi_k - phi[k])
+                ext += max(0.0, plo_l[k] - lo_k) + max(0.0, hi_k - phi_l[k])
         if ext > 0:
             return 50.0 + 10.0 * ext, None
         # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
-        return a[0] + b[0] + speed_weight * float(np.sqrt(v @ v)), (Pr, v, T)
+        return a[0] + b[0] + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (np.array(Prl), np.array(vl), T)
 
     # starts: points of the release box towards the target, flight times around the range
     towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
