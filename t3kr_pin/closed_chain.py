@@ -66,6 +66,12 @@ class ClosedChain:
         self._zero_v = np.zeros(nv)
         self._S = np.zeros((nv, self.n_act))
         self._S[self.idx_v_act, np.arange(self.n_act)] = 1.0
+        # passive configuration coordinates (1-dof joints: one per passive velocity) and the size of a
+        # restart's random move: 0.3 rad for a revolute, 0.03 m for a prismatic joint
+        self._idx_q_pas = np.setdiff1d(np.arange(self.model.nq), chain.idx_q)
+        prismatic = [j for j in range(1, self.model.njoints) if self.model.joints[j].shortname().startswith("JointModelP")]
+        q_prism = {self.model.joints[j].idx_q for j in prismatic}
+        self._restart_scale = np.array([0.03 if i in q_prism else 0.3 for i in self._idx_q_pas])
 
     # ---- position level --------------------------------------------------------------
     def residual(self, Q: np.ndarray) -> np.ndarray:
@@ -83,17 +89,29 @@ class ClosedChain:
         return out
 
     def closure(
-        self, q: np.ndarray, tol: float = 1e-12, max_iter: int = 50, verify: bool = True, Q0: np.ndarray | None = None
+        self,
+        q: np.ndarray,
+        tol: float = 1e-12,
+        max_iter: int = 200,
+        verify: bool = True,
+        Q0: np.ndarray | None = None,
+        restarts: int = 0,
+        seed: int = 0,
     ) -> np.ndarray:
         """Tree configuration ``Q`` closing every loop for actuated angles ``q`` [rad].
 
-        Newton's method on the passive coordinates, from ``seed(q)`` if a seed was given,
-        else from ``Q0`` (default: the neutral tree with the home angles); the result
-        depends on the arguments only. The returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m].
-        With ``verify=False`` and an exact seed, the seed is returned unchecked (hot path).
+        Levenberg–Marquardt on the passive coordinates (Marquardt's diagonal scaling), from
+        ``seed(q)`` if a seed was given, else from ``Q0`` (default: the neutral tree with the home
+        angles). A step is taken only if it lowers ``‖Φ‖₂`` (halving it up to 30 times, then
+        raising the damping), so the residual never grows and the iterate returned or reported is
+        the best one reached. ``restarts`` further attempts start from the best point moved by up
+        to 0.3 rad / 0.03 m at random (``seed``); the result depends on the arguments only. The
+        returned ``Q`` has ``‖Φ(Q)‖∞ < tol`` [m, rad]. With ``verify=False`` and an exact seed,
+        the seed is returned unchecked (hot path).
 
         Raises:
-            LoopClosureError: no closure was found (names ``q`` and the residual).
+            LoopClosureError: no closure within ``max_iter`` steps per attempt; names ``q``, the best
+                residual reached and the loop that is farthest from closing there.
         """
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n_act,) or not np.all(np.isfinite(q)):
@@ -111,30 +129,63 @@ class ClosedChain:
         Q[self.idx_q_act] = q
         if self.nc == 0:
             return Q
-        r = self.residual(Q)
-        err = np.max(np.abs(r))
-        for _ in range(max_iter):
-            if err < tol:
+        best = (np.inf, Q)
+        rng = np.random.default_rng(seed)
+        for attempt in range(restarts + 1):
+            if attempt:
+                Q = best[1].copy()
+                Q[self._idx_q_pas] += rng.uniform(-1.0, 1.0, self._idx_q_pas.size) * self._restart_scale
+            Q, done = self._levenberg_marquardt(Q, tol, max_iter)
+            err = float(np.max(np.abs(self.residual(Q))))
+            if err < best[0]:
+                best = (err, Q)
+            if done:
                 return Q
-            K = self._jacobian_computed(Q)
-            Kp = K[:, self.idx_v_pas]
-            step, *_ = np.linalg.lstsq(Kp, -r, rcond=None)
-            dv = self._zero_v.copy()
-            dv[self.idx_v_pas] = step
-            alpha = 1.0
-            while True:  # backtracking keeps Newton from jumping to another assembly mode
-                Qn = pin.integrate(self.model, Q, alpha * dv)
-                rn = self.residual(Qn)
-                en = np.max(np.abs(rn))
-                if en < err or alpha < 1e-3:
-                    break
-                alpha *= 0.5
-            Q, r, err = Qn, rn, en
+        err, Q = best
+        r = self.residual(Q)
+        worst, size = max(((lp, float(np.max(np.abs(r[sl])))) for lp, sl in self._rows), key=lambda x: x[1])
         raise LoopClosureError(
             f"{self.chain.source}: the loops cannot be closed for actuated q = "
-            f"{np.array2string(q, precision=5)} (residual {err:.3e} after {max_iter} Newton steps); "
-            "the configuration is unreachable or the loop frames do not match"
+            f"{np.array2string(q, precision=5)}: best residual {err:.3e} (tolerance {tol:g}) after "
+            f"{max_iter} Levenberg-Marquardt steps x {restarts + 1} attempt(s); worst loop "
+            f"{worst.frame1} = {worst.frame2} ({worst.kind}, {size:.3e}). The configuration is unreachable, "
+            "or the loop frames do not match"
         )
+
+    def _levenberg_marquardt(self, Q: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, bool]:
+        """``(Q, converged)``: damped Gauss–Newton steps that never increase ``‖Φ‖₂``."""
+        r = self.residual(Q)
+        f = float(r @ r)
+        lam = 1e-6
+        dv = self._zero_v.copy()
+        for _ in range(max_iter):
+            if np.max(np.abs(r)) < tol:
+                return Q, True
+            Kp = self._jacobian_computed(Q)[:, self.idx_v_pas]
+            A = Kp.T @ Kp
+            g = Kp.T @ r
+            d = np.diag(A).copy()
+            d[d < 1e-12] = 1e-12
+            accepted = False
+            while not accepted and lam < 1e12:
+                step = np.linalg.solve(A + lam * np.diag(d), -g)
+                alpha = 1.0
+                for _ in range(30):
+                    dv[self.idx_v_pas] = alpha * step
+                    Qn = pin.integrate(self.model, Q, dv)
+                    rn = self.residual(Qn)
+                    fn = float(rn @ rn)
+                    if fn < f:
+                        accepted = True
+                        break
+                    alpha *= 0.5
+                if not accepted:
+                    lam *= 10.0
+            if not accepted:  # no descent direction left: a local minimum of the residual
+                return Q, False
+            Q, r, f = Qn, rn, fn
+            lam = max(lam / 3.0, 1e-12)
+        return Q, bool(np.max(np.abs(r)) < tol)
 
     # ---- velocity level ---------------------------------------------------------------
     def constraint_jacobian(self, Q: np.ndarray) -> np.ndarray:
