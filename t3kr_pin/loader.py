@@ -89,9 +89,19 @@ def build_closed_chain(
                 f"loop-closure YAML '{yaml_name}' must be a mapping with keys 'closed_loop', 'type', 'name_mot'"
             )
     where = f"'{yaml_name}'"
+    if "joint_name" in spec or "joint_type" in spec:
+        raise ModelFileError(
+            f"loop-closure YAML {where} overrides joints (joint_name / joint_type: SPHERICAL, UJOINT_XY, "
+            "UJOINT_YZ, UJOINT_ZX, FIXED, as in example-parallel-robots); this loader does not apply such "
+            "overrides yet, and without them the loops would not close: write those joints in the URDF instead "
+            "(a universal joint as two revolutes, a ball joint as a universal joint plus a 3d loop)"
+        )
     for key in ("closed_loop", "type", "name_mot"):
         if key not in spec:
             raise ModelFileError(f"loop-closure YAML {where} has no key '{key}' (required: closed_loop, type, name_mot)")
+    unknown = sorted(set(spec) - _YAML_KEYS)
+    if unknown:
+        raise ModelFileError(f"loop-closure YAML {where} has unknown key(s) {unknown}; known: {sorted(_YAML_KEYS)}")
     pairs, kinds, motors = spec["closed_loop"] or [], spec["type"] or [], spec["name_mot"] or []
     if not isinstance(pairs, list) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pairs):
         raise ModelFileError(f"{where}: 'closed_loop' must be a list of [frame1, frame2] pairs, got {pairs!r}")
@@ -194,6 +204,9 @@ def build_closed_chain(
 
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+#: Keys of the loop-closure YAML this loader reads (the collection's closed_loop, type, name_mot,
+#: plus this project's home, motors and payload_frame).
+_YAML_KEYS = {"closed_loop", "type", "name_mot", "home", "motors", "payload_frame"}
 
 
 def _check_inertials(urdf_text: str, urdf_name: str) -> None:

@@ -193,3 +193,14 @@ def test_wrong_shapes_at_the_api_are_the_projects_errors(robot):
                                                "qdd": np.zeros((3, 4)), "X": np.zeros((3, 4)), "payload": np.zeros(3)})), "x")
     with pytest.raises(ArgumentError, match=r"simulate: reference list has no \['t'"):
         simulate([1, 2, 3], "x")
+
+
+def test_unknown_and_unsupported_yaml_keys_are_refused_by_name(files):
+    u, y = files
+    text = y.read_text()
+    y.write_text(text + "joint_name: [elbow_1_b]\njoint_type: [SPHERICAL]\n")
+    with pytest.raises(ModelFileError, match=r"overrides joints \(joint_name / joint_type: SPHERICAL"):
+        load_closed_chain(u, y)
+    y.write_text(text + "gear: 3\n")
+    with pytest.raises(ModelFileError, match=r"unknown key\(s\) \['gear'\]; known: \['closed_loop', 'home'"):
+        load_closed_chain(u, y)
