@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -220,27 +221,15 @@ def _driving_parameter(rows) -> str:
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    import shutil
-
     from . import plots
     from .experiments import load_scenario
     from .experiments.run import warm_up
-    from .output import check_directory
-    from .errors import ScenarioError
     from .studies import MonteCarloStudy, dask_client, montecarlo, summarize
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
-    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
-    from t3kr_pin.control import CONTROLLERS
-
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad or not controllers:
-        raise ScenarioError(f"--controllers {args.controllers!r}: unknown {bad}; valid: {sorted(CONTROLLERS)}")
-    out = Path(args.out)
-    if not args.resume:
-        check_directory(out, args.force)
-        if args.force and out.exists():
-            shutil.rmtree(out)
+    controllers = _controller_list(args.controllers, "--controllers")
+    out = _study_dir(args.out, args.resume, args.force)
+    args.on_interrupt = f"the cases finished so far are kept in {out / 'runs.csv'}; rerun with --resume to complete the study"
     study = MonteCarloStudy(sc, args.runs, controllers, args.seed)
     warm_up(sc, controllers)  # compile once here; the workers load the kernels from numba's cache
     t0 = time.perf_counter()
@@ -267,26 +256,15 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune_gains(args: argparse.Namespace) -> int:
-    import shutil
-
-    from .errors import ScenarioError
     from .experiments import load_scenario, plan_scenario
     from .experiments.run import warm_up
-    from .output import check_directory
     from .studies import dask_client, heldout_cases, heldout_rows, tune
-    from .studies.tuning import _defaults
-    from t3kr_pin.control import CONTROLLERS
+    from .studies.tuning import table2_gains
 
     sc = load_scenario(args.scenario)
-    controllers = tuple(c.strip() for c in args.controller.split(",") if c.strip())
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad or not controllers:
-        raise ScenarioError(f"--controller {args.controller!r}: unknown {bad}; valid: {sorted(CONTROLLERS)}")
-    out = Path(args.out)
-    if not args.resume:
-        check_directory(out, args.force)
-        if args.force and out.exists():
-            shutil.rmtree(out)
+    controllers = _controller_list(args.controller, "--controller")
+    out = _study_dir(args.out, args.resume, args.force)
+    args.on_interrupt = f"the finished trials are kept in {out / 'optuna.journal'}; rerun with --resume to continue"
     warm_up(sc, controllers)
     t0 = time.perf_counter()
     results, held = [], []
@@ -297,7 +275,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         cases = heldout_cases(sc, args.heldout, args.seed)
         planned = client.scatter([plan_scenario(sc)], broadcast=True)[0]
         for r in results:
-            held.append(heldout_rows(r.controller, _defaults(r.controller), "table2", cases, planned, client))
+            held.append(heldout_rows(r.controller, table2_gains(r.controller), "table2", cases, planned, client))
             held.append(heldout_rows(r.controller, r.best, "tuned", cases, planned, client))
     _write_csv(out / "heldout.csv", held)
     lines = ["# Gains tuned by `t3kr tune` (equal budget per controller; see tuning.csv and heldout.csv)"]
@@ -318,6 +296,33 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         fq = "-" if h["rmse_q_deg_median"] is None else f"{h['rmse_q_deg_median']:.5f} / {h['rmse_q_deg_p95']:.5f}"
         print(f"{h['controller']:>10s} {h['gains']:>7s} {100 * h['failure_rate']:6.1f}% {fx:>26s} {fq:>27s}")
     return 0
+
+
+def _controller_list(text: str, flag: str) -> tuple:
+    """Controller names from a comma-separated option, each one known."""
+    from t3kr_pin.control import CONTROLLERS
+
+    from .errors import ScenarioError
+
+    names = tuple(c.strip() for c in text.split(",") if c.strip())
+    bad = [c for c in names if c not in CONTROLLERS]
+    if bad or not names:
+        raise ScenarioError(f"{flag} {text!r}: unknown {bad}; valid: {sorted(CONTROLLERS)}")
+    return names
+
+
+def _study_dir(path: str, resume: bool, force: bool) -> Path:
+    """A study's directory: continued as it is with --resume, else new (an earlier study removed only with --force)."""
+    import shutil
+
+    from .output import check_directory
+
+    out = Path(path)
+    if not resume:
+        check_directory(out, force)
+        if force and out.exists():
+            shutil.rmtree(out)
+    return out
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -508,7 +513,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"t3kr: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("t3kr: interrupted; nothing was written, earlier results are unchanged", file=sys.stderr)
+        note = getattr(args, "on_interrupt", None) or "nothing was written, earlier results are unchanged"
+        print(f"t3kr: interrupted; {note}", file=sys.stderr)
+        if argv is None:  # the command itself: skip interpreter teardown, whose extension modules
+            # (nanobind) report the objects an interrupted computation left behind, after our one line
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
         return 130
 
 

@@ -17,7 +17,10 @@ from pathlib import Path
 
 from .errors import T3KRError
 
-__all__ = ["OutputError", "check_directory", "check_file", "staged_directory", "staged_file"]
+__all__ = [
+    "OutputError", "check_directory", "check_file", "staged_directory", "staged_file", "sigint_deferred",
+    "sigint_ignored_by_children",
+]
 
 
 class OutputError(T3KRError):
@@ -110,3 +113,46 @@ def staged_file(path: str | Path, force: bool, what: str) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
         raise
     os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def sigint_ignored_by_children() -> Iterator[None]:
+    """Start child processes that ignore Ctrl-C for good (SIGINT set to SIG_IGN, which survives exec).
+
+    For children that reset the signal mask on start (Dask's spawned workers); a Ctrl-C pressed
+    within this block is lost in this process too (POSIX discards an ignored signal), so keep it
+    short. Outside the main thread nothing changes.
+    """
+    import signal  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
+def sigint_deferred() -> Iterator[None]:
+    """Hold Ctrl-C (SIGINT) back while child processes are started, then deliver it.
+
+    A child inherits the blocked signal and never sees the user's Ctrl-C (the caller stops it),
+    so it cannot print a traceback of its own; this process gets the signal as soon as the block
+    ends, so no Ctrl-C is lost. Outside the main thread, or where POSIX signal masks do not exist,
+    nothing is blocked.
+    """
+    import signal  # noqa: PLC0415
+    import threading  # noqa: PLC0415
+
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

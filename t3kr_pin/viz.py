@@ -20,14 +20,18 @@ def start_viewer():
 
     meshcat prints the server's URL when it starts, also for a scene that is only exported as
     static HTML and whose server is gone a moment later; that line is swallowed here. A caller
-    that serves the live viewer prints ``viewer.url()`` itself.
+    that serves the live viewer prints ``viewer.url()`` itself. The server ignores Ctrl-C.
     """
     import contextlib
     import io
 
     import meshcat
 
-    with contextlib.redirect_stdout(io.StringIO()):
+    from .output import sigint_deferred
+
+    # the server is started with Ctrl-C held back: it never sees it (stop_viewer ends the server),
+    # so it prints no KeyboardInterrupt traceback; this process gets it once the server is up
+    with sigint_deferred(), contextlib.redirect_stdout(io.StringIO()):
         return meshcat.Visualizer()
 
 

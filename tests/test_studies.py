@@ -140,7 +140,7 @@ def test_gain_spaces_are_a_decade_around_table_2():
 def test_tuned_ffpd_beats_table_2_on_held_out_cases_and_the_study_resumes(scenario, tmp_path):
     from t3kr_pin.experiments import plan_scenario
     from t3kr_pin.studies import heldout_cases, heldout_rows, training_cases, tune
-    from t3kr_pin.studies.tuning import _defaults
+    from t3kr_pin.studies.tuning import table2_gains
 
     train = training_cases(scenario, 3, seed=0)
     held = heldout_cases(scenario, 5, seed=0)
@@ -148,7 +148,7 @@ def test_tuned_ffpd_beats_table_2_on_held_out_cases_and_the_study_resumes(scenar
     r = tune(scenario, "ffpd", trials=8, train=3, seed=0, out=tmp_path)
     assert r.trials == 8 and r.best_score <= r.default_score  # trial 0 is Table 2
     planned = plan_scenario(scenario)
-    t2 = heldout_rows("ffpd", _defaults("ffpd"), "table2", held, planned)
+    t2 = heldout_rows("ffpd", table2_gains("ffpd"), "table2", held, planned)
     tuned = heldout_rows("ffpd", r.best, "tuned", held, planned)
     assert tuned["failure_rate"] == 0 and tuned["mean_score_mm"] < t2["mean_score_mm"], (tuned, t2)
     again = tune(scenario, "ffpd", trials=10, train=3, seed=0, out=tmp_path)  # continued from the journal
@@ -186,3 +186,28 @@ def test_the_cmaes_sampler_runs_and_a_wrong_one_is_refused(scenario, tmp_path):
     assert r.trials == 4 and r.best_score <= r.default_score
     with pytest.raises(ArgumentError, match=r"sampler = 'anneal'; expected one of \['tpe', 'cmaes'\]"):
         tune(scenario, "ffpd", trials=1, train=1, seed=1, out=tmp_path / "x", sampler="anneal")
+
+
+def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "mc"
+    argv = [sys.executable, "-m", "t3kr_pin.cli", "montecarlo", "scenario1", "--runs", "300", "--workers", "2",
+            "--out", str(out), "--no-progress"]
+    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not ((out / "runs.csv").exists() and len((out / "runs.csv").read_text().splitlines()) > 10):
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGINT)  # Ctrl-C, to the workers too
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130 and "Traceback" not in err, err
+    assert "the cases finished so far are kept in" in err.strip().splitlines()[-1]
+    kept = len((out / "runs.csv").read_text().splitlines()) - 1
+    assert 0 < kept < 900
+    done = subprocess.run(argv + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 900

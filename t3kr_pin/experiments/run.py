@@ -215,9 +215,13 @@ def pool_map(fn, tasks, workers: int):
     The workers ignore SIGINT (no traceback from each of them); the parent gets the
     ``KeyboardInterrupt``, drops the pending tasks and does not wait for the pool.
     """
+    from ..output import sigint_deferred  # noqa: PLC0415
+
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
     try:
-        yield from pool.map(fn, tasks)
+        with sigint_deferred():  # the workers are forked by these submissions: none sees a Ctrl-C
+            results = pool.map(fn, tasks)
+        yield from results
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise

@@ -23,9 +23,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         finally:
             client.close()
         return
-    cluster = LocalCluster(
-        n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
-    )
+    from ..output import sigint_ignored_by_children
+
+    with sigint_ignored_by_children():  # the workers never see a Ctrl-C: the client handles it
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR,
+        )
     client = Client(cluster)
     try:
         yield client

@@ -34,7 +34,7 @@ import numpy as np
 from .montecarlo import run_case
 from .perturbations import Perturbations, draw_case
 
-__all__ = ["SAMPLERS", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
+__all__ = ["SAMPLERS", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
 #: Score of a failed case [mm] (see the module docstring).
 FAILURE_PENALTY_MM = 10.0
@@ -58,7 +58,8 @@ def gain_space(controller: str) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _defaults(controller: str) -> dict[str, float]:
+def table2_gains(controller: str) -> dict[str, float]:
+    """``controller``'s default gains (Table 2; ERISE+'s δ from the paper's procedure), as :func:`gain_space` names them."""
     from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
 
     cls = CONTROLLERS[controller]
@@ -174,7 +175,7 @@ def tune(
         study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}" + ("" if sampler == "tpe" else f"-{sampler}"),
         storage=storage, load_if_exists=True, direction="minimize", sampler=_sampler(sampler, seed),
     )
-    defaults = _defaults(controller)
+    defaults = table2_gains(controller)
     finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if not study.trials:
         study.enqueue_trial(defaults)
