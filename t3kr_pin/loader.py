@@ -90,12 +90,7 @@ def build_closed_chain(
             )
     where = f"'{yaml_name}'"
     if "joint_name" in spec or "joint_type" in spec:
-        raise ModelFileError(
-            f"loop-closure YAML {where} overrides joints (joint_name / joint_type: SPHERICAL, UJOINT_XY, "
-            "UJOINT_YZ, UJOINT_ZX, FIXED, as in example-parallel-robots); this loader does not apply such "
-            "overrides yet, and without them the loops would not close: write those joints in the URDF instead "
-            "(a universal joint as two revolutes, a ball joint as a universal joint plus a 3d loop)"
-        )
+        model = _apply_joint_overrides(model, spec.get("joint_name"), spec.get("joint_type"), where)
     for key in ("closed_loop", "type", "name_mot"):
         if key not in spec:
             raise ModelFileError(f"loop-closure YAML {where} has no key '{key}' (required: closed_loop, type, name_mot)")
@@ -205,8 +200,80 @@ def build_closed_chain(
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 #: Keys of the loop-closure YAML this loader reads (the collection's closed_loop, type, name_mot,
-#: plus this project's home, motors and payload_frame).
-_YAML_KEYS = {"closed_loop", "type", "name_mot", "home", "motors", "payload_frame"}
+#: joint_name, joint_type, plus this project's home, motors and payload_frame).
+_YAML_KEYS = {"closed_loop", "type", "name_mot", "joint_name", "joint_type", "home", "motors", "payload_frame"}
+#: The collection's universal-joint overrides: a joint becomes two revolutes at its placement,
+#: named with these suffixes (its frames and inertia go to the second).
+_UJOINTS = {
+    "UJOINT_XY": (pin.JointModelRX, pin.JointModelRY, "_X", "_Y"),
+    "UJOINT_YZ": (pin.JointModelRY, pin.JointModelRZ, "_Y", "_Z"),
+    "UJOINT_ZX": (pin.JointModelRZ, pin.JointModelRX, "_Z", "_X"),
+}
+
+
+def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Model:
+    """The tree with the YAML's ``joint_name`` / ``joint_type`` overrides applied, as the collection's loader does.
+
+    ``UJOINT_XY`` / ``UJOINT_YZ`` / ``UJOINT_ZX`` turn a joint into two revolutes about the named
+    axes of its frame; ``FIXED`` locks a joint at zero (removed from the tree). ``SPHERICAL``
+    (a quaternion joint) is refused: the rest of this project works with one coordinate per joint.
+    """
+    if not isinstance(names, list) or not isinstance(types, list) or len(names) != len(types):
+        raise ModelFileError(
+            f"{where}: joint_name and joint_type must be lists of the same length, got {names!r} and {types!r}"
+        )
+    overrides = {}
+    for name, kind in zip(names, types):
+        if not model.existJointName(str(name)):
+            raise ModelFileError(f"{where}: joint_name names joint '{name}', which the URDF does not have")
+        kind = str(kind)
+        if kind == "SPHERICAL":
+            raise ModelFileError(
+                f"{where}: joint '{name}' is overridden as SPHERICAL; quaternion joints are not supported yet "
+                "(write a universal joint plus a 3d loop, or use UJOINT_XY / UJOINT_YZ / UJOINT_ZX)"
+            )
+        if kind not in _UJOINTS and kind != "FIXED":
+            raise ModelFileError(f"{where}: joint_type {kind!r} for '{name}'; expected one of {sorted(_UJOINTS) + ['FIXED', 'SPHERICAL']}")
+        if model.joints[model.getJointId(str(name))].nv != 1:
+            raise ModelFileError(f"{where}: joint '{name}' has {model.joints[model.getJointId(str(name))].nv} dofs; overrides apply to 1-dof joints")
+        overrides[str(name)] = kind
+    new = pin.Model()
+    new.name, new.gravity = model.name, model.gravity
+    host = {0: 0}  # old joint id -> the new joint carrying its body
+    frame_of = {}  # old JOINT frame name -> new frame id of its host joint
+    fixed = []
+    for j in range(1, model.njoints):
+        name, parent, placement = model.names[j], host[model.parents[j]], model.jointPlacements[j]
+        kind = overrides.get(name)
+        if kind in _UJOINTS:
+            first_t, second_t, s1, s2 = _UJOINTS[kind]
+            first = new.addJoint(parent, first_t(), placement, name + s1)
+            new.addJointFrame(first)
+            jid = new.addJoint(first, second_t(), pin.SE3.Identity(), name + s2)
+        else:
+            jid = new.addJoint(parent, model.joints[j], placement, name)
+            if kind == "FIXED":
+                fixed.append(jid)
+            else:
+                iv_old, iv_new = model.joints[j].idx_v, new.joints[jid].idx_v
+                damping = np.array(new.damping)
+                damping[iv_new] = model.damping[iv_old]
+                new.damping = damping
+        frame_of[name] = new.addJointFrame(jid)
+        new.appendBodyToJoint(jid, model.inertias[j], pin.SE3.Identity())
+        host[j] = jid
+    for i in range(1, model.nframes):
+        f = model.frames[i]
+        if f.type == pin.FrameType.JOINT:
+            continue
+        parent_name = model.frames[f.parentFrame].name
+        parent_frame = frame_of.get(parent_name) if model.frames[f.parentFrame].type == pin.FrameType.JOINT else None
+        if parent_frame is None:
+            parent_frame = new.getFrameId(parent_name) if new.existFrame(parent_name) else 0
+        new.addFrame(pin.Frame(f.name, host[f.parentJoint], parent_frame, f.placement, f.type), False)
+    if fixed:
+        new = pin.buildReducedModel(new, fixed, pin.neutral(new))
+    return new
 
 
 def _check_inertials(urdf_text: str, urdf_name: str) -> None:

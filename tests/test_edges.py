@@ -115,12 +115,14 @@ def test_earlier_results_are_never_replaced_silently(tmp_path, capsys, monkeypat
 
 
 def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path):
+    # the error budget (42 runs, ~12 s here) rather than the 12-run reproduction, which a fast
+    # machine finishes before the signal arrives
     out = tmp_path / "out"
     out.mkdir()
-    (out / "table3.csv").write_text("earlier")
+    (out / "error_budget.json").write_text("earlier")
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     p = subprocess.Popen(
-        [sys.executable, "-m", "t3kr_pin.cli", "reproduce", "--out", str(out), "--force", "--no-progress"],
+        [sys.executable, "-m", "t3kr_pin.cli", "budget", "--out", str(out), "--force", "--no-progress"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
     )
     time.sleep(3.0)  # planning done, runs under way
@@ -130,7 +132,7 @@ def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path):
     assert "Traceback" not in err and err.strip().splitlines()[-1] == (
         "t3kr: interrupted; nothing was written, earlier results are unchanged"
     )
-    assert os.listdir(out) == ["table3.csv"] and (out / "table3.csv").read_text() == "earlier"
+    assert os.listdir(out) == ["error_budget.json"] and (out / "error_budget.json").read_text() == "earlier"
     assert [p for p in os.listdir(tmp_path) if p != "out"] == []
 
 
