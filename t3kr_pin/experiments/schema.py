@@ -100,12 +100,10 @@ def _key(loc: tuple) -> tuple:
 
 
 def _path(loc: tuple) -> str:
+    """``motion.picks[1][2]`` from a location :func:`_key` has cleaned."""
     out = ""
     for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif not str(part).startswith(("function-", "list[", "float", "constrained")):
-            out += ("." if out else "") + str(part)
+        out += f"[{part}]" if isinstance(part, int) else ("." if out else "") + str(part)
     return out
 
 

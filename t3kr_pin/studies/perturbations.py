@@ -44,9 +44,6 @@ DEFAULTS = {
     "target": ({"fixed": 0.0}, "the scenario's target; a jitter re-plans every case"),
 }
 
-_KINDS = ("uniform", "loguniform", "fixed", "jitter")
-
-
 def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
     if name not in PERTURBATIONS:
         raise ScenarioError(f"{where}: montecarlo.{name} is not a perturbation; expected one of {sorted(PERTURBATIONS)}")
@@ -58,9 +55,8 @@ def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
             + (" or {jitter = max}" if name in ("picks", "target") else "")
         )
     kind, value = next(iter(spec.items()))
-    jitter_ok = name in ("picks", "target")
-    if kind not in _KINDS or (kind == "jitter") != jitter_ok and kind != "fixed":
-        valid = ["jitter", "fixed"] if jitter_ok else ["uniform", "loguniform", "fixed"]
+    valid = ["jitter", "fixed"] if name in ("picks", "target") else ["uniform", "loguniform", "fixed"]
+    if kind not in valid:
         raise ScenarioError(f"{where}: montecarlo.{name} uses {kind!r}; expected one of {valid}")
     vals = value if isinstance(value, list) else [value]
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in vals):
