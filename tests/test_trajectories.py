@@ -94,8 +94,6 @@ def test_release_is_locally_time_optimal(robot):
             continue
         assert s1.duration + s2.duration + w * np.linalg.norm(v) >= best - 1e-4  # within 0.1 ms
         checked += 1
-        continue
-        checked += 1
     assert checked > 10
 
 

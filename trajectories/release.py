@@ -47,38 +47,10 @@ def _violation(lo, hi, x):
     return float(np.sum(np.maximum(lo - x, 0.0)) + np.sum(np.maximum(x - hi, 0.0)))
 
 
-def plan_release(
-    pick,
-    next_point,
-    target,
-    limits: Limits,
-    release_box: tuple[np.ndarray, np.ndarray],
-    path_box: tuple[np.ndarray, np.ndarray],
-    gravity: float = 9.81,
-    starts: int = 3,
-    speed_weight: float = 1e-3,
-) -> Release:
-    """Minimum-time release for one object (see the module docstring).
-
-    Args:
-        pick, next_point, target: Positions (3,) [m] in the base frame.
-        limits: TCP limits.
-        release_box: ``(lower, upper)`` (3,) bounds [m] of admissible release points.
-        path_box: ``(lower, upper)`` bounds [m] the segments must stay in.
-        gravity: [m/s²]. starts: number of Nelder–Mead starts.
-        speed_weight: Tie-break weight [s per m/s] on the release speed: the cycle time is
-            flat over a plateau of releases, so the objective adds ``speed_weight·|v_r|`` to
-            pick the gentlest one (1 ms per m/s changes the cycle time by < 3 ms).
-
-    Raises:
-        TrajectoryError: no admissible release (the message gives the farthest distance
-            reachable from the release box at the velocity limit).
-    """
-    P, N, F = (np.asarray(x, dtype=float).reshape(3) for x in (pick, next_point, target))
-    rlo, rhi = (np.asarray(b, dtype=float)[:3] for b in release_box)
-    plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
+def _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
+    """``evaluate(y) -> (value, solution or None)`` for ``y = (x, y, z, T)``: the two segments' time [s]
+    plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint."""
     vmax = limits.velocity * 0.999
-    zero = np.zeros(3)
     seg = _FastDuration(limits)
     Pl, Nl, zl = P.tolist(), N.tolist(), [0.0, 0.0, 0.0]
 
@@ -119,6 +91,42 @@ def plan_release(
             return 50.0 + 10.0 * ext, None
         # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
         return a[0] + b[0] + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (np.array(Prl), np.array(vl), T)
+
+    return evaluate
+
+
+def plan_release(
+    pick,
+    next_point,
+    target,
+    limits: Limits,
+    release_box: tuple[np.ndarray, np.ndarray],
+    path_box: tuple[np.ndarray, np.ndarray],
+    gravity: float = 9.81,
+    starts: int = 3,
+    speed_weight: float = 1e-3,
+) -> Release:
+    """Minimum-time release for one object (see the module docstring).
+
+    Args:
+        pick, next_point, target: Positions (3,) [m] in the base frame.
+        limits: TCP limits.
+        release_box: ``(lower, upper)`` (3,) bounds [m] of admissible release points.
+        path_box: ``(lower, upper)`` bounds [m] the segments must stay in.
+        gravity: [m/s²]. starts: number of Nelder–Mead starts.
+        speed_weight: Tie-break weight [s per m/s] on the release speed: the cycle time is
+            flat over a plateau of releases, so the objective adds ``speed_weight·|v_r|`` to
+            pick the gentlest one (1 ms per m/s changes the cycle time by < 3 ms).
+
+    Raises:
+        TrajectoryError: no admissible release (the message gives the farthest distance
+            reachable from the release box at the velocity limit).
+    """
+    P, N, F = (np.asarray(x, dtype=float).reshape(3) for x in (pick, next_point, target))
+    rlo, rhi = (np.asarray(b, dtype=float)[:3] for b in release_box)
+    plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
+    zero = np.zeros(3)
+    evaluate = _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
 
     # starts: points of the release box towards the target, flight times around the range
     towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
