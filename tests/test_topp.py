@@ -74,3 +74,24 @@ def test_unaligned_plan_needs_an_explicit_sampling_period(robot, plans):
     _, fast = plans
     with pytest.raises(TrajectoryError, match="no time_step to default to"):
         fast.sample(robot.kinematics)
+
+
+def test_tcp_caps_bind_and_cost_time(robot, plans):
+    # toppra under the S-curve's own per-axis TCP caps (velocity, acceleration) besides the torque,
+    # checked on a 50 µs grid (finer than toppra's): the velocity cap holds; the acceleration cap
+    # holds at toppra's gridpoints and its overshoot between them shrinks with the grid density;
+    # the cycle lies between the torque-only re-timing (fewer limits) and the S-curve (same caps,
+    # plus a jerk cap and a fixed timing law)
+    plan, fast = plans
+    caps = plan.spec.limits
+    dyn = robot.dynamics("exact", backend="closed_form")
+    over = {}
+    for density in (2000, 8000):
+        capped = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=caps, gridpoints_per_second=density)
+        ref = capped.sample(robot.kinematics, 5e-5)
+        assert np.abs(ref.Xd[:, :3]).max() <= caps.velocity * (1 + 1e-6)
+        over[density] = np.abs(ref.Xdd[:, :3]).max() / caps.acceleration - 1
+        assert fast.duration < capped.duration < plan.duration
+    assert over[8000] < 0.5 * over[2000] and over[8000] < 0.05  # measured: 12 % -> 2.5 %
+    free = fast.sample(robot.kinematics, 5e-5)
+    assert np.abs(free.Xdd[:, :3]).max() > 2 * caps.acceleration  # without the caps they are broken by far

@@ -36,6 +36,7 @@ from t3kr_pin.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
 from .cycle import Event, PickAndThrowPlan, _Hold, sample_count
+from .limits import Limits
 from .reference import JointReference
 
 __all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
@@ -144,6 +145,7 @@ def time_optimal_cycle(
     check_step: float = 2e-5,
     max_rounds: int = 5,
     time_step: float | None = None,
+    tcp_limits: Limits | None = None,
 ) -> TimeOptimalPlan:
     """Re-time ``plan`` along its own geometric path as fast as the limits allow.
 
@@ -168,6 +170,16 @@ def time_optimal_cycle(
         time_step: The control period [s] of the run the plan feeds: every pick and release
             then falls on a sample of that grid (see the module docstring). ``None`` keeps
             toppra's timings end to end, with events between samples.
+        tcp_limits: Also hold the S-curve's per-axis TCP caps (base frame): ``|ẋ|, |ẏ|, |ż| ≤
+            velocity`` [m/s] and ``|ẍ|, |ÿ|, |z̈| ≤ acceleration`` [m/s²]. Along the path
+            ``Ẋ = J q′ ṡ`` and ``Ẍ = J q′ s̈ + (J q″ + J̇(q′) q′) ṡ²``, so both are linear in
+            ``(s̈, ṡ²)`` and join the torque rows of toppra's second-order constraint. The jerk
+            cap cannot be expressed in TOPP-RA's ``(s̈, ṡ²)`` and is not held. The caps hold
+            at toppra's gridpoints; between them the constant-``s̈`` interpolation overshoots the
+            acceleration cap where it binds up to a release, by an amount that shrinks with
+            ``gridpoints_per_second`` (``benchmarks/planning.py`` prints it). Lowering the cap
+            there, as is done for the torque, leaves the release speed unreachable: the S-curve
+            reaches it on this path at the cap. ``None``: torque and joint limits only.
 
     Raises:
         PlanningError: a segment cannot be re-timed (e.g. the release velocity itself
@@ -178,7 +190,9 @@ def time_optimal_cycle(
     params = params or T3KRParams()
     if time_step is not None and not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
         raise TrajectoryError(f"time_step = {time_step!r} s; expected a control period > 0 (or None)")
-    timed = _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds)
+    timed = _retime(
+        kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits
+    )
     return _assemble(timed, plan.duration, time_step)
 
 
@@ -192,13 +206,23 @@ def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:
     return float(np.abs(dynamics.with_payload(piece.payload).inverse_dynamics(q, qd, qdd)).max())
 
 
-def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds):
+def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits=None):
     """``(items, peak, margin)``: each S-curve piece re-timed, as ``(piece, pick, release)`` with the
     pick event at its start and the release event at its end (or None)."""
     N = params.gear_ratio
     vlim = np.tile([-1.0, 1.0], (4, 1)) * params.motor_speed_limit / N
     alim = np.tile([-1.0, 1.0], (4, 1)) * params.joint_acceleration_limit
     F_w = np.vstack([np.eye(8), -np.eye(8)])
+    if tcp_limits is not None:
+        # w = [τ; q̈; Ẍ_xyz; Ẋ_xyz²]: ±Ẍ_k ≤ a_max and Ẋ_k² ≤ v_max² (Ẋ² has no q̈ part and a zero
+        # c term, so toppra's a = 0, b = (J q′)²: exactly (J q′)_k² ṡ² ≤ v_max²)
+        F_w = np.block([
+            [F_w, np.zeros((16, 6))],
+            [np.zeros((3, 8)), np.eye(3), np.zeros((3, 3))],
+            [np.zeros((3, 8)), -np.eye(3), np.zeros((3, 3))],
+            [np.zeros((3, 11)), np.eye(3)],
+        ])
+        g_tcp = np.concatenate([np.full(6, tcp_limits.acceleration), np.full(3, tcp_limits.velocity**2)])
     limit = params.joint_torque_limit
     worst, margins = 0.0, []
     releases = {round(e.time, 9) for e in plan.events if e.kind == "release"}
@@ -222,6 +246,14 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         def torque_and_acceleration(q, v, a, dyn=dyn):
             return np.concatenate([dyn.inverse_dynamics(q, v, a), a])
 
+        def with_tcp(q, v, a, dyn=dyn):
+            X = kinematics.forward_kinematics(q)
+            J, Jdqd = kinematics.velocity_terms(q, v, X)
+            Xd = J @ v
+            return np.concatenate([dyn.inverse_dynamics(q, v, a), a, (J @ a + Jdqd)[:3], Xd[:3] ** 2])
+
+        inv_dyn = torque_and_acceleration if tcp_limits is None else with_tcp
+
         # cosine spacing: dense where the path starts or stops (where the constant-acceleration
         # interpolation between gridpoints deviates most), coarse in between
         n_grid = max(50, int(gridpoints_per_second * piece.duration))
@@ -231,13 +263,13 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         margin = torque_margin
         for _ in range(max_rounds):
             w_max = np.concatenate([np.full(4, limit * margin), alim[:, 1]])
-            g_w = np.concatenate([w_max, w_max])
+            g_w = np.concatenate([w_max, w_max] + ([] if tcp_limits is None else [g_tcp]))
             # Torque and acceleration limits share one second-order constraint w = [τ; q̈],
             # |w| <= [τ_max; q̈_max]: toppra's seidel solver fails on this problem when the
             # acceleration limit is a separate JointAccelerationConstraint next to the velocity one.
             cons = [
                 constraint.JointVelocityConstraint(vlim),
-                constraint.SecondOrderConstraint(torque_and_acceleration, lambda _q, F=F_w: F, lambda _q, g=g_w: g, 4),
+                constraint.SecondOrderConstraint(inv_dyn, lambda _q, F=F_w: F, lambda _q, g=g_w: g, 4),
             ]
             inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
             traj = inst.compute_trajectory(sd_start, sd_end)
