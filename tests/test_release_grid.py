@@ -17,6 +17,7 @@ from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.params import PlantParams
 from t3kr_pin.sim import simulate
 from t3kr_pin.trajectories import fly, time_optimal_cycle
+from t3kr_pin.trajectories.optimal import minimum_time_cycle
 
 T = PlantParams().control_period
 NOMINAL = PlantParams().nominal()
@@ -30,12 +31,14 @@ def scenario(request):
 
 @pytest.fixture(scope="module")
 def planned(robot, scenario):
-    """Both planners' references for the scenario, sampled at the control period, and the toppra plans."""
+    """The three planners' references for the scenario, sampled at the control period, and the toppra plans."""
     plan, scurve = plan_scenario(scenario)
     dyn = robot.dynamics("exact", backend="closed_form")
     fastest = time_optimal_cycle(robot.kinematics, plan, dyn)
     aligned = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=T)
-    return {"scurve": scurve, "toppra": aligned.sample(robot.kinematics)}, fastest, aligned
+    casadi = minimum_time_cycle(robot.kinematics, plan, dyn, warm_start=fastest, intervals=12, time_step=T)
+    refs = {"scurve": scurve, "toppra": aligned.sample(robot.kinematics), "casadi": casadi.sample(robot.kinematics)}
+    return refs, fastest, aligned
 
 
 def _landings(robot, ref, target):
@@ -50,7 +53,7 @@ def _landings(robot, ref, target):
     return np.array(misses)
 
 
-@pytest.mark.parametrize("planner", ["scurve", "toppra"])
+@pytest.mark.parametrize("planner", ["scurve", "toppra", "casadi"])
 def test_events_fall_on_the_control_grid(planned, planner):
     ref = planned[0][planner]
     assert [e.kind for e in ref.events].count("release") == 3
@@ -58,7 +61,7 @@ def test_events_fall_on_the_control_grid(planned, planner):
         assert abs(e.time / T - round(e.time / T)) < 1e-9, (e.kind, e.index, e.time / T)
 
 
-@pytest.mark.parametrize("planner", ["scurve", "toppra"])
+@pytest.mark.parametrize("planner", ["scurve", "toppra", "casadi"])
 def test_sampled_reference_lands_on_the_target(robot, scenario, planned, planner):
     misses = _landings(robot, planned[0][planner], np.asarray(scenario.target))
     assert misses.size == 3

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from t3kr_pin.dynamics.symbolic import tcp_inverse_dynamics
+from t3kr_pin.dynamics.symbolic import loop_form, tcp_inverse_dynamics
 
 
 def _random_states(kin, rng, n):
@@ -42,3 +42,26 @@ def test_tcp_inverse_dynamics_of_the_codourey_model(robot):
     for X, q, qd, qdd, Xd, Xdd in _random_states(robot.kinematics, rng, 5):
         tau = np.array(f(X, Xd, Xdd, 0.1)[0]).ravel()
         np.testing.assert_allclose(tau, cod.with_payload(0.1).inverse_dynamics(q, qd, qdd), atol=1e-9)
+
+
+@pytest.mark.parametrize("model", ["exact", "codourey"])
+def test_loop_form_equals_pinocchio(robot, model):
+    # the loop-closure form: at the joint motion of the pose the closure residuals vanish, and with
+    # the multipliers that balance the platform the torques are Pinocchio's (Codourey: the closed form's)
+    rng = np.random.default_rng(3)
+    dyn = robot.dynamics(model, backend="closed_form") if model == "exact" else robot.dynamics(model)
+    ref = robot.dynamics("exact") if model == "exact" else dyn
+    f = loop_form(dyn)
+    for X, q, qd, qdd, Xd, Xdd in _random_states(robot.kinematics, rng, 10):
+        m = rng.uniform(0.0, 0.3)
+        lam = np.array(f(X, Xd, Xdd, q, qd, qdd, np.zeros(4), m)[4]).ravel()
+        closure, balance, tau, serial, _ = (np.array(v).ravel() for v in f(X, Xd, Xdd, q, qd, qdd, lam, m))
+        # Φ [m²] to rounding; Φ̇, Φ̈ scale with the rates (up to ~3 m/s, ~300 m/s² at the rod)
+        assert np.abs(closure[:4]).max() < 1e-14 and np.abs(closure[4:8]).max() < 1e-13 and np.abs(closure[8:]).max() < 1e-11
+        assert np.abs(balance).max() < 1e-10
+        np.testing.assert_allclose(tau, ref.with_payload(m).inverse_dynamics(q, qd, qdd), atol=1e-9)
+        assert np.all(serial > 0)  # elbow out
+    # a joint motion that is not the pose's is seen: one joint 1 mrad off
+    q_bad = q + np.array([1e-3, 0, 0, 0])
+    closure = np.array(f(X, Xd, Xdd, q_bad, qd, qdd, lam, m)[0]).ravel()
+    assert abs(closure[0]) > 1e-5 and np.abs(closure[1:4]).max() < 1e-14

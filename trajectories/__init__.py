@@ -10,6 +10,7 @@ from .reference import JointReference, joint_reference
 from .release import Release, plan_release
 from .scurve import Segment, plan_segment
 from .topp import TimeOptimalPlan, time_optimal_cycle
+from .optimal import OptimalCyclePlan, minimum_time_cycle
 
 __all__ = [
     "Limits",
@@ -28,4 +29,6 @@ __all__ = [
     "joint_reference",
     "TimeOptimalPlan",
     "time_optimal_cycle",
+    "OptimalCyclePlan",
+    "minimum_time_cycle",
 ]

@@ -23,7 +23,7 @@ extra dwell (pick rounding + release rounding).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import toppra as ta
@@ -61,8 +61,10 @@ class TimeOptimalPlan:
     """The torque-limited cycle: ``pieces`` in order, ``events`` at their new times, the
     ``scurve_duration`` [s] it started from, its ``peak_torque`` [N·m, joint side] on the check grid,
     the smallest ``torque_margin`` (fraction of the limit) toppra was given, the ``time_step`` [s]
-    on whose grid every pick and release lies (``None``: not aligned) and the ``alignment_padding``
-    [s] of extra dwell that the alignment added to the cycle."""
+    on whose grid every pick and release lies (``None``: not aligned), the ``alignment_padding``
+    [s] of extra dwell that the alignment added to the cycle, and the ``releases``
+    (:class:`~.release.Release`: point [m], velocity [m/s], flight time and the durations [s] of
+    the throw and brake around it)."""
 
     pieces: list[TimedPiece]
     events: list[Event]
@@ -71,6 +73,7 @@ class TimeOptimalPlan:
     torque_margin: float = float("nan")  # smallest fraction of the limit toppra was given
     time_step: float | None = None
     alignment_padding: float = 0.0
+    releases: list = field(default_factory=list)
 
     @property
     def duration(self) -> float:
@@ -193,7 +196,14 @@ def time_optimal_cycle(
     timed = _retime(
         kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits
     )
-    return _assemble(timed, plan.duration, time_step)
+    out = _assemble(timed, plan.duration, time_step)
+    # same release states as the S-curve's (same path, same end speed), toppra's durations
+    moving = [p for p in out.pieces if p.kind in ("throw", "brake")]
+    out.releases = [
+        replace(r, throw_duration=moving[2 * k].duration, brake_duration=moving[2 * k + 1].duration)
+        for k, r in enumerate(plan.releases)
+    ]
+    return out
 
 
 def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:

@@ -1,0 +1,459 @@
+"""Minimum-time pick-and-throw cycles over a free path (CasADi + IPOPT).
+
+toppra (:mod:`.topp`) re-times the S-curve's own path. Here the path is free: the whole
+cycle — home → pick 1, then per object throw (pick → release) and brake (release → next
+pick, or home) — is one optimal-control problem with a free duration per phase, solved by
+IPOPT from the casadi wheel.
+
+**Transcription.** The TCP position is the state, with ψ ≡ 0 as in the S-curve plan:
+``p, v, a`` (3 each, base frame) at ``intervals + 1`` nodes per phase, and a constant jerk
+``j`` per interval, integrated exactly (``p⁺ = p + v h + a h²/2 + j h³/6``, …), so the
+trajectory is a C² piecewise cubic and the kinematics have no discretisation error. The
+joint torques come from the exact closed-form dynamics written in CasADi
+(:func:`t3kr_pin.dynamics.symbolic.tcp_inverse_dynamics`, with each phase's payload) and
+are bounded at every node and interval midpoint, as are the joint speeds and accelerations
+and the reachability of the pose; the same limits as toppra's: motor torque ``N τ_max`` times
+``torque_margin``, motor speed / N, :attr:`~t3kr_pin.params.T3KRParams.joint_acceleration_limit`.
+Optionally (``tcp_limits``) the S-curve's per-axis velocity and acceleration caps hold at the
+nodes and midpoints too, and its jerk cap bounds ``j`` exactly. Every node and midpoint
+stays in the S-curve's path box; each release lies in the workspace box, moves away from its pick
+(``v_r·(p_r − P) ≥ 10⁻³``) and lands on the target after a free flight time ``T_f``
+(``p_r + v_r T_f + ½ g⃗ T_f² = P_f``). The picks and home are at rest, the dwell at each pick
+is the S-curve's.
+
+**Objective.** ``Σ T_phase + w Σ h |j|²``: the cycle time, plus a small jerk regularisation
+``w = jerk_weight`` that keeps the torque smooth enough to track (without it the optimum is
+bang-bang in jerk).
+
+**Warm start and fall-back.** The initial guess is toppra's re-timing of the S-curve under
+the same limits, sampled at the nodes. If IPOPT does not converge, or converges to a cycle
+slower than that warm start, the warm start is returned (``fell_back`` says why): the result
+is never slower than its warm start.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from t3kr_pin.dynamics.closed_form import ClosedFormDynamics
+from t3kr_pin.dynamics.symbolic import loop_form
+from t3kr_pin.errors import PlanningError, TrajectoryError
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.params import T3KRParams
+
+from .cycle import PickAndThrowPlan, _Hold
+from .limits import Limits
+from .release import Release
+from .topp import (
+    TimedPiece,
+    TimeOptimalPlan,
+    _assemble,
+    _peak_torque,
+    time_optimal_cycle,
+)
+
+__all__ = ["CubicTcpTrajectory", "OptimalCyclePlan", "SegmentTrajectory", "minimum_time_cycle"]
+
+# variable scales (IPOPT sees O(1) numbers): acceleration [m/s²] and jerk [m/s³] per unit
+_A_SCALE, _J_SCALE = 10.0, 1000.0
+# joint accelerations [rad/s²] and loop multipliers [N/m] per unit
+_QDD_SCALE, _LAM_SCALE = 100.0, 100.0
+#: Least ``−w_i·b′_i / (L l)`` (the sine of the elbow's angle from the serial singularity) along the
+#: path: sin(acos(1 − μ)) for the inverse kinematics' margin μ = 1e-3 on the cosine.
+_SERIAL_MIN = float(np.sqrt(1.0 - (1.0 - 1e-3) ** 2))
+
+
+class CubicTcpTrajectory:
+    """A phase's TCP motion, piecewise cubic in time (constant jerk per interval), seen as a joint trajectory.
+
+    Called like toppra's trajectories: ``traj(t)`` the angles ``q`` [rad], ``traj(t, 1)`` the
+    rates [rad/s], ``traj(t, 2)`` the accelerations [rad/s²] (through the closed-form inverse
+    kinematics and Jacobian); ``t`` [s] from the phase's start, a scalar or an array.
+
+    Args:
+        kinematics: The robot's kinematics.
+        step: Interval length [s].
+        p, v, a: Node positions [m], velocities [m/s], accelerations [m/s²] (n + 1, 3), base frame.
+        j: Jerk [m/s³] of each interval (n, 3).
+    """
+
+    def __init__(self, kinematics: T3KRKinematics, step: float, p, v, a, j):
+        self.kinematics, self.step = kinematics, float(step)
+        self.p, self.v, self.a, self.j = (np.asarray(x, dtype=float) for x in (p, v, a, j))
+
+    @property
+    def duration(self) -> float:
+        """Length of the phase [s]."""
+        return self.step * len(self.j)
+
+    def tcp(self, t):
+        """``(X, Ẋ, Ẍ)`` (n, 4) [m, m/s, m/s²; ψ = 0] at times ``t`` [s] from the phase's start."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        k = np.clip(np.floor(t / self.step).astype(int), 0, len(self.j) - 1)
+        s = (t - k * self.step)[:, None]
+        p, v, a, j = self.p[k], self.v[k], self.a[k], self.j[k]
+        X, Xd, Xdd = (np.zeros((len(t), 4)) for _ in range(3))
+        X[:, :3] = p + v * s + a * s**2 / 2 + j * s**3 / 6
+        Xd[:, :3] = v + a * s + j * s**2 / 2
+        Xdd[:, :3] = a + j * s
+        return X, Xd, Xdd
+
+    def __call__(self, t, order: int = 0):
+        scalar = np.ndim(t) == 0
+        X, Xd, Xdd = self.tcp(t)
+        kin = self.kinematics
+        q = kin.inverse_kinematics(X)
+        if order > 0:
+            J = kin.jacobian(q, X)
+            qd = np.linalg.solve(J, Xd[..., None])[..., 0]
+            if order > 1:
+                out = np.linalg.solve(J, (Xdd - kin.acceleration_bias(q, qd, X))[..., None])[..., 0]
+            else:
+                out = qd
+        else:
+            out = q
+        return out[0] if scalar else out
+
+
+@dataclass
+class OptimalCyclePlan(TimeOptimalPlan):
+    """A minimum-time cycle over a free path (a :class:`~.topp.TimeOptimalPlan`, sampled the same way).
+
+    Attributes:
+        pieces, events, scurve_duration, peak_torque, torque_margin, time_step, alignment_padding:
+            As in :class:`~.topp.TimeOptimalPlan`: the timed pieces (each moving one a
+            :class:`CubicTcpTrajectory`), the pick and release events, the S-curve's cycle time [s],
+            the largest joint torque [N·m] on the check grid, the fraction of the torque limit
+            allowed at the nodes, the control period [s] of the grid the events lie on and the
+            dwell [s] the alignment added.
+        releases: The optimised releases (:class:`~.release.Release`: point [m], velocity [m/s],
+            flight time [s], throw and brake durations [s]).
+        warm_start_duration: The warm start's cycle time [s] (toppra under the same limits, or the S-curve).
+        fell_back: Empty, or why the warm start was returned instead of IPOPT's solution.
+        solver: ``status``, ``iterations``, ``build_s`` (building the problem [s]) and
+            ``solve_s`` (IPOPT [s]).
+    """
+
+    warm_start_duration: float = float("nan")
+    fell_back: str = ""
+    solver: dict = field(default_factory=dict)
+
+
+class SegmentTrajectory:
+    """An S-curve segment (:class:`~.scurve.Segment`) seen as a joint trajectory (called like toppra's)."""
+
+    def __init__(self, kinematics: T3KRKinematics, segment):
+        self.kinematics, self.segment = kinematics, segment
+
+    @property
+    def duration(self) -> float:
+        """Length of the segment [s]."""
+        return float(self.segment.duration)
+
+    def tcp(self, t):
+        """``(X, Ẋ, Ẍ)`` (n, 4) [m, m/s, m/s²; ψ = 0] at times ``t`` [s] from the segment's start."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        X, Xd, Xdd = (np.zeros((len(t), 4)) for _ in range(3))
+        X[:, :3], Xd[:, :3], Xdd[:, :3] = self.segment.sample(np.clip(t, 0.0, self.duration))
+        return X, Xd, Xdd
+
+    __call__ = CubicTcpTrajectory.__call__
+
+
+def _tcp_of(kinematics, piece: TimedPiece, t):
+    """``(X, Ẋ, Ẍ)`` (n, 4) of any timed piece at times ``t`` [s] from its start."""
+    tr = piece.trajectory
+    if hasattr(tr, "tcp"):
+        return tr.tcp(t)
+    q, qd, qdd = tr(t), tr(t, 1), tr(t, 2)
+    X = kinematics.forward_kinematics_batch(q)
+    J = kinematics.jacobian(q, X)
+    return X, np.einsum("nij,nj->ni", J, qd), np.einsum("nij,nj->ni", J, qdd) + kinematics.acceleration_bias(q, qd, X)
+
+
+def _scurve_items(kinematics, plan: PickAndThrowPlan, dynamics, check_step):
+    """The S-curve plan as :func:`~.topp._assemble` items: timed pieces with their pick and release events."""
+    picks = iter(e for e in plan.events if e.kind == "pick")
+    rels = iter(e for e in plan.events if e.kind == "release")
+    items, carried, worst, k = [], 0.0, 0.0, 0
+    kinds = ["move"] + ["throw", "brake"] * len(plan.spec.picks)
+    for piece in plan.pieces:
+        if isinstance(piece, _Hold):
+            pick = next(picks)
+            carried = pick.mass
+            q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
+            items.append((TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration), pick, None))
+            continue
+        kind = kinds[k]
+        k += 1
+        pick = next(picks) if kind == "throw" and (not items or items[-1][0].kind != "hold") else None
+        if pick is not None:
+            carried = pick.mass
+        timed = TimedPiece(kind, float(piece.duration), carried, SegmentTrajectory(kinematics, piece), None, piece.duration)
+        release = next(rels) if kind == "throw" else None
+        if release is not None:
+            carried = 0.0
+        items.append((timed, pick, release))
+    for piece, *_ in items:
+        worst = max(worst, _peak_torque(piece, dynamics, check_step))
+    return items, worst, 1.0
+
+
+def _phases(items, plan: PickAndThrowPlan):
+    """The moving phases in order, as ``(kind, payload, start, end, piece)``; ``start``/``end`` a rest point (3,) or ``None`` at a release."""
+    spec = plan.spec
+    rests = [np.asarray(spec.home, float)] + [np.asarray(p, float) for p in spec.picks] + [np.asarray(spec.home, float)]
+    phases, k = [], 0
+    for piece, *_ in items:
+        if piece.kind == "hold":
+            continue
+        if piece.kind == "move":
+            phases.append(("move", 0.0, rests[0], rests[1], piece))
+        elif piece.kind == "throw":
+            phases.append(("throw", float(spec.masses[k]), rests[k + 1], None, piece))
+        else:
+            phases.append(("brake", 0.0, None, rests[k + 2], piece))
+            k += 1
+    kinds = [p[0] for p in phases]
+    if kinds != ["move"] + ["throw", "brake"] * len(spec.picks):
+        raise PlanningError(f"warm start pieces {kinds}; expected move, then throw and brake per pick")
+    return phases
+
+
+def minimum_time_cycle(
+    kinematics: T3KRKinematics,
+    plan: PickAndThrowPlan,
+    dynamics: ClosedFormDynamics,
+    params: T3KRParams | None = None,
+    tcp_limits: Limits | None = None,
+    hold_jerk: bool = False,
+    warm_start: TimeOptimalPlan | None = None,
+    intervals: int = 24,
+    torque_margin: float = 0.99,
+    jerk_weight: float = 1e-10,
+    time_step: float | None = None,
+    max_iter: int = 3000,
+    check_step: float = 2e-5,
+) -> OptimalCyclePlan:
+    """The minimum-time cycle of ``plan``'s task over a free path (see the module docstring).
+
+    Args:
+        kinematics: The robot's closed-form kinematics.
+        plan: The S-curve plan: its task (home, picks, masses, target, dwell, path box) and,
+            through toppra, the warm start.
+        dynamics: The closed-form model whose torque is bounded (its payload is ignored: each
+            phase carries its object).
+        params: Limits (motor torque and speed through the gear ratio, joint acceleration); default
+            :class:`T3KRParams`.
+        tcp_limits: The S-curve's per-axis TCP velocity and acceleration caps, or ``None`` for
+            torque and joint limits only.
+        hold_jerk: Also hold ``tcp_limits``' jerk cap (toppra cannot: the warm start is then
+            the S-curve plan itself, which holds every cap).
+        warm_start: toppra's re-timing of ``plan`` under the same limits (unaligned,
+            ``time_step=None``) or the S-curve plan; by default toppra's, or the S-curve's with
+            ``hold_jerk``.
+        intervals: Constant-jerk intervals per phase.
+        torque_margin: Fraction of the joint torque limit allowed at the nodes and midpoints
+            (the torque between them stays below the full limit; checked on ``check_step``).
+        jerk_weight: ``w`` of the jerk regularisation [s per (m/s³)² s].
+        time_step: The control period [s]: picks and releases then fall on its grid (the dwell
+            is padded as in :func:`~.topp.time_optimal_cycle`).
+        max_iter: IPOPT iterations.
+        check_step: Time step [s] of the torque check of the result.
+
+    Raises:
+        TrajectoryError: bad arguments (``intervals``, ``torque_margin``, ``jerk_weight``, a
+            dynamics model that is not closed-form).
+        PlanningError: the warm start cannot be planned.
+    """
+    params = params or T3KRParams()
+    if not isinstance(dynamics, ClosedFormDynamics):
+        raise TrajectoryError(
+            f"minimum_time_cycle needs the closed-form model (robot.dynamics('exact', backend='closed_form') or "
+            f"'codourey'), got {type(dynamics).__name__}"
+        )
+    if not (isinstance(intervals, int) and intervals >= 4):
+        raise TrajectoryError(f"intervals = {intervals!r}; expected an integer >= 4 per phase")
+    if not (0.5 <= torque_margin <= 1.0):
+        raise TrajectoryError(f"torque_margin = {torque_margin!r}; expected a fraction of the limit in [0.5, 1]")
+    if not (np.isfinite(jerk_weight) and jerk_weight >= 0):
+        raise TrajectoryError(f"jerk_weight = {jerk_weight!r}; expected a finite weight >= 0")
+    t_build = _time.perf_counter()
+    if warm_start is None:  # toppra under the same limits; with the jerk cap held, the S-curve (toppra breaks it)
+        warm_start = plan if hold_jerk else time_optimal_cycle(kinematics, plan, dynamics, params, tcp_limits=tcp_limits)
+    if isinstance(warm_start, PickAndThrowPlan):
+        warm_items = _scurve_items(kinematics, warm_start, dynamics, check_step)[0]
+        warm_duration = warm_start.duration
+    else:
+        warm_items = _toppra_items(warm_start, plan)
+        warm_duration = warm_start.duration
+    phases = _phases(warm_items, plan)
+    spec = plan.spec
+    n = intervals
+    loop = loop_form(dynamics).map(2 * n + 1)
+    lo, hi = kinematics.workspace_box()
+    margin = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+    plo, phi = lo[:3] - margin, hi[:3] + margin
+    tau_max = params.joint_torque_limit * torque_margin
+    qd_max = params.motor_speed_limit / params.gear_ratio
+    qdd_max = params.joint_acceleration_limit
+    g = params.gravity
+    F = np.asarray(spec.target, float)
+
+    opti = ca.Opti()
+    durations, states, jerks, flights, cost_jerk = [], [], [], [], 0
+    for kind, payload, start, end, piece in phases:
+        T = opti.variable()
+        P, V, A = opti.variable(3, n + 1), opti.variable(3, n + 1), opti.variable(3, n + 1)
+        Js = opti.variable(3, n)
+        a, j = _A_SCALE * A, _J_SCALE * Js
+        h = T / n
+        opti.subject_to(opti.bounded(0.2 * piece.duration, T, 5.0 * piece.duration))
+        opti.subject_to(P[:, 1:] == P[:, :-1] + V[:, :-1] * h + a[:, :-1] * h**2 / 2 + j * h**3 / 6)
+        opti.subject_to(V[:, 1:] == V[:, :-1] + a[:, :-1] * h + j * h**2 / 2)
+        opti.subject_to(a[:, 1:] == a[:, :-1] + j * h)
+        # the limits hold at every node and interval midpoint (the state there is exact: constant jerk)
+        hm = h / 2
+        Pm = P[:, :-1] + V[:, :-1] * hm + a[:, :-1] * hm**2 / 2 + j * hm**3 / 6
+        Vm = V[:, :-1] + a[:, :-1] * hm + j * hm**2 / 2
+        Am = a[:, :-1] + j * hm
+        Pp, Vp, Ap = ca.horzcat(P, Pm), ca.horzcat(V, Vm), ca.horzcat(a, Am)
+        zero = ca.MX.zeros(1, 2 * n + 1)
+        Q, Qd = opti.variable(4, 2 * n + 1), opti.variable(4, 2 * n + 1)
+        Qdd_s, Lam_s = opti.variable(4, 2 * n + 1), opti.variable(4, 2 * n + 1)
+        closure, balance, tau, serial, _ = loop(
+            ca.vertcat(Pp, zero), ca.vertcat(Vp, zero), ca.vertcat(Ap, zero), Q, Qd, _QDD_SCALE * Qdd_s,
+            _LAM_SCALE * Lam_s, payload,
+        )
+        opti.subject_to(ca.vec(closure) == 0)
+        opti.subject_to(ca.vec(balance) == 0)
+        opti.subject_to(opti.bounded(-1.0, ca.vec(tau) / tau_max, 1.0))
+        opti.subject_to(opti.bounded(-qd_max, ca.vec(Qd), qd_max))
+        opti.subject_to(opti.bounded(-qdd_max / _QDD_SCALE, ca.vec(Qdd_s), qdd_max / _QDD_SCALE))
+        opti.subject_to(ca.vec(serial) >= _SERIAL_MIN)
+        if tcp_limits is not None:
+            opti.subject_to(opti.bounded(-tcp_limits.velocity, ca.vec(Vp), tcp_limits.velocity))
+            opti.subject_to(opti.bounded(-tcp_limits.acceleration, ca.vec(Ap), tcp_limits.acceleration))
+        if tcp_limits is not None and hold_jerk:
+            opti.subject_to(opti.bounded(-tcp_limits.jerk / _J_SCALE, Js, tcp_limits.jerk / _J_SCALE))
+        for k in range(3):
+            opti.subject_to(opti.bounded(plo[k], Pp[k, :], phi[k]))
+        for node, point in ((0, start), (n, end)):
+            if point is not None:  # a pick or home: at rest
+                opti.subject_to(P[:, node] == point)
+                opti.subject_to(V[:, node] == 0)
+                opti.subject_to(A[:, node] == 0)
+        cost_jerk += h * ca.sumsqr(j)
+        durations.append(T)
+        states.append((P, V, A))
+        jerks.append(Js)
+        # warm start
+        # warm start: the piece's state at the nodes and midpoints (jerk by differences)
+        tq = np.concatenate([np.linspace(0.0, piece.duration, n + 1), (np.arange(n) + 0.5) * piece.duration / n])
+        Xq, Xd0, Xdd0 = _tcp_of(kinematics, piece, tq)
+        q0 = kinematics.inverse_kinematics(Xq)
+        Jq = kinematics.jacobian(q0, Xq)
+        qd0 = np.linalg.solve(Jq, Xd0[..., None])[..., 0]
+        qdd0 = np.linalg.solve(Jq, (Xdd0 - kinematics.acceleration_bias(q0, qd0, Xq))[..., None])[..., 0]
+        lam0 = np.array(loop(Xq.T, Xd0.T, Xdd0.T, q0.T, qd0.T, qdd0.T, np.zeros((4, 2 * n + 1)), payload)[4])
+        opti.set_initial(T, piece.duration)
+        opti.set_initial(P, Xq[: n + 1, :3].T)
+        opti.set_initial(V, Xd0[: n + 1, :3].T)
+        opti.set_initial(A, Xdd0[: n + 1, :3].T / _A_SCALE)
+        opti.set_initial(Js, np.diff(Xdd0[: n + 1, :3], axis=0).T / (piece.duration / n) / _J_SCALE)
+        opti.set_initial(Q, q0.T)
+        opti.set_initial(Qd, qd0.T)
+        opti.set_initial(Qdd_s, qdd0.T / _QDD_SCALE)
+        opti.set_initial(Lam_s, lam0 / _LAM_SCALE)
+    # releases: continuity between each throw and its brake, the landing, the direction
+    for k in range(len(spec.picks)):
+        (Pt, Vt, At), (Pb, Vb, Ab) = states[1 + 2 * k], states[2 + 2 * k]
+        pr, vr = Pt[:, n], Vt[:, n]
+        opti.subject_to(Pb[:, 0] == pr)
+        opti.subject_to(Vb[:, 0] == vr)
+        opti.subject_to(Ab[:, 0] == At[:, n])
+        Tf = opti.variable()
+        flights.append(Tf)
+        opti.subject_to(opti.bounded(0.05, Tf, 3.0))
+        opti.subject_to(pr[0] + vr[0] * Tf == F[0])
+        opti.subject_to(pr[1] + vr[1] * Tf == F[1])
+        opti.subject_to(pr[2] + vr[2] * Tf - 0.5 * g * Tf**2 == F[2])
+        P_pick = np.asarray(spec.picks[k], float)
+        opti.subject_to(ca.dot(vr, pr - P_pick) >= 1e-3)
+        for a_ in range(3):
+            opti.subject_to(opti.bounded(lo[a_], pr[a_], hi[a_]))
+        opti.set_initial(Tf, plan.releases[k].flight_time)
+    cycle = sum(durations)
+    opti.minimize(cycle + jerk_weight * cost_jerk)
+    opti.solver("ipopt", {"print_time": False}, {"max_iter": max_iter, "print_level": 0, "sb": "yes", "tol": 1e-8})
+    build_s = _time.perf_counter() - t_build
+    t_solve = _time.perf_counter()
+    fell_back, status, iterations = "", "", 0
+    try:
+        sol = opti.solve()
+        value = sol.value
+        status = opti.stats()["return_status"]
+    except RuntimeError:
+        status = opti.stats()["return_status"]
+        value, fell_back = None, f"IPOPT did not converge ({status})"
+    iterations = int(opti.stats().get("iter_count", 0))
+    solve_s = _time.perf_counter() - t_solve
+    moving_warm = sum(p[4].duration for p in phases)  # the warm start's motion, without its dwell
+    if value is not None and float(value(cycle)) > moving_warm:
+        fell_back = f"IPOPT's cycle ({float(value(cycle)):.4f} s of motion) is slower than its warm start's ({moving_warm:.4f} s)"
+    solver = {"status": status, "iterations": iterations, "build_s": build_s, "solve_s": solve_s}
+    if fell_back:  # the warm start itself, aligned to the control grid like any result
+        moving = [p[4] for p in phases]
+        releases = warm_start.releases if not isinstance(warm_start, PickAndThrowPlan) else list(plan.releases)
+        out = _assemble(_items(moving, plan, dynamics, check_step, kinematics), plan.duration, time_step)
+        return OptimalCyclePlan(
+            out.pieces, out.events, out.scurve_duration, out.peak_torque, torque_margin, out.time_step,
+            out.alignment_padding, list(releases), warm_duration, fell_back, solver,
+        )
+    pieces, releases = [], []
+    for (kind, payload, *_), T, (P, V, A), Js in zip(phases, durations, states, jerks):
+        Tv = float(value(T))
+        traj = CubicTcpTrajectory(
+            kinematics, Tv / n, np.array(value(P)).T, np.array(value(V)).T, _A_SCALE * np.array(value(A)).T,
+            _J_SCALE * np.array(value(Js)).T.reshape(n, 3),
+        )
+        pieces.append(TimedPiece(kind, Tv, payload, traj, None, 0.0))
+    for k in range(len(spec.picks)):
+        throw, brake = pieces[1 + 2 * k], pieces[2 + 2 * k]
+        X, Xd, _ = throw.trajectory.tcp(throw.duration)
+        releases.append(Release(X[0, :3], Xd[0, :3], float(value(flights[k])), throw.duration, brake.duration))
+    out = _assemble(_items(pieces, plan, dynamics, check_step, kinematics), plan.duration, time_step)
+    return OptimalCyclePlan(
+        out.pieces, out.events, out.scurve_duration, out.peak_torque, torque_margin, out.time_step, out.alignment_padding,
+        releases, warm_duration, "", solver,
+    )
+
+
+def _toppra_items(warm: TimeOptimalPlan, plan: PickAndThrowPlan):
+    """toppra's pieces as ``(piece, None, None)`` items (only their order and kinds are read)."""
+    return [(p, None, None) for p in warm.pieces]
+
+
+def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_step, kinematics):
+    """``(items, peak, margin)`` for :func:`~.topp._assemble`: the moving pieces with the S-curve's
+    dwell at each pick, and their events; ``peak`` the largest joint torque [N·m] on the check grid."""
+    picks = [e for e in plan.events if e.kind == "pick"]
+    rels = [e for e in plan.events if e.kind == "release"]
+    holds = [p for p in plan.pieces if isinstance(p, _Hold)]
+    items, worst = [(moving[0], None, None)], 0.0
+    for k in range(len(picks)):
+        throw, brake = moving[1 + 2 * k], moving[2 + 2 * k]
+        if holds:
+            q_hold = kinematics.inverse_kinematics(np.append(holds[k].p, 0.0))
+            items.append((TimedPiece("hold", holds[k].duration, picks[k].mass, None, q_hold, holds[k].duration), picks[k], None))
+            items.append((throw, None, rels[k]))
+        else:
+            items.append((throw, picks[k], rels[k]))
+        items.append((brake, None, None))
+    for piece, *_ in items:
+        worst = max(worst, _peak_torque(piece, dynamics, check_step))
+    return items, worst, 1.0
