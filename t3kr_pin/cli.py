@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import sys
@@ -179,9 +180,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model:
         sc = sc.replace(plant_model=args.model)
-    rec = run(sc, args.controller, progress=not args.no_progress)
+    planned, what = None, ""
+    if args.plan:
+        planned = _tracked_plan(sc, args.plan)
+        what = f" / {planned[0].method} plan ({planned[0].limits.get('set', '')} limits)"
+    rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
     m = rec.metrics
-    print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant: cycle {rec.cycle_time:.3f} s")
+    print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant{what}: cycle {rec.cycle_time:.3f} s")
     if rec.failed:
         print(f"  FAILED: {rec.failure}")
         if m is not None:
@@ -194,6 +199,92 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
     for w in rec.warnings:
         print(f"  warning: {w}")
+    return 0
+
+
+def _tracked_plan(sc, path):
+    """``(plan, reference)`` of a plan file, checked against the scenario it is tracked in."""
+    from .errors import ScenarioError
+    from .experiments.planning import load_plan
+
+    plan, ref = load_plan(path)
+    period = float(ref.t[1] - ref.t[0]) if len(ref.t) > 1 else float("nan")
+    if not abs(period - sc.plant.control_period) <= 1e-12:
+        raise ScenarioError(
+            f"{path}: sampled every {period:g} s, but scenario {sc.name} runs at a control period of "
+            f"{sc.plant.control_period:g} s; plan it for this scenario (`t3kr plan {sc.name} ...`)"
+        )
+    if not np.allclose(plan.target, sc.target, atol=1e-12):
+        raise ScenarioError(
+            f"{path}: throws at target {plan.target.tolist()} m, but scenario {sc.name}'s target is {list(sc.target)} m"
+        )
+    return plan, ref
+
+
+def _plan_rows(sc, entries, params):
+    """One summary row per plan: cycle time, peaks, landing miss of the sampled reference."""
+    from .trajectories import fly
+
+    rows = []
+    for (method, limits), (plan, ref), record in entries:
+        T = sc.plant.control_period
+        misses = []
+        for e in (e for e in ref.events if e.kind == "release"):
+            k = int(round(e.time / T))
+            misses.append(fly(ref.X[k, :3], ref.Xd[k, :3], np.asarray(sc.target)).miss)
+        rows.append({
+            "method": method, "limits": limits, "cycle_time_s": plan.duration,
+            "peak_tcp_speed_m_s": float(np.linalg.norm(ref.Xd[:, :3], axis=1).max()),
+            "peak_tcp_acceleration_m_s2": float(np.linalg.norm(ref.Xdd[:, :3], axis=1).max()),
+            "peak_motor_torque_nm": float(np.abs(record["tau_motor_nm"]).max()),
+            "max_landing_miss_mm": 1e3 * max(misses),
+            "note": getattr(plan, "fell_back", "") or "",
+        })
+    return rows
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from . import plots
+    from .experiments import load_scenario
+    from .errors import ScenarioError
+    from .experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_with, write_plan
+    from .output import check_directory, staged_directory
+    from .params import T3KRParams
+
+    sc = load_scenario(args.scenario)
+    methods = METHODS if args.method == "all" else (args.method,)
+    limit_sets = LIMIT_SETS if args.limits == "all" else (args.limits,)
+    check_directory(args.out, args.force)
+    params = T3KRParams()
+    jobs = [("scurve", "same-jerk")] if "scurve" in methods else []
+    jobs += [(m, lim) for m in methods if m != "scurve" for lim in limit_sets if not (m == "toppra" and lim == "same-jerk")]
+    if not jobs:
+        raise ScenarioError("toppra cannot hold the S-curve's jerk cap; use --limits same or torque, or --method casadi")
+    entries = []
+    for method, limits in jobs:
+        print(f"planning {sc.name} with {method} ({limits} limits) ...", file=sys.stderr, flush=True)
+        planned = plan_with(sc, method, limits, params, intervals=args.intervals, torque_margin=args.torque_margin)
+        entries.append(((method, limits), planned, plan_record(sc, method, limits, *planned, params)))
+    rows = _plan_rows(sc, entries, params)
+    with staged_directory(args.out, args.force) as stage:
+        for ((method, limits), _, record) in entries:
+            name = "plan.json" if len(entries) == 1 else f"{method}-{limits}.json"
+            write_plan(stage / name, record)
+        with open(stage / "plans.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        fig = plots.plan_comparison(
+            [(f"{m} ({lim})", p[1].t, p[1].X, p[1].Xd, p[1].Xdd, np.asarray(rec["tau_motor_nm"])) for (m, lim), p, rec in entries],
+            params.motor_torque_limit, title=f"{sc.name}: planned cycles",
+        )
+        fig.savefig(stage / "plans.png", dpi=110)
+    print(f"{'method':8s} {'limits':9s} {'cycle [s]':>9s} {'|v|max [m/s]':>12s} {'|a|max [m/s2]':>13s} {'torque [N m]':>12s} {'miss [mm]':>9s}")
+    for r in rows:
+        print(f"{r['method']:8s} {r['limits']:9s} {r['cycle_time_s']:9.4f} {r['peak_tcp_speed_m_s']:12.2f} "
+              f"{r['peak_tcp_acceleration_m_s2']:13.1f} {r['peak_motor_torque_nm']:12.2f} {r['max_landing_miss_mm']:9.2g}"
+              + (f"  ({r['note']})" if r["note"] else ""))
+    print(f"wrote {args.out}/: " + ("plan.json" if len(entries) == 1 else "one <method>-<limits>.json per plan") + ", plans.csv, plans.png")
     return 0
 
 
@@ -403,6 +494,14 @@ def _positive_float(text: str) -> float:
     return value
 
 
+def _fraction(text: str) -> float:
+    """argparse type: a number in (0, 1]."""
+    value = _positive_float(text)
+    if value > 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a fraction in (0, 1]")
+    return value
+
+
 def _workers(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -439,7 +538,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller", required=True, help=f"one of {sorted(CONTROLLERS)}")
     p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
+    p.add_argument("--plan", default=None, help="track this plan.json (from `t3kr plan`) instead of the scenario's S-curve")
     p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("plan", help="plan the scenario's cycle: S-curve, toppra or CasADi; plan.json and a comparison figure")
+    p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
+    p.add_argument("--method", choices=["scurve", "toppra", "casadi", "all"], default="casadi", help="planner (default casadi)")
+    p.add_argument("--limits", choices=["same", "same-jerk", "torque", "all"], default="same-jerk",
+                   help="besides torque and joint limits: same = the S-curve's TCP velocity and acceleration caps; "
+                   "same-jerk (default) = its jerk cap too (CasADi only); torque = nothing more")
+    p.add_argument("--intervals", type=_workers, default=24, help="CasADi's constant-jerk intervals per phase (default 24)")
+    p.add_argument("--torque-margin", type=_fraction, default=0.99, help="fraction of the torque limit to plan with (default 0.99)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p = sub.add_parser("view", help="simulate a scenario and show it in the meshcat viewer")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
     p.add_argument("--controller", default="erise+", help=f"one of {sorted(CONTROLLERS)} (default erise+)")
@@ -497,8 +607,9 @@ def main(argv: list[str] | None = None) -> int:
         "check": _cmd_check,
         "montecarlo": _cmd_montecarlo,
         "tune": _cmd_tune_gains,
+        "plan": _cmd_plan,
     }
-    if args.command not in ("model", "export-mjcf", "check"):
+    if args.command not in ("model", "export-mjcf", "check", "plan"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():

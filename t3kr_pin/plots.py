@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against"]
+__all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against", "plan_comparison"]
 
 _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
@@ -161,5 +161,42 @@ def failure_rate_against(rows, controllers, parameter: str, bins: int = 6, unit:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.suptitle(f"Failures against {parameter}", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def plan_comparison(plans, limit: float, title="Planned cycles") -> Figure:
+    """Compare planned cycles: TCP speed [m/s], acceleration norm [m/s²], largest |motor torque| [N·m]
+    against the ±``limit`` [N·m], vs time [s]; and the paths in 3-D [m] (base frame).
+
+    Args:
+        plans: ``(label, t, X, Xd, Xdd, tau_motor)`` per plan: times (n,) [s], TCP pose, velocity and
+            acceleration (n, ≥3) and motor torques (n, 4) [N·m].
+        limit: The motor torque limit [N·m].
+        title: Figure title.
+    """
+    fig = Figure(figsize=(11, 8))
+    gs = fig.add_gridspec(3, 2, width_ratios=[1.6, 1.0])
+    ax_v, ax_a, ax_t = fig.add_subplot(gs[0, 0]), fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[2, 0])
+    ax_p = fig.add_subplot(gs[:, 1], projection="3d")
+    for label, t, X, Xd, Xdd, tau in plans:
+        line = ax_v.plot(t, np.linalg.norm(Xd[:, :3], axis=1), lw=1.0, label=label)[0]
+        c = line.get_color()
+        ax_a.plot(t, np.linalg.norm(Xdd[:, :3], axis=1), lw=0.9, color=c)
+        ax_t.plot(t, np.abs(tau).max(axis=1), lw=0.9, color=c)
+        ax_p.plot(X[:, 0], X[:, 1], X[:, 2], lw=1.0, color=c)
+    ax_t.axhline(limit, color="r", ls="--", lw=0.8)
+    ax_v.set_ylabel("|TCP velocity| [m/s]")
+    ax_a.set_ylabel("|TCP acceleration| [m/s²]")
+    ax_t.set_ylabel("max |motor torque| [N m]")
+    ax_t.set_xlabel("t [s]")
+    for ax in (ax_v, ax_a, ax_t):
+        ax.grid(alpha=0.3)
+    ax_v.legend(fontsize=8, loc="upper right")
+    ax_p.set_xlabel("x [m]")
+    ax_p.set_ylabel("y [m]")
+    ax_p.set_zlabel("z [m]")
+    ax_p.set_title("TCP paths", fontsize=10)
+    fig.suptitle(f"{title}\nmotor limit {limit} N m (red dashes)", fontsize=11)
     fig.tight_layout()
     return fig

@@ -22,7 +22,8 @@ N_INTERVALS = 12
 
 @pytest.fixture(scope="module")
 def plans(robot):
-    """The 4.2 G scenario's S-curve, toppra and CasADi plans, under the S-curve's caps ('same') and torque only."""
+    """The 4.2 G scenario's S-curve, toppra and CasADi plans: under the S-curve's velocity and acceleration
+    caps ('same'), under its jerk cap too ('same-jerk', CasADi only) and under torque limits only."""
     sc = load_scenario("scenario1")
     plan, _ = plan_scenario(sc)
     dyn = robot.dynamics("exact", backend="closed_form")
@@ -35,10 +36,13 @@ def plans(robot):
             robot.kinematics, plan, dyn, tcp_limits=tcp, warm_start=warm, intervals=N_INTERVALS, time_step=T
         )
         out[f"warm-{limits}"] = warm
+    # 24 intervals here: with 12 the constant-jerk pieces cannot follow the S-curve's own profile, and
+    # IPOPT's optimum (1.369 s of motion) is slower than its warm start (1.358 s), which is returned
+    out["casadi-same-jerk"] = minimum_time_cycle(robot.kinematics, plan, dyn, tcp_limits=caps, hold_jerk=True, time_step=T)
     return sc, out
 
 
-@pytest.mark.parametrize("name", ["casadi-same", "casadi-torque", "toppra-same", "toppra-torque"])
+@pytest.mark.parametrize("name", ["casadi-same", "casadi-same-jerk", "casadi-torque", "toppra-same", "toppra-torque"])
 def test_motor_torque_within_the_limit_between_nodes(robot, plans, name):
     # Pinocchio's closed-chain model (not the closed form the planners used), 50 µs grid: the bound
     # is the limit + 0.5 %, the problem's nodes and midpoints allow 99 % of it
@@ -49,7 +53,8 @@ def test_motor_torque_within_the_limit_between_nodes(robot, plans, name):
     tau = np.array([models[m].inverse_dynamics(q, qd, qdd) for q, qd, qdd, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
     peak = np.abs(tau).max() / robot.params.gear_ratio
     assert peak <= robot.params.motor_torque_limit * 1.005
-    assert peak >= 0.95 * robot.params.motor_torque_limit or name.endswith("same")  # torque-only: an actuator binds
+    if name.endswith("torque"):
+        assert peak >= 0.95 * robot.params.motor_torque_limit  # torque only: an actuator binds
     assert np.abs(ref.qd).max() <= robot.params.motor_speed_limit / robot.params.gear_ratio * 1.005
 
 
@@ -97,17 +102,29 @@ def test_sampled_releases_land_on_the_target(robot, plans, limits):
         assert fly(X[:3], (J @ ref.qd[k])[:3], target).miss < 1e-3
 
 
+def test_jerk_cap_is_held_and_beats_the_scurve(robot, plans):
+    # under the S-curve's full set of caps (jerk too, which toppra cannot hold), warm-started from the
+    # S-curve: never slower than it, and the jerk of the sampled reference within the cap
+    _, p = plans
+    c, plan = p["casadi-same-jerk"], p["scurve"]
+    assert not c.fell_back and c.warm_start_duration == pytest.approx(plan.duration)
+    assert c.duration < plan.duration
+    ref = c.sample(robot.kinematics, 5e-5)
+    jerk = np.diff(ref.Xdd[:, :3], axis=0) / 5e-5
+    assert np.abs(jerk).max() <= plan.spec.limits.jerk * (1 + 1e-6)
+
+
 @pytest.mark.parametrize("controller", ["erise+", "ffpd"])
 def test_controllers_track_the_casadi_plan(robot, plans, controller):
-    # the plan under the S-curve's caps: C² and within the caps, tracked without failing by the paper's
-    # controllers with Table 2 gains. (On the torque-only plans, CasADi's and toppra's alike, ERISE+ and
-    # RISE diverge: no torque is left for feedback; the README's planning table shows it.)
+    # the plan under the S-curve's full caps is tracked like the S-curve by the paper's controllers with
+    # Table 2 gains. (Without the jerk cap ERISE+ diverges on CasADi's and toppra's plans alike, and on
+    # the torque-only plans ERISE+ and RISE diverge and FFPD saturates: see the README's planning table.)
     sc, p = plans
-    plan = p["casadi-same"]
+    plan = p["casadi-same-jerk"]
     rec = run(sc, controller, planned=(plan, plan.sample(robot.kinematics)), keep_result=False)
     assert not rec.failed, rec.failure
     assert rec.metrics.saturations == 0
-    assert rec.metrics.rmse_x_mm < 1.0  # measured: ERISE+ 0.025 mm, FFPD 0.19 mm
+    assert rec.metrics.rmse_x_mm < 1.0  # measured: ERISE+ 0.02 mm, FFPD 0.18 mm (S-curve: 0.022, 0.178)
 
 
 def test_fall_back_to_the_warm_start(robot, plans):
