@@ -134,8 +134,9 @@ class OptimalCyclePlan(TimeOptimalPlan):
             flight time [s], throw and brake durations [s]).
         warm_start_duration: The warm start's cycle time [s] (toppra under the same limits, or the S-curve).
         fell_back: Empty, or why the warm start was returned instead of IPOPT's solution.
-        solver: ``status``, ``iterations``, ``build_s`` (building the problem [s]) and
-            ``solve_s`` (IPOPT [s]).
+        solver: ``status``, ``iterations``, ``build_s`` (building the problem [s]), ``solve_s``
+            (IPOPT [s]) and ``eval_s`` (the part of it spent evaluating the problem's functions
+            and derivatives [s]).
     """
 
     warm_start_duration: float = float("nan")
@@ -405,7 +406,9 @@ def minimum_time_cycle(
     moving_warm = sum(p[4].duration for p in phases)  # the warm start's motion, without its dwell
     if value is not None and float(value(cycle)) > moving_warm:
         fell_back = f"IPOPT's cycle ({float(value(cycle)):.4f} s of motion) is slower than its warm start's ({moving_warm:.4f} s)"
-    solver = {"status": status, "iterations": iterations, "build_s": build_s, "solve_s": solve_s}
+    stats = opti.stats()
+    eval_s = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))  # CasADi's function and derivative evaluations
+    solver = {"status": status, "iterations": iterations, "build_s": build_s, "solve_s": solve_s, "eval_s": float(eval_s)}
     if fell_back:  # the warm start itself, aligned to the control grid like any result
         moving = [p[4] for p in phases]
         releases = warm_start.releases if not isinstance(warm_start, PickAndThrowPlan) else list(plan.releases)
