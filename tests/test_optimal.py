@@ -25,10 +25,10 @@ def plans(robot):
     """The 4.2 G scenario's S-curve, toppra and CasADi plans: under the S-curve's velocity and acceleration
     caps ('same'), under its jerk cap too ('same-jerk', CasADi only) and under torque limits only."""
     sc = load_scenario("scenario1")
-    plan, _ = plan_scenario(sc)
+    plan, scurve_ref = plan_scenario(sc)
     dyn = robot.dynamics("exact", backend="closed_form")
     caps = plan.spec.limits
-    out = {"scurve": plan}
+    out = {"scurve": plan, "scurve-reference": scurve_ref}
     for limits, tcp in (("same", caps), ("torque", None)):
         warm = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=tcp)
         out[f"toppra-{limits}"] = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=tcp, time_step=T)
@@ -42,12 +42,13 @@ def plans(robot):
     return sc, out
 
 
-@pytest.mark.parametrize("name", ["casadi-same", "casadi-same-jerk", "casadi-torque", "toppra-same", "toppra-torque"])
+@pytest.mark.parametrize("name", ["scurve", "casadi-same", "casadi-same-jerk", "casadi-torque", "toppra-same", "toppra-torque"])
 def test_motor_torque_within_the_limit_between_nodes(robot, plans, name):
     # Pinocchio's closed-chain model (not the closed form the planners used), 50 µs grid: the bound
-    # is the limit + 0.5 %, the problem's nodes and midpoints allow 99 % of it
+    # is the limit + 0.5 %, the problem's nodes and midpoints allow 99 % of it (the S-curve, at its
+    # control-period samples, has no torque limit of its own: it peaks at half of it)
     _, p = plans
-    ref = p[name].sample(robot.kinematics, 5e-5)
+    ref = p["scurve-reference"] if name == "scurve" else p[name].sample(robot.kinematics, 5e-5)
     pin = robot.dynamics("exact")
     models = {m: pin.with_payload(m) for m in np.unique(ref.payload)}
     tau = np.array([models[m].inverse_dynamics(q, qd, qdd) for q, qd, qdd, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
