@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Loop", "ClosedChainModel", "LOOP_TYPES"]
+__all__ = ["IdleFreedom", "Loop", "ClosedChainModel", "LOOP_TYPES"]
 
 #: Loop kinds of the YAML convention and their number of constraint rows.
 LOOP_TYPES = {"3d": 3, "6d": 6}
@@ -32,6 +32,22 @@ class Loop:
         return LOOP_TYPES[self.kind]
 
 
+@dataclass(frozen=True)
+class IdleFreedom:
+    """One idle freedom of a loaded mechanism.
+
+    Attributes:
+        joints: The tree joints that move along it, largest share first.
+        direction: The motion as a unit tree velocity (nv,) (zero on the actuated joints).
+        inertia: ``nᵀ M n`` at home [kg·m² per (rad/s)² for revolute joints]: 0 when nothing
+            with inertia turns, else the motion would change the actuated dynamics were it to spin.
+    """
+
+    joints: tuple
+    direction: np.ndarray
+    inertia: float
+
+
 @dataclass
 class ClosedChainModel:
     """A Pinocchio spanning tree with its loops and actuation (what the loader returns).
@@ -50,6 +66,9 @@ class ClosedChainModel:
         payload_frame: Frame carrying the payload, or ``None``.
         source: Description of the files, for messages.
         urdf_text: The URDF itself (its visuals are what the viewer draws).
+        idle: The idle freedoms found at home (motions with the motors locked that move no
+            centre of mass), one :class:`IdleFreedom` each; the closed chain then takes the
+            minimum-norm passive velocity (no idle motion).
     """
 
     model: pin.Model
@@ -65,6 +84,7 @@ class ClosedChainModel:
     payload_frame: str | None = None
     source: str = "<memory>"
     urdf_text: str = ""
+    idle: tuple = ()
     n_constraints: int = field(init=False)
 
     def __post_init__(self) -> None:

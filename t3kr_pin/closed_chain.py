@@ -210,6 +210,8 @@ class ClosedChain:
 
         ``K_p⁺`` [shape ``(n_passive, nc)``, ``None`` without loops] is what
         :meth:`acceleration_correction` and :meth:`projection_derivative` need at the same ``Q``.
+        With idle freedoms (``chain.idle``) it is the pseudo-inverse: the passive velocity is the
+        minimum-norm one, with no idle motion.
         """
         if self.nc == 0:
             return self._S.copy(), None
@@ -217,7 +219,11 @@ class ClosedChain:
         S = self._S.copy()
         Kp = K[:, self.idx_v_pas]
         Ka = K[:, self.idx_v_act]
-        Kp_inv = np.linalg.inv(Kp) if Kp.shape[0] == Kp.shape[1] else np.linalg.pinv(Kp)
+        if self.chain.idle or Kp.shape[0] != Kp.shape[1]:
+            # idle freedoms: the minimum-norm passive velocity, orthogonal to the idle motions
+            Kp_inv = np.linalg.pinv(Kp, rcond=1e-10)
+        else:
+            Kp_inv = np.linalg.inv(Kp)
         S[self.idx_v_pas] = -(Kp_inv @ Ka)
         return S, Kp_inv
 

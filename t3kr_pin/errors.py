@@ -20,6 +20,7 @@ __all__ = [
     "ScenarioError",
     "ExportError",
     "ArgumentError",
+    "IdleFreedomWarning",
 ]
 
 
@@ -90,3 +91,9 @@ class ArgumentError(T3KRError, TypeError, ValueError):
     Also a :class:`TypeError` and a :class:`ValueError`, so code written against NumPy's
     conventions still catches it.
     """
+
+
+class IdleFreedomWarning(UserWarning):
+    """A loaded mechanism has idle freedoms: motions with the motors locked that move no centre of
+    mass (a rod spinning about its axis between two ball joints). The warning names the joints
+    that move and whether the motion carries inertia (then the actuated dynamics assume it at rest)."""

@@ -17,6 +17,8 @@ YAML loads as a serial robot whose every 1-DoF joint is actuated.
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from pathlib import Path
 
 import xml.etree.ElementTree as ET
@@ -26,9 +28,9 @@ import pinocchio as pin
 import yaml as _yaml
 
 from .chain_model import LOOP_TYPES as _LOOP_TYPES
-from .chain_model import ClosedChainModel, Loop
+from .chain_model import ClosedChainModel, IdleFreedom, Loop
 from .closed_chain import ClosedChain
-from .errors import ModelFileError
+from .errors import IdleFreedomWarning, ModelFileError
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 
@@ -194,8 +196,7 @@ def build_closed_chain(
         source=f"URDF '{urdf_name}' + YAML '{yaml_name}'",
         urdf_text=urdf_text,
     )
-    _check_mobility(chain)
-    return chain
+    return _check_mobility(chain)
 
 
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -322,21 +323,94 @@ def _check_inertials(urdf_text: str, urdf_name: str) -> None:
             )
 
 
-def _check_mobility(chain: ClosedChainModel) -> None:
-    """Close the loops at home and compare the mobility with the number of actuators."""
+def _joint_names_moving(model, v, tol=1e-6):
+    """Names of the joints with a share of velocity ``v`` above ``tol`` (largest first)."""
+    share = []
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        a = float(np.abs(v[jm.idx_v : jm.idx_v + jm.nv]).max()) if jm.nv else 0.0
+        if a > tol:
+            share.append((a, model.names[j]))
+    return tuple(name for _, name in sorted(share, reverse=True))
+
+
+def _moves_a_centre_of_mass(model, data, Q, v, tol=1e-9) -> str | None:
+    """The first body with mass whose centre of mass moves along tree velocity ``v``, or ``None``."""
+    pin.forwardKinematics(model, data, Q, v)
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        if inertia.mass <= 0:
+            continue
+        vel = data.v[j]  # body frame
+        v_com = vel.linear + np.cross(vel.angular, inertia.lever)
+        if np.linalg.norm(v_com) > tol:
+            return model.names[j]
+    return None
+
+
+def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
+    """Close the loops at home, compare the mobility with the number of actuators, find idle freedoms.
+
+    Returns the chain with its :attr:`~ClosedChainModel.idle` freedoms (motions with the motors
+    locked that move no centre of mass), after an :class:`IdleFreedomWarning` naming them.
+    """
     cc = ClosedChain(chain)
     Q = cc.closure(chain.home)  # raises LoopClosureError naming the files
     K = cc.constraint_jacobian(Q)
-    rank = np.linalg.matrix_rank(K, tol=1e-9 * max(1.0, np.abs(K).max())) if K.size else 0
+    scale = max(1.0, np.abs(K).max()) if K.size else 1.0
+    rank = np.linalg.matrix_rank(K, tol=1e-9 * scale) if K.size else 0
     mobility = chain.model.nv - rank
-    if mobility != len(chain.actuated):
-        raise ModelFileError(
-            f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, "
-            f"independent loop constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints"
-        )
-    Kp = np.delete(K, chain.idx_v, axis=1) if K.size else K
-    if K.size and np.linalg.matrix_rank(Kp, tol=1e-9 * max(1.0, np.abs(K).max())) != rank:
+    idx_p = np.setdiff1d(np.arange(chain.model.nv), chain.idx_v)
+    Kp = K[:, idx_p] if K.size else np.zeros((0, len(idx_p)))
+    rank_p = np.linalg.matrix_rank(Kp, tol=1e-9 * scale) if Kp.size else 0
+    if mobility < len(chain.actuated) or rank_p < rank:
+        if mobility < len(chain.actuated):
+            raise ModelFileError(
+                f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, "
+                f"independent loop constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints"
+            )
         raise ModelFileError(
             f"{chain.source}: the actuated joints {chain.actuated} do not determine the passive joints at home "
             "(actuation singularity); choose other name_mot or another home"
         )
+    n_free = len(idx_p) - rank_p  # passive motions with the motors locked
+    if n_free == 0:
+        return chain
+    _, _, vt = np.linalg.svd(Kp) if Kp.size else (None, None, np.eye(len(idx_p)))
+    null = vt[rank_p:].T  # (n_passive, n_free), orthonormal
+    data = chain.model.createData()
+    Mt = np.array(pin.crba(chain.model, data, Q))
+    Mt = np.triu(Mt) + np.triu(Mt, 1).T
+    idle, floppy = [], []
+    for k in range(n_free):
+        v = np.zeros(chain.model.nv)
+        v[idx_p] = null[:, k]
+        joints = _joint_names_moving(chain.model, v)
+        body = _moves_a_centre_of_mass(chain.model, data, Q, v)
+        if body is not None:
+            floppy.append((joints, body))
+        else:
+            idle.append(IdleFreedom(joints, v, float(v @ Mt @ v)))
+    if floppy:
+        joints, body = floppy[0]
+        raise ModelFileError(
+            f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, independent loop "
+            f"constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints: with the motors locked, "
+            f"joints {list(joints)} can still move, and with them the centre of mass of the body after joint '{body}' "
+            "(a missing loop or motor?)"
+        )
+    lines = []
+    for f in idle:
+        effect = (
+            "nothing with inertia turns: the actuated dynamics are exact"
+            if f.inertia <= 1e-12 * max(1.0, float(np.abs(Mt).max()))
+            else f"it carries {f.inertia:.3g} kg m^2: the actuated dynamics assume it at rest"
+        )
+        lines.append(f"joints {list(f.joints)} ({effect})")
+    warnings.warn(
+        f"{chain.source}: {len(idle)} idle freedom(s), motions with the motors locked that move no centre of mass: "
+        + "; ".join(lines) + ". The closure and velocities take the minimum-norm passive motion (no idle motion).",
+        IdleFreedomWarning,
+        stacklevel=3,
+    )
+    return dataclasses.replace(chain, idle=tuple(idle))

@@ -1,0 +1,108 @@
+"""Idle freedoms: motions with the motors locked that move no centre of mass (a rod spinning about its axis).
+
+The test robot is the four-bar of ``fourbar.urdf`` with a ball joint at the tip (a 3-D loop) and
+the coupler's outer half free to turn about the coupler's own axis (``spin_joint``): one motor,
+mobility 2. Two independent references: Pinocchio's ``constraintDynamics`` on the tree (which
+resolves the spin itself), and the same robot with the spin joint locked by a FIXED override.
+"""
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from t3kr_pin import ExactDynamics, load_closed_chain
+from t3kr_pin.errors import IdleFreedomWarning, ModelFileError
+
+from .test_closure import DATA
+
+URDF, YAML = DATA / "fourbar_idle.urdf", DATA / "fourbar_idle.yaml"
+
+
+def _load(urdf=URDF, yaml=YAML):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        return load_closed_chain(urdf, yaml)
+
+
+def test_idle_freedom_is_found_and_named():
+    with pytest.warns(IdleFreedomWarning, match=r"1 idle freedom.*joints \['spin_joint'\] \(it carries 0.0004 kg m\^2"):
+        chain = load_closed_chain(URDF, YAML)
+    (f,) = chain.idle
+    assert f.joints == ("spin_joint",)
+    assert f.inertia == pytest.approx(4e-4, rel=1e-9)  # the outer half's axial inertia
+    assert np.abs(f.direction[chain.idx_v]).max() == 0.0
+
+
+def test_a_body_whose_centre_of_mass_moves_is_not_idle(tmp_path):
+    # the same spin with the outer half's centre of mass off the axis: a real freedom, refused by name
+    u = tmp_path / "r.urdf"
+    u.write_text(URDF.read_text().replace('<origin xyz="0.3 0 0"/><mass value="0.3"/>', '<origin xyz="0.3 0.02 0"/><mass value="0.3"/>'))
+    with pytest.raises(ModelFileError, match=r"mobility 2 .* joints \['spin_joint'\] can still move, and with them the centre of mass"):
+        load_closed_chain(u, YAML)
+
+
+def test_velocity_is_the_minimum_norm_one_and_closure_keeps_the_idle_joint():
+    chain = _load()
+    dyn = ExactDynamics(chain)
+    i_spin = chain.model.joints[chain.model.getJointId("spin_joint")].idx_v
+    for q in (0.9, 1.2, 1.5):
+        Q = dyn.chain.closure(np.array([q]))
+        assert abs(Q[chain.model.joints[chain.model.getJointId("spin_joint")].idx_q]) < 1e-12  # stays where it started
+        S = dyn.chain.projection(Q)
+        K = dyn.chain.constraint_jacobian(Q)
+        np.testing.assert_allclose(K @ S, 0, atol=1e-12)
+        assert S[i_spin, 0] == 0.0 or abs(S[i_spin, 0]) < 1e-14  # no idle motion
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_actuated_dynamics_equal_constraint_dynamics(seed):
+    # the spinning half is axially symmetric, so at zero spin rate the tree's own dynamics keep it at rest;
+    # constraintDynamics (proximal, since the planar loop's z row is redundant) then gives our accelerations
+    chain = _load()
+    dyn = ExactDynamics(chain)
+    model, data = chain.model, chain.model.createData()
+    cdatas = pin.StdVec_RigidConstraintData()
+    for cm in chain.constraint_models:
+        cdatas.append(cm.createData())
+    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
+    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
+    rng = np.random.default_rng(seed)
+    for _ in range(5):
+        q, qd, tau = np.array([1.2 + rng.uniform(-0.3, 0.3)]), rng.normal(0, 2, 1), rng.normal(0, 1, 1)
+        M, h = dyn.mass_and_bias(q, qd)
+        qdd = np.linalg.solve(M, tau - h)
+        Q = dyn.chain.closure(q)
+        Qd = dyn.chain.projection(Q) @ qd
+        tau_tree = np.zeros(model.nv)
+        tau_tree[chain.idx_v] = tau
+        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas, prox)
+        np.testing.assert_allclose(qdd, a[chain.idx_v], atol=1e-9)
+        assert abs(a[chain.model.joints[chain.model.getJointId("spin_joint")].idx_v]) < 1e-9  # the spin stays at rest
+
+
+@pytest.mark.parametrize("massless", [False, True])
+def test_actuated_dynamics_equal_the_locked_spin(tmp_path, massless):
+    # locking the spin joint (a FIXED override) removes the idle freedom and changes nothing else; with a
+    # massless outer half nothing turns with inertia (constraintDynamics cannot take that tree: its M is singular)
+    u = URDF
+    if massless:
+        u = tmp_path / "massless.urdf"
+        u.write_text(URDF.read_text().replace(
+            '<inertial><origin xyz="0.3 0 0"/><mass value="0.3"/><inertia ixx="0.0004" ixy="0" ixz="0" iyy="0.009" iyz="0" izz="0.009"/></inertial>', ""
+        ))
+        with pytest.warns(IdleFreedomWarning, match=r"nothing with inertia turns: the actuated dynamics are exact"):
+            load_closed_chain(u, YAML)
+    y = tmp_path / "locked.yaml"
+    y.write_text(YAML.read_text() + "joint_name: [spin_joint]\njoint_type: [FIXED]\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdleFreedomWarning)
+        locked = load_closed_chain(u, y)
+    assert locked.idle == ()
+    free, fixed = ExactDynamics(_load(u)), ExactDynamics(locked)
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q, qd = np.array([1.2 + rng.uniform(-0.3, 0.3)]), rng.normal(0, 2, 1)
+        for a, b in zip(free.mass_and_bias(q, qd), fixed.mass_and_bias(q, qd)):
+            np.testing.assert_allclose(a, b, atol=1e-12)
