@@ -66,12 +66,14 @@ class ClosedChain:
         self._zero_v = np.zeros(nv)
         self._S = np.zeros((nv, self.n_act))
         self._S[self.idx_v_act, np.arange(self.n_act)] = 1.0
-        # passive configuration coordinates (1-dof joints: one per passive velocity) and the size of a
-        # restart's random move: 0.3 rad for a revolute, 0.03 m for a prismatic joint
-        self._idx_q_pas = np.setdiff1d(np.arange(self.model.nq), chain.idx_q)
-        prismatic = [j for j in range(1, self.model.njoints) if self.model.joints[j].shortname().startswith("JointModelP")]
-        q_prism = {self.model.joints[j].idx_q for j in prismatic}
-        self._restart_scale = np.array([0.03 if i in q_prism else 0.3 for i in self._idx_q_pas])
+        # the size of a restart's random move per passive velocity: 0.3 rad for a rotation (revolute,
+        # ball), 0.03 m for a translation; applied through pin.integrate (ball joints are quaternions)
+        v_prism = set()
+        for j in range(1, self.model.njoints):
+            jm = self.model.joints[j]
+            if jm.shortname().startswith("JointModelP"):
+                v_prism.update(range(jm.idx_v, jm.idx_v + jm.nv))
+        self._restart_scale = np.array([0.03 if i in v_prism else 0.3 for i in self.idx_v_pas])
 
     # ---- position level --------------------------------------------------------------
     def residual(self, Q: np.ndarray) -> np.ndarray:
@@ -133,8 +135,9 @@ class ClosedChain:
         rng = np.random.default_rng(seed)
         for attempt in range(restarts + 1):
             if attempt:
-                Q = best[1].copy()
-                Q[self._idx_q_pas] += rng.uniform(-1.0, 1.0, self._idx_q_pas.size) * self._restart_scale
+                move = self._zero_v.copy()
+                move[self.idx_v_pas] = rng.uniform(-1.0, 1.0, self.idx_v_pas.size) * self._restart_scale
+                Q = pin.integrate(self.model, best[1], move)
             Q, done = self._levenberg_marquardt(Q, tol, max_iter)
             err = float(np.max(np.abs(self.residual(Q))))
             if err < best[0]:

@@ -216,8 +216,9 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
     """The tree with the YAML's ``joint_name`` / ``joint_type`` overrides applied, as the collection's loader does.
 
     ``UJOINT_XY`` / ``UJOINT_YZ`` / ``UJOINT_ZX`` turn a joint into two revolutes about the named
-    axes of its frame; ``FIXED`` locks a joint at zero (removed from the tree). ``SPHERICAL``
-    (a quaternion joint) is refused: the rest of this project works with one coordinate per joint.
+    axes of its frame; ``FIXED`` locks a joint at zero (removed from the tree); ``SPHERICAL``
+    makes it a ball joint at its origin (Pinocchio's ``JointModelSpherical``: a unit quaternion,
+    nq = 4, nv = 3), keeping its body and frames.
     """
     if not isinstance(names, list) or not isinstance(types, list) or len(names) != len(types):
         raise ModelFileError(
@@ -228,12 +229,7 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
         if not model.existJointName(str(name)):
             raise ModelFileError(f"{where}: joint_name names joint '{name}', which the URDF does not have")
         kind = str(kind)
-        if kind == "SPHERICAL":
-            raise ModelFileError(
-                f"{where}: joint '{name}' is overridden as SPHERICAL; quaternion joints are not supported yet "
-                "(write a universal joint plus a 3d loop, or use UJOINT_XY / UJOINT_YZ / UJOINT_ZX)"
-            )
-        if kind not in _UJOINTS and kind != "FIXED":
+        if kind not in _UJOINTS and kind not in ("FIXED", "SPHERICAL"):
             raise ModelFileError(f"{where}: joint_type {kind!r} for '{name}'; expected one of {sorted(_UJOINTS) + ['FIXED', 'SPHERICAL']}")
         if model.joints[model.getJointId(str(name))].nv != 1:
             raise ModelFileError(f"{where}: joint '{name}' has {model.joints[model.getJointId(str(name))].nv} dofs; overrides apply to 1-dof joints")
@@ -251,6 +247,8 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
             first = new.addJoint(parent, first_t(), placement, name + s1)
             new.addJointFrame(first)
             jid = new.addJoint(first, second_t(), pin.SE3.Identity(), name + s2)
+        elif kind == "SPHERICAL":  # a ball joint at the joint's origin (unit quaternion, 3 velocities)
+            jid = new.addJoint(parent, pin.JointModelSpherical(), placement, name)
         else:
             jid = new.addJoint(parent, model.joints[j], placement, name)
             if kind == "FIXED":

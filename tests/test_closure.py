@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from t3kr_pin import ClosedChain, LoopClosureError, load_closed_chain
@@ -18,11 +19,12 @@ def test_generic_closure_matches_the_closed_form_one(robot):
     generic = ClosedChain(robot.chain)
     _, q, _, _ = workspace_samples(robot, 12, seed=21)
     rng = np.random.default_rng(2)
-    pas = generic._idx_q_pas
+    pas = generic.idx_v_pas
     for qk in q:
         Q_true = robot.closure(qk)
-        Q0 = Q_true.copy()
-        Q0[pas] += rng.uniform(-1, 1, pas.size) * generic._restart_scale / 3
+        move = np.zeros(generic.model.nv)
+        move[pas] = rng.uniform(-1, 1, pas.size) * generic._restart_scale / 3
+        Q0 = pin.integrate(generic.model, Q_true, move)
         Q = generic.closure(qk, Q0=Q0)
         assert np.abs(generic.residual(Q)).max() < 1e-12
         np.testing.assert_allclose(Q, Q_true, atol=1e-9)

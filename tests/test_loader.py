@@ -198,9 +198,6 @@ def test_wrong_shapes_at_the_api_are_the_projects_errors(robot):
 def test_unknown_and_unsupported_yaml_keys_are_refused_by_name(files):
     u, y = files
     text = y.read_text()
-    y.write_text(text + "joint_name: [elbow_1_b]\njoint_type: [SPHERICAL]\n")
-    with pytest.raises(ModelFileError, match=r"joint 'elbow_1_b' is overridden as SPHERICAL; quaternion joints are not supported"):
-        load_closed_chain(u, y)
     y.write_text(text + "gear: 3\n")
     with pytest.raises(ModelFileError, match=r"unknown key\(s\) \['gear'\]; known: \['closed_loop', 'home'"):
         load_closed_chain(u, y)

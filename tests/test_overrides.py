@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from t3kr_pin import ExactDynamics, LoopClosureError, ModelFileError
+from t3kr_pin import ExactDynamics, IdleFreedomWarning, LoopClosureError, ModelFileError
 from t3kr_pin.loader import build_closed_chain
 
 from .conftest import workspace_samples
@@ -69,8 +69,7 @@ def test_a_fixed_override_locks_a_joint(robot):
 @pytest.mark.parametrize(
     "extra,pattern",
     [
-        ("joint_name: [elbow_1_a]\njoint_type: [SPHERICAL]\n", r"overridden as SPHERICAL; quaternion joints are not supported"),
-        ("joint_name: [elbow_1_a]\njoint_type: [UJOINT_QQ]\n", r"joint_type 'UJOINT_QQ' for 'elbow_1_a'; expected one of"),
+        ("joint_name: [elbow_1_a]\njoint_type: [UJOINT_QQ]\n", r"joint_type 'UJOINT_QQ' for 'elbow_1_a'; expected one of .*'SPHERICAL'"),
         ("joint_name: [nothere]\njoint_type: [FIXED]\n", r"joint_name names joint 'nothere', which the URDF does not have"),
         ("joint_name: [elbow_1_a, elbow_2_a]\njoint_type: [FIXED]\n", r"must be lists of the same length"),
     ],
@@ -78,3 +77,24 @@ def test_a_fixed_override_locks_a_joint(robot):
 def test_bad_overrides_are_refused(extra, pattern):
     with pytest.raises(ModelFileError, match=pattern):
         build_closed_chain(URDF, YAML + extra)
+
+
+def test_spherical_override_is_a_ball_joint_with_idle_freedoms(robot):
+    # chain 1's second elbow revolute as a ball joint: the elbow then has four rotations in series.
+    # Two of them are idle: the forearm spinning about its own axis (an ideal rod: no axial inertia)
+    # and the massless link between the two elbow joints turning. Neither carries inertia, so the
+    # actuated dynamics are the T3KR's (an independent reference: the unmodified chain)
+    with pytest.warns(IdleFreedomWarning, match=r"2 idle freedom.*nothing with inertia turns"):
+        chain = build_closed_chain(URDF, YAML + "joint_name: [elbow_1_b]\njoint_type: [SPHERICAL]\n")
+    jm = chain.model.joints[chain.model.getJointId("elbow_1_b")]
+    assert (jm.nq, jm.nv) == (4, 3) and chain.model.nq == chain.model.nv + 1
+    assert all(set(f.joints) <= {"elbow_1_a", "elbow_1_b"} for f in chain.idle) and len(chain.idle) == 2
+    ball, ref = ExactDynamics(chain), ExactDynamics(robot.chain)
+    rng = np.random.default_rng(8)
+    for X in ([0.1, 0.05, -0.75, -0.1], [-0.2, 0.15, -0.7, 0.2]):
+        q = robot.inverse_kinematics(X)
+        Q = ball.chain.closure(q)
+        assert np.abs(ball.chain.residual(Q)).max() < 1e-12
+        qd = rng.normal(0, 2, 4)
+        for a, b in zip(ball.mass_and_bias(q, qd), ref.mass_and_bias(q, qd)):
+            np.testing.assert_allclose(a, b, atol=1e-9)
