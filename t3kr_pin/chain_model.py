@@ -66,6 +66,9 @@ class ClosedChainModel:
         payload_frame: Frame carrying the payload, or ``None``.
         source: Description of the files, for messages.
         urdf_text: The URDF itself (its visuals are what the viewer draws).
+        floating_base: The tree's root is a free-flyer; ``idx_q`` (7 + motors), ``idx_v`` (6 + motors)
+            and ``home`` then start with the base pose (position [m], unit quaternion), which the
+            closure and the dynamics take as given like the motors.
         idle: The idle freedoms found at home (motions with the motors locked that move no
             centre of mass), one :class:`IdleFreedom` each; the closed chain then takes the
             minimum-norm passive velocity (no idle motion).
@@ -85,6 +88,7 @@ class ClosedChainModel:
     source: str = "<memory>"
     urdf_text: str = ""
     idle: tuple = ()
+    floating_base: bool = False
     n_constraints: int = field(init=False)
 
     def __post_init__(self) -> None:

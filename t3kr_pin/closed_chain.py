@@ -116,9 +116,15 @@ class ClosedChain:
                 residual reached and the loop that is farthest from closing there.
         """
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.n_act,) or not np.all(np.isfinite(q)):
+        if q.shape != (len(self.idx_q_act),) or not np.all(np.isfinite(q)):
+            what = "base pose (7) and actuated values" if self.chain.floating_base else "actuated values"
             raise LoopClosureError(
-                f"{self.chain.source}: closure expects {self.n_act} finite actuated values, got {q!r}"
+                f"{self.chain.source}: closure expects {len(self.idx_q_act)} finite {what}, got {q!r}"
+            )
+        if self.chain.floating_base and abs(np.linalg.norm(q[3:7]) - 1.0) > 1e-9:
+            raise LoopClosureError(
+                f"{self.chain.source}: the base orientation {q[3:7]!r} is not a unit quaternion (x, y, z, w); |q| = "
+                f"{np.linalg.norm(q[3:7]):.6g}"
             )
         if self.seed_is_exact and not verify:
             return self.seed(q)

@@ -43,12 +43,16 @@ def _read(path: Path, what: str) -> str:
         raise ModelFileError(f"{what} file '{path}' cannot be read: {err}") from None
 
 
-def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None) -> ClosedChainModel:
+def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating_base: bool = False) -> ClosedChainModel:
     """Load ``urdf`` (spanning tree) and ``yaml`` (loops, actuation) from files.
 
     Args:
         urdf: Path of the URDF file.
         yaml: Path of the loop-closure YAML; ``None`` for a serial robot.
+        floating_base: Root the tree on a free-flyer joint (``root_joint``: position [m] and unit
+            quaternion, 7 coordinates, 6 velocities), as the collection's loader does for its legged
+            robots. The base pose then comes first among the given coordinates of the closure and of
+            the dynamics (``idx_q``, ``idx_v``, ``home``), before the motors.
 
     Raises:
         ModelFileError: a file is missing or malformed, a loop names a frame that does
@@ -58,11 +62,12 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None) -> Close
     """
     urdf_text = _read(Path(urdf), "URDF")
     yaml_text = None if yaml is None else _read(Path(yaml), "loop-closure YAML")
-    return build_closed_chain(urdf_text, yaml_text, urdf_name=str(urdf), yaml_name=str(yaml))
+    return build_closed_chain(urdf_text, yaml_text, urdf_name=str(urdf), yaml_name=str(yaml), floating_base=floating_base)
 
 
 def build_closed_chain(
-    urdf_text: str, yaml_text: str | None = None, urdf_name: str = "<urdf>", yaml_name: str = "<yaml>"
+    urdf_text: str, yaml_text: str | None = None, urdf_name: str = "<urdf>", yaml_name: str = "<yaml>",
+    floating_base: bool = False,
 ) -> ClosedChainModel:
     """Same as :func:`load_closed_chain` from the files' contents.
 
@@ -70,10 +75,11 @@ def build_closed_chain(
         urdf_text: The URDF document.
         yaml_text: The loop-closure YAML document, or ``None`` for a serial robot.
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
+        floating_base: See :func:`load_closed_chain`.
     """
     _check_inertials(urdf_text, urdf_name)
     try:
-        model = pin.buildModelFromXML(urdf_text)
+        model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer()) if floating_base else pin.buildModelFromXML(urdf_text)
     except (RuntimeError, ValueError) as err:
         raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: {err}") from None
 
@@ -170,6 +176,11 @@ def build_closed_chain(
     armature = np.array(model.armature)
     armature[idx_v] += gear**2 * rotor
     model.armature = armature
+    if floating_base:  # the base pose is given, like the motors: first among the given coordinates
+        root = model.joints[model.getJointId("root_joint")]
+        idx_q = list(range(root.idx_q, root.idx_q + 7)) + idx_q
+        idx_v = list(range(root.idx_v, root.idx_v + 6)) + idx_v
+        home = np.concatenate([pin.neutral(model)[root.idx_q : root.idx_q + 7], home])
 
     cmodels = pin.StdVec_RigidConstraintModel()
     for lp in loops:
@@ -195,6 +206,7 @@ def build_closed_chain(
         payload_frame=None if payload_frame is None else str(payload_frame),
         source=f"URDF '{urdf_name}' + YAML '{yaml_name}'",
         urdf_text=urdf_text,
+        floating_base=bool(floating_base),
     )
     return _check_mobility(chain)
 
@@ -361,11 +373,12 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     idx_p = np.setdiff1d(np.arange(chain.model.nv), chain.idx_v)
     Kp = K[:, idx_p] if K.size else np.zeros((0, len(idx_p)))
     rank_p = np.linalg.matrix_rank(Kp, tol=1e-9 * scale) if Kp.size else 0
-    if mobility < len(chain.actuated) or rank_p < rank:
-        if mobility < len(chain.actuated):
+    given = f"{len(chain.actuated)} actuated joints" + (" (+ 6 floating-base velocities)" if chain.floating_base else "")
+    if mobility < len(chain.idx_v) or rank_p < rank:
+        if mobility < len(chain.idx_v):
             raise ModelFileError(
                 f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, "
-                f"independent loop constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints"
+                f"independent loop constraints = {rank}) but name_mot lists {given}"
             )
         raise ModelFileError(
             f"{chain.source}: the actuated joints {chain.actuated} do not determine the passive joints at home "
@@ -393,7 +406,7 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
         joints, body = floppy[0]
         raise ModelFileError(
             f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, independent loop "
-            f"constraints = {rank}) but name_mot lists {len(chain.actuated)} actuated joints: with the motors locked, "
+            f"constraints = {rank}) but name_mot lists {given}: with the motors locked, "
             f"joints {list(joints)} can still move, and with them the centre of mass of the body after joint '{body}' "
             "(a missing loop or motor?)"
         )
