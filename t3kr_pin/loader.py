@@ -358,6 +358,29 @@ def _moves_a_centre_of_mass(model, data, Q, v, tol=1e-9) -> str | None:
     return None
 
 
+def _local_basis(rows: np.ndarray) -> np.ndarray:
+    """A basis of the span of ``rows`` (k, n) in reduced row-echelon form, rows scaled to unit norm,
+    returned as columns (n, k): each vector has its own pivot coordinate, so idle motions that are
+    independent (one rod's spin each) come out one per vector instead of mixed by the SVD."""
+    A = np.array(rows, dtype=float)
+    k, n = A.shape
+    r = 0
+    for c in range(n):
+        if r == k:
+            break
+        p = r + int(np.argmax(np.abs(A[r:, c])))
+        if abs(A[p, c]) < 1e-9:
+            continue
+        A[[r, p]] = A[[p, r]]
+        A[r] /= A[r, c]
+        for i in range(k):
+            if i != r:
+                A[i] -= A[i, c] * A[r]
+        r += 1
+    A[np.abs(A) < 1e-12] = 0.0
+    return (A / np.linalg.norm(A, axis=1, keepdims=True)).T
+
+
 def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     """Close the loops at home, compare the mobility with the number of actuators, find idle freedoms.
 
@@ -388,7 +411,7 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     if n_free == 0:
         return chain
     _, _, vt = np.linalg.svd(Kp) if Kp.size else (None, None, np.eye(len(idx_p)))
-    null = vt[rank_p:].T  # (n_passive, n_free), orthonormal
+    null = _local_basis(vt[rank_p:])  # (n_passive, n_free): each motion involving as few joints as it can
     data = chain.model.createData()
     Mt = np.array(pin.crba(chain.model, data, Q))
     Mt = np.triu(Mt) + np.triu(Mt, 1).T

@@ -1,0 +1,109 @@
+"""A spatial Delta of our own (``tests/robots.py``): 3-D loops, rods between ball joints, six idle spins.
+
+Independent references: the Delta's closed-form geometry (each parallelogram keeps the platform's
+orientation, and its centre is the intersection of three spheres of radius l), and Pinocchio's
+``constraintDynamics`` on the tree (which also resolves the rods' spins).
+"""
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from t3kr_pin import ExactDynamics, IdleFreedomWarning
+from t3kr_pin.loader import build_closed_chain
+
+from .robots import DELTA, delta
+
+
+@pytest.fixture(scope="module")
+def chain():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        return build_closed_chain(*delta())
+
+
+def _platform_centre(q):
+    """Closed form: the platform centre P [m] with |P − c_i| = l, c_i = B_i − r e_i (three spheres), the lower one."""
+    g = DELTA
+    phi = 2 * np.pi * np.arange(3) / 3
+    e = np.stack([np.cos(phi), np.sin(phi), np.zeros(3)], axis=1)
+    c = g["R"] * e + g["L"] * (np.cos(q)[:, None] * e - np.sin(q)[:, None] * np.array([0, 0, 1])) - g["r"] * e
+    # |P - c_j|^2 - |P - c_0|^2 = 0: two planes, whose intersection line meets the first sphere twice
+    A = 2 * (c[1:] - c[0])
+    b = np.sum(c[1:] ** 2, axis=1) - np.sum(c[0] ** 2)
+    d = np.cross(A[0], A[1])
+    p0 = np.linalg.lstsq(A, b, rcond=None)[0]  # the point of the line nearest the origin
+    u = d / np.linalg.norm(d)
+    w = p0 - c[0]
+    s = -w @ u + np.array([-1, 1]) * np.sqrt((w @ u) ** 2 - w @ w + g["l"] ** 2)
+    P = p0 + s[:, None] * u
+    return P[np.argmin(P[:, 2])]
+
+
+def test_six_idle_spins_one_per_rod(chain):
+    assert chain.model.nv == 24 and chain.n_constraints == 15
+    assert len(chain.idle) == 6
+    rods = sorted(f.joints[0] for f in chain.idle)
+    assert rods == sorted(f"rod_{i}_{k}_top" for i in range(3) for k in range(2))
+    with pytest.warns(IdleFreedomWarning, match=r"6 idle freedom\(s\)"):
+        build_closed_chain(*delta())
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(st.lists(st.floats(0.2, 1.0), min_size=3, max_size=3))
+def test_closure_from_random_motor_angles(chain, q):
+    # Levenberg-Marquardt closes the 15 loop rows, warm-started along the segment from home to q in
+    # 4 steps (as along a trajectory: from far away it may find one of the Delta's twisted assembly
+    # modes, which close the loops as well); the platform stays level (the parallelograms) and its
+    # centre is the three-sphere intersection
+    dyn = ExactDynamics(chain)
+    q = np.array(q)
+    Q = dyn.chain.closure(chain.home)
+    for s in np.linspace(0.25, 1.0, 4):
+        Q = dyn.chain.closure(chain.home + s * (q - chain.home), Q0=Q)
+    assert np.abs(dyn.chain.residual(Q)).max() < 1e-10
+    data = chain.model.createData()
+    pin.framesForwardKinematics(chain.model, data, Q)
+    M = data.oMf[chain.model.getFrameId("platform_body")]
+    np.testing.assert_allclose(M.rotation, np.eye(3), atol=1e-9)
+    np.testing.assert_allclose(M.translation, _platform_centre(q), atol=1e-9)
+
+
+def _relative_errors(rod_axial_inertia, seed):
+    """Largest relative difference of the actuated accelerations from ``constraintDynamics``'s."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        chain = build_closed_chain(*delta(rod_axial_inertia))
+    dyn = ExactDynamics(chain)
+    model, data = chain.model, chain.model.createData()
+    cdatas = pin.StdVec_RigidConstraintData()
+    for cm in chain.constraint_models:
+        cdatas.append(cm.createData())
+    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(4):
+        q, qd, tau = rng.uniform(0.3, 0.9, 3), rng.normal(0, 2, 3), rng.normal(0, 3, 3)
+        M, h = dyn.mass_and_bias(q, qd)
+        qdd = np.linalg.solve(M, tau - h)
+        Q = dyn.chain.closure(q)
+        Qd = dyn.chain.projection(Q) @ qd
+        tau_tree = np.zeros(model.nv)
+        tau_tree[chain.idx_v] = tau
+        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas)
+        out.append(np.abs(qdd - a[chain.idx_v]).max() / np.abs(qdd).max())
+    return max(out)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_dynamics_equal_constraint_dynamics(seed):
+    # constraintDynamics resolves the rods' spins, which our minimum-norm velocity takes at rest: the two
+    # agree as far as the rods' axial inertia lets the spins matter. Measured: the relative difference is
+    # 2.0 x the axial inertia in kg m^2 (2e-6 at 1e-6 kg m^2, 2e-9 at 1e-9), which the warning states
+    assert _relative_errors(1e-9, seed) < 1e-8
+    e6 = _relative_errors(1e-6, seed)
+    assert 1e-7 < e6 < 1e-5 and e6 / _relative_errors(1e-8, seed) == pytest.approx(100, rel=0.01)
