@@ -71,7 +71,7 @@ class ClosedChainModel:
             closure and the dynamics take as given like the motors.
         idle: The idle freedoms found at home (motions with the motors locked that move no
             centre of mass), one :class:`IdleFreedom` each; the closed chain then takes the
-            minimum-norm passive velocity (no idle motion).
+            passive velocity with no idle momentum.
     """
 
     model: pin.Model

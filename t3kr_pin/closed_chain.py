@@ -219,8 +219,9 @@ class ClosedChain:
 
         ``K_p⁺`` [shape ``(n_passive, nc)``, ``None`` without loops] is what
         :meth:`acceleration_correction` and :meth:`projection_derivative` need at the same ``Q``.
-        With idle freedoms (``chain.idle``) it is the pseudo-inverse: the passive velocity is the
-        minimum-norm one, with no idle motion.
+        With idle freedoms (``chain.idle``) the passive velocity is the one with no idle momentum
+        (see :meth:`_idle_projection`); :meth:`projection_derivative` then omits the rate of change
+        of that choice (``mass_and_bias`` and forward dynamics do not use it; ``terms``' C does).
         """
         if self.nc == 0:
             return self._S.copy(), None
@@ -228,13 +229,39 @@ class ClosedChain:
         S = self._S.copy()
         Kp = K[:, self.idx_v_pas]
         Ka = K[:, self.idx_v_act]
-        if self.chain.idle or Kp.shape[0] != Kp.shape[1]:
-            # idle freedoms: the minimum-norm passive velocity, orthogonal to the idle motions
-            Kp_inv = np.linalg.pinv(Kp, rcond=1e-10)
-        else:
-            Kp_inv = np.linalg.inv(Kp)
+        if self.chain.idle:
+            return self._idle_projection(Q, Kp, Ka)
+        Kp_inv = np.linalg.inv(Kp) if Kp.shape[0] == Kp.shape[1] else np.linalg.pinv(Kp, rcond=1e-10)
         S[self.idx_v_pas] = -(Kp_inv @ Ka)
         return S, Kp_inv
+
+    def _idle_projection(self, Q, Kp, Ka):
+        """``(S, factor)`` with idle freedoms: of the passive velocities that close the loops, the one with
+        no idle momentum (orthogonal to the idle motions in the kinetic-energy metric, ``Nᵀ M Q̇ = 0``).
+
+        Then ``Sᵀ M N = 0``: the actuated equations do not see the idle motions' accelerations, so
+        the actuated dynamics equal the tree's constrained dynamics at that velocity whatever the idle
+        inertia (Euclidean minimum norm would couple them through it). ``factor`` is
+        ``P_pp K_p⁺`` with ``P = I − N (Nᵀ M N)⁺ Nᵀ M``.
+        """
+        _, sv, vt = np.linalg.svd(Kp)
+        rank = int(np.sum(sv > 1e-10 * max(sv[0], 1e-300))) if sv.size else 0
+        Np = vt[rank:].T  # passive rows of the idle motions at this Q, (n_passive, k)
+        Kp_inv = np.linalg.pinv(Kp, rcond=1e-10)
+        S = self._S.copy()
+        Mt = np.array(pin.crba(self.model, self.data, Q))
+        Mt = np.triu(Mt) + np.triu(Mt, 1).T
+        M_pp = Mt[np.ix_(self.idx_v_pas, self.idx_v_pas)]
+        M_pa = Mt[np.ix_(self.idx_v_pas, self.idx_v_act)]
+        # (Nᵀ M N)⁺ on the idle motions that carry inertia; one that carries none (a massless link
+        # turning) has M N = 0 and is left as the Euclidean minimum norm leaves it
+        w, V = np.linalg.eigh(Np.T @ M_pp @ Np)
+        keep = w > 1e-12 * max(float(np.abs(Mt).max()), 1e-300)
+        G = (V[:, keep] / w[keep]) @ V[:, keep].T
+        P_pp = np.eye(len(self.idx_v_pas)) - Np @ G @ Np.T @ M_pp
+        factor = P_pp @ Kp_inv
+        S[self.idx_v_pas] = -(Np @ G @ Np.T @ M_pa) - factor @ Ka
+        return S, factor
 
     # ---- acceleration level -------------------------------------------------------------
     def drift(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:

@@ -96,4 +96,5 @@ class ArgumentError(T3KRError, TypeError, ValueError):
 class IdleFreedomWarning(UserWarning):
     """A loaded mechanism has idle freedoms: motions with the motors locked that move no centre of
     mass (a rod spinning about its axis between two ball joints). The warning names the joints
-    that move and whether the motion carries inertia (then the actuated dynamics assume it at rest)."""
+    that move and whether the motion carries inertia (the model gives it no momentum; a spinning
+    one would change the dynamics)."""

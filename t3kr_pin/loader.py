@@ -438,12 +438,13 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
         effect = (
             "nothing with inertia turns: the actuated dynamics are exact"
             if f.inertia <= 1e-12 * max(1.0, float(np.abs(Mt).max()))
-            else f"it carries {f.inertia:.3g} kg m^2: the actuated dynamics assume it at rest"
+            else f"it carries {f.inertia:.3g} kg m^2: the model gives it no momentum, and a spinning one would "
+            "change the dynamics"
         )
         lines.append(f"joints {list(f.joints)} ({effect})")
     warnings.warn(
         f"{chain.source}: {len(idle)} idle freedom(s), motions with the motors locked that move no centre of mass: "
-        + "; ".join(lines) + ". The closure and velocities take the minimum-norm passive motion (no idle motion).",
+        + "; ".join(lines) + ". The passive velocities are taken with no idle momentum.",
         IdleFreedomWarning,
         stacklevel=3,
     )

@@ -101,9 +101,9 @@ def _relative_errors(rod_axial_inertia, seed):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_dynamics_equal_constraint_dynamics(seed):
-    # constraintDynamics resolves the rods' spins, which our minimum-norm velocity takes at rest: the two
-    # agree as far as the rods' axial inertia lets the spins matter. Measured: the relative difference is
-    # 2.0 x the axial inertia in kg m^2 (2e-6 at 1e-6 kg m^2, 2e-9 at 1e-9), which the warning states
-    assert _relative_errors(1e-9, seed) < 1e-8
-    e6 = _relative_errors(1e-6, seed)
-    assert 1e-7 < e6 < 1e-5 and e6 / _relative_errors(1e-8, seed) == pytest.approx(100, rel=0.01)
+    # constraintDynamics resolves the rods' spins as well; our velocity has no idle momentum (orthogonal
+    # to the spins in the kinetic-energy metric), so the actuated equations do not see the spins'
+    # accelerations and the two agree whatever the rods' axial inertia. (With the Euclidean minimum-norm
+    # velocity instead, the difference was 2.0 x the axial inertia in kg m^2, relative.) Measured: 1e-13
+    for inertia in (1e-9, 1e-6, 1e-4):
+        assert _relative_errors(inertia, seed) < 1e-8

@@ -27,7 +27,7 @@ def _load(urdf=URDF, yaml=YAML):
 
 
 def test_idle_freedom_is_found_and_named():
-    with pytest.warns(IdleFreedomWarning, match=r"1 idle freedom.*joints \['spin_joint'\] \(it carries 0.0004 kg m\^2"):
+    with pytest.warns(IdleFreedomWarning, match=r"1 idle freedom.*joints \['spin_joint'\] \(it carries 0.0004 kg m\^2: the model gives it no momentum"):
         chain = load_closed_chain(URDF, YAML)
     (f,) = chain.idle
     assert f.joints == ("spin_joint",)
@@ -43,7 +43,7 @@ def test_a_body_whose_centre_of_mass_moves_is_not_idle(tmp_path):
         load_closed_chain(u, YAML)
 
 
-def test_velocity_is_the_minimum_norm_one_and_closure_keeps_the_idle_joint():
+def test_velocity_has_no_idle_motion_and_closure_keeps_the_idle_joint():
     chain = _load()
     dyn = ExactDynamics(chain)
     i_spin = chain.model.joints[chain.model.getJointId("spin_joint")].idx_v
@@ -53,7 +53,7 @@ def test_velocity_is_the_minimum_norm_one_and_closure_keeps_the_idle_joint():
         S = dyn.chain.projection(Q)
         K = dyn.chain.constraint_jacobian(Q)
         np.testing.assert_allclose(K @ S, 0, atol=1e-12)
-        assert S[i_spin, 0] == 0.0 or abs(S[i_spin, 0]) < 1e-14  # no idle motion
+        assert abs(S[i_spin, 0]) < 1e-12  # no idle momentum: here, no spin
 
 
 @pytest.mark.parametrize("seed", [0, 1])
