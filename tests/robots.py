@@ -84,3 +84,23 @@ def delta(rod_axial_inertia: float = 1e-6) -> tuple[str, str]:
         + "home:\n" + "".join(f"  {m}: {home}\n" for m in motors)
     )
     return "\n".join(parts), yaml
+
+
+def five_bar(spherical_elbow: bool = False) -> tuple[str, str]:
+    """``(urdf_text, yaml_text)`` of a planar 5-bar: two motors 0.3 m apart on the x axis, proximal links
+    of 0.25 m, distal rods of 0.4 m meeting at a 3-D loop. With ``spherical_elbow`` the right elbow is
+    a ball joint (a ``SPHERICAL`` override), so the right rod also spins idly about its own axis."""
+    parts = ['<?xml version="1.0"?>', '<robot name="five_bar">', '<link name="base"/>']
+    for side, x, q0 in (("left", -0.15, 1.9), ("right", 0.15, 1.2)):
+        parts.append(_revolute(f"motor_{side}", "base", f"prox_{side}", (x, 0, 0), (0, 0, q0), (0, 0, 1)))
+        parts.append(f'<link name="prox_{side}">{_inertial(0.2, (0.125, 0, 0), (1e-5, 0.2 * 0.25**2 / 12, 0.2 * 0.25**2 / 12))}</link>')
+        parts.append(_revolute(f"elbow_{side}", f"prox_{side}", f"dist_{side}", (0.25, 0, 0), (0, 0, 0), (0, 0, 1)))
+        it = 0.1 * 0.4**2 / 12
+        parts.append(f'<link name="dist_{side}">{_inertial(0.1, (0.2, 0, 0), (1e-6, it, it))}</link>')
+        parts.append(_fixed(f"end_{side}_joint", f"dist_{side}", f"end_{side}", (0.4, 0, 0)))
+        parts.append(f'<link name="end_{side}"/>')
+    parts.append("</robot>")
+    yaml = "closed_loop:\n  - [end_left, end_right]\ntype: [3d]\nname_mot: [motor_left, motor_right]\n"
+    if spherical_elbow:
+        yaml += "joint_name: [elbow_right]\njoint_type: [SPHERICAL]\n"
+    return "\n".join(parts), yaml

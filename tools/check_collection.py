@@ -1,0 +1,68 @@
+"""Load robots of Gepetto's example-parallel-robots collection and check them against Pinocchio.
+
+Run on a local copy of the collection (its files are not part of this repository):
+
+    python tools/check_collection.py path/to/example_parallel_robots/robots/*/
+
+For each directory holding ``robot.urdf`` and ``robot.yaml``: load it with
+:func:`t3kr_pin.load_closed_chain` (fixed base), close the loops at the home (neutral) actuated
+values, and compare the actuated accelerations of :class:`t3kr_pin.ExactDynamics` with
+Pinocchio's ``constraintDynamics`` (proximal settings: planar loops have redundant rows) at five
+seeded random rates and torques. A robot that cannot be loaded prints the loader's message.
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from t3kr_pin import ExactDynamics, T3KRError, load_closed_chain
+
+
+def check(directory: Path, seed: int = 0) -> str:
+    """One line: what loaded and how close it is, or why it was refused."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # idle freedoms are counted below
+        try:
+            chain = load_closed_chain(directory / "robot.urdf", directory / "robot.yaml")
+        except T3KRError as err:
+            return f"{directory.name}: refused: {err}"
+    dyn = ExactDynamics(chain)
+    Q = dyn.chain.closure(chain.home)
+    residual = float(np.abs(dyn.chain.residual(Q)).max()) if chain.loops else 0.0
+    model, data = chain.model, chain.model.createData()
+    cdatas = pin.StdVec_RigidConstraintData()
+    for cm in chain.constraint_models:
+        cdatas.append(cm.createData())
+    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
+    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    S = dyn.chain.projection(Q)
+    for _ in range(5):
+        qd, tau = rng.normal(0, 1, len(chain.idx_v)), rng.normal(0, 0.01, len(chain.idx_v))
+        M, h = dyn.mass_and_bias(chain.home, qd)
+        qdd = np.linalg.solve(M, tau - h)
+        tau_tree = np.zeros(model.nv)
+        tau_tree[chain.idx_v] = tau
+        a = pin.constraintDynamics(model, data, Q, S @ qd, tau_tree, chain.constraint_models, cdatas, prox)
+        worst = max(worst, float(np.abs(qdd - a[chain.idx_v]).max() / max(np.abs(qdd).max(), 1e-300)))
+    notes = f"; {len(chain.idle)} idle freedom(s)" if chain.idle else ""
+    return (f"{directory.name}: nq {model.nq}, nv {model.nv}, {len(chain.loops)} loops, {len(chain.actuated)} motors{notes}: "
+            f"closure residual {residual:.1e}, relative difference from constraintDynamics {worst:.1e}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("directories", nargs="+", type=Path, help="robot directories (robot.urdf + robot.yaml)")
+    for d in parser.parse_args().directories:
+        if (d / "robot.urdf").exists() and (d / "robot.yaml").exists():
+            print(check(d), flush=True)
+
+
+if __name__ == "__main__":
+    main()
