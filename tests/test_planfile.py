@@ -91,3 +91,16 @@ def test_bad_plan_files_are_named(tmp_path):
     bad.write_text(json.dumps({"format": "t3kr-plan/1", "t": [0.0, 0.0004], "q": [[0, 0, 0]]}))
     with pytest.raises(ScenarioError, match=r"'q' has shape \(1, 3\); expected \(2, 4\)"):
         load_plan(bad)
+
+
+def test_plan_casadi_from_the_command_line(tmp_path, capsys):
+    # a coarse transcription (8 intervals per phase) keeps this short; the file records the solver
+    out = tmp_path / "casadi"
+    assert main(["plan", "scenario1", "--method", "casadi", "--limits", "torque", "--intervals", "8", "--out", str(out)]) == 0
+    data = json.loads((out / "plan.json").read_text())
+    assert data["method"] == "casadi" and data["limits"]["set"] == "torque"
+    assert "tcp_velocity_per_axis_m_s" not in data["limits"]
+    info = data["planner"]
+    assert info["solver"]["status"] == "Solve_Succeeded" and info["fell_back"] == ""
+    assert data["cycle_time_s"] < info["warm_start_duration"]  # shorter than toppra's re-timing
+    assert "casadi   torque" in capsys.readouterr().out
