@@ -262,7 +262,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise ScenarioError("toppra cannot hold the S-curve's jerk cap; use --limits same or torque, or --method casadi")
     entries = []
     for method, limits in jobs:
-        print(f"planning {sc.name} with {method} ({limits} limits) ...", file=sys.stderr, flush=True)
+        slow = {"casadi": " (IPOPT, about 10 s)", "toppra": " (about 1 s)"}.get(method, "")
+        print(f"planning {sc.name} with {method} ({limits} limits){slow} ...", file=sys.stderr, flush=True)
         planned = plan_with(sc, method, limits, params, intervals=args.intervals, torque_margin=args.torque_margin)
         entries.append(((method, limits), planned, plan_record(sc, method, limits, *planned, params)))
     rows = _plan_rows(sc, entries, params)
