@@ -79,23 +79,12 @@ def _relative_errors(rod_axial_inertia, seed):
         warnings.simplefilter("ignore", IdleFreedomWarning)
         chain = build_closed_chain(*delta(rod_axial_inertia))
     dyn = ExactDynamics(chain)
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(4):
         q, qd, tau = rng.uniform(0.3, 0.9, 3), rng.normal(0, 2, 3), rng.normal(0, 3, 3)
-        M, h = dyn.mass_and_bias(q, qd)
-        qdd = np.linalg.solve(M, tau - h)
-        Q = dyn.chain.closure(q)
-        Qd = dyn.chain.projection(Q) @ qd
-        tau_tree = np.zeros(model.nv)
-        tau_tree[chain.idx_v] = tau
-        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas)
-        out.append(np.abs(qdd - a[chain.idx_v]).max() / np.abs(qdd).max())
+        qdd = dyn.forward_dynamics(q, qd, tau)
+        out.append(np.abs(qdd - dyn.constraint_forward_dynamics(q, qd, tau)).max() / np.abs(qdd).max())
     return max(out)
 
 

@@ -72,20 +72,9 @@ def test_ball_elbow_adds_one_idle_spin_and_changes_no_dynamics(chains):
 def test_dynamics_equal_constraint_dynamics(chains, spherical):
     chain = chains[spherical]
     dyn = ExactDynamics(chain)
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
-    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
     rng = np.random.default_rng(5)
     for _ in range(5):
         q, qd, tau = rng.uniform(-0.3, 0.3, 2), rng.normal(0, 2, 2), rng.normal(0, 0.5, 2)
-        M, h = dyn.mass_and_bias(q, qd)
-        qdd = np.linalg.solve(M, tau - h)
-        Q = dyn.chain.closure(q)
-        Qd = dyn.chain.projection(Q) @ qd
-        tau_tree = np.zeros(model.nv)
-        tau_tree[chain.idx_v] = tau
-        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas, prox)
-        np.testing.assert_allclose(qdd, a[chain.idx_v], rtol=1e-8, atol=1e-8 * np.abs(qdd).max())
+        qdd = dyn.forward_dynamics(q, qd, tau)
+        ref = dyn.constraint_forward_dynamics(q, qd, tau, proximal=True)
+        np.testing.assert_allclose(qdd, ref, rtol=1e-8, atol=1e-8 * np.abs(qdd).max())

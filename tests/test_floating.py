@@ -6,7 +6,6 @@ base is) and Pinocchio's ``constraintDynamics`` on the floating tree (the base i
 """
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from t3kr_pin import ExactDynamics, LoopClosureError, load_closed_chain
@@ -56,26 +55,14 @@ def test_dynamics_equal_constraint_dynamics(chains, seed):
     # the base is not actuated: zero force on its 6 velocities, the crank torque on the motor
     floating, _ = chains
     dyn = ExactDynamics(floating)
-    model, data = floating.model, floating.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in floating.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, floating.constraint_models, cdatas)
-    # proximal: the planar loop's out-of-plane rows are redundant, which the plain KKT solve cannot take
-    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
     rng = np.random.default_rng(seed)
     for _ in range(4):
         q = np.concatenate([_base_pose(rng), [1.2 + rng.uniform(-0.3, 0.3)]])
         qd = rng.normal(0, 1, 7)
         tau = np.concatenate([np.zeros(6), rng.normal(0, 2, 1)])
-        M, h = dyn.mass_and_bias(q, qd)
-        qdd = np.linalg.solve(M, tau - h)
-        Q = dyn.chain.closure(q)
-        Qd = dyn.chain.projection(Q) @ qd
-        tau_tree = np.zeros(model.nv)
-        tau_tree[floating.idx_v] = tau
-        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, floating.constraint_models, cdatas, prox)
-        np.testing.assert_allclose(qdd, a[floating.idx_v], rtol=1e-8, atol=1e-9)
+        # proximal: the planar loop's out-of-plane rows are redundant, which the plain KKT solve cannot take
+        ref = dyn.constraint_forward_dynamics(q, qd, tau, proximal=True)
+        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), ref, rtol=1e-8, atol=1e-9)
 
 
 def test_base_orientation_must_be_a_unit_quaternion(chains):

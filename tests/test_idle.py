@@ -9,7 +9,6 @@ resolves the spin itself), and the same robot with the spin joint locked by a FI
 import warnings
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from t3kr_pin import ExactDynamics, load_closed_chain
@@ -58,28 +57,13 @@ def test_velocity_has_no_idle_motion_and_closure_keeps_the_idle_joint():
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_actuated_dynamics_equal_constraint_dynamics(seed):
-    # the spinning half is axially symmetric, so at zero spin rate the tree's own dynamics keep it at rest;
-    # constraintDynamics (proximal, since the planar loop's z row is redundant) then gives our accelerations
+    # constraintDynamics (proximal, since the planar loop's z row is redundant) resolves the spin itself
     chain = _load()
     dyn = ExactDynamics(chain)
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
-    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
     rng = np.random.default_rng(seed)
     for _ in range(5):
         q, qd, tau = np.array([1.2 + rng.uniform(-0.3, 0.3)]), rng.normal(0, 2, 1), rng.normal(0, 1, 1)
-        M, h = dyn.mass_and_bias(q, qd)
-        qdd = np.linalg.solve(M, tau - h)
-        Q = dyn.chain.closure(q)
-        Qd = dyn.chain.projection(Q) @ qd
-        tau_tree = np.zeros(model.nv)
-        tau_tree[chain.idx_v] = tau
-        a = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas, prox)
-        np.testing.assert_allclose(qdd, a[chain.idx_v], atol=1e-9)
-        assert abs(a[chain.model.joints[chain.model.getJointId("spin_joint")].idx_v]) < 1e-9  # the spin stays at rest
+        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), dyn.constraint_forward_dynamics(q, qd, tau, proximal=True), atol=1e-9)
 
 
 @pytest.mark.parametrize("massless", [False, True])

@@ -18,7 +18,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from t3kr_pin import ExactDynamics, T3KRError, load_closed_chain
 
@@ -34,25 +33,15 @@ def check(directory: Path, seed: int = 0) -> str:
     dyn = ExactDynamics(chain)
     Q = dyn.chain.closure(chain.home)
     residual = float(np.abs(dyn.chain.residual(Q)).max()) if chain.loops else 0.0
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
-    prox = pin.ProximalSettings(1e-14, 1e-10, 200)
     rng = np.random.default_rng(seed)
     worst = 0.0
-    S = dyn.chain.projection(Q)
     for _ in range(5):
         qd, tau = rng.normal(0, 1, len(chain.idx_v)), rng.normal(0, 0.01, len(chain.idx_v))
-        M, h = dyn.mass_and_bias(chain.home, qd)
-        qdd = np.linalg.solve(M, tau - h)
-        tau_tree = np.zeros(model.nv)
-        tau_tree[chain.idx_v] = tau
-        a = pin.constraintDynamics(model, data, Q, S @ qd, tau_tree, chain.constraint_models, cdatas, prox)
-        worst = max(worst, float(np.abs(qdd - a[chain.idx_v]).max() / max(np.abs(qdd).max(), 1e-300)))
+        qdd = dyn.forward_dynamics(chain.home, qd, tau)
+        ref = dyn.constraint_forward_dynamics(chain.home, qd, tau, proximal=True)
+        worst = max(worst, float(np.abs(qdd - ref).max() / max(np.abs(qdd).max(), 1e-300)))
     notes = f"; {len(chain.idle)} idle freedom(s)" if chain.idle else ""
-    return (f"{directory.name}: nq {model.nq}, nv {model.nv}, {len(chain.loops)} loops, {len(chain.actuated)} motors{notes}: "
+    return (f"{directory.name}: nq {chain.model.nq}, nv {chain.model.nv}, {len(chain.loops)} loops, {len(chain.actuated)} motors{notes}: "
             f"closure residual {residual:.1e}, relative difference from constraintDynamics {worst:.1e}")
 
 

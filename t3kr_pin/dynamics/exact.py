@@ -74,6 +74,7 @@ class ExactDynamics(Dynamics):
         self.data = self.chain.data
         self._dI = self.arm_inertia_error * self.arm_inertia_reference
         self._n = self.chain.n_act
+        self._cdatas, self._cdata_data = None, model.createData()
 
     @property
     def n(self) -> int:
@@ -135,6 +136,35 @@ class ExactDynamics(Dynamics):
         Q = self.chain.closure(np.asarray(q, dtype=float), verify=False)
         S = self.chain.projection(Q)
         return S.T @ pin.computeGeneralizedGravity(self.model, self.data, Q)
+
+    def constraint_forward_dynamics(self, q, qd, tau, proximal: bool = False) -> np.ndarray:
+        """Actuated accelerations from Pinocchio's ``constraintDynamics`` on the tree, a second route.
+
+        The tree is taken at the closure of ``q`` with the velocity ``S q̇`` and the joint torques
+        ``tau`` [N·m] on the given coordinates (zero elsewhere); Pinocchio then solves the
+        constrained tree dynamics itself, idle freedoms included. :meth:`forward_dynamics` (the
+        projection) must give the same (the tests hold them equal on every test robot).
+
+        Args:
+            q, qd, tau: Given coordinates, their rates and forces (base pose first with a floating base).
+            proximal: Use Pinocchio's proximal solver (``ProximalSettings(1e-14, 1e-10, 200)``),
+                needed when loop rows are redundant (planar loops) and the plain KKT solve returns
+                NaN. A tree whose mass matrix is singular (a massless moving link) has no answer here.
+                The model's ``arm_inertia_error`` is not applied on this route.
+        """
+        if self._cdatas is None:
+            self._cdatas = pin.StdVec_RigidConstraintData()
+            for cm in self.base_chain.constraint_models:
+                self._cdatas.append(cm.createData())
+            pin.initConstraintDynamics(self.model, self._cdata_data, self.base_chain.constraint_models, self._cdatas)
+        Q = self.chain.closure(np.asarray(q, dtype=float))
+        Qd = self.chain.projection(Q) @ np.asarray(qd, dtype=float)
+        tau_tree = np.zeros(self.model.nv)
+        tau_tree[self.chain.idx_v_act] = tau
+        args = (self.model, self._cdata_data, Q, Qd, tau_tree, self.base_chain.constraint_models, self._cdatas)
+        if proximal:
+            args += (pin.ProximalSettings(1e-14, 1e-10, 200),)
+        return np.array(pin.constraintDynamics(*args))[self.chain.idx_v_act]
 
     # ---- energies (for tests and diagnostics) ----------------------------------------------
     def kinetic_energy(self, q, qd) -> float:

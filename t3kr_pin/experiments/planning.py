@@ -32,7 +32,7 @@ from ..robot import T3KR
 from .run import plan_scenario
 from .scenario import Scenario
 
-__all__ = ["METHODS", "LIMIT_SETS", "PlannedRelease", "LoadedPlan", "plan_with", "plan_record", "write_plan", "load_plan"]
+__all__ = ["LIMIT_SETS", "METHODS", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
 #: Planner names.
 METHODS = ("scurve", "toppra", "casadi")
@@ -105,7 +105,7 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
         ScenarioError: an unknown method or limit set (the message lists the valid ones).
         PlanningError, TrajectoryError, WorkspaceError: the planner's own failures.
     """
-    from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle  # noqa: PLC0415
+    from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle
 
     if method not in METHODS:
         raise ScenarioError(f"planning method {method!r}; expected one of {', '.join(METHODS)}")
@@ -151,7 +151,7 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
         releases.append({"t": e.time, "index": e.index, "X": np.asarray(r.point).tolist(), "Xd": np.asarray(r.velocity).tolist()})
     spec_limits = getattr(getattr(plan, "spec", None), "limits", None)
     if spec_limits is None:
-        from t3kr_pin.trajectories import Limits  # noqa: PLC0415
+        from t3kr_pin.trajectories import Limits
 
         spec_limits = Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time)
     info = {}
@@ -217,8 +217,8 @@ def load_plan(path, kinematics=None):
         ScenarioError: the file is missing, not JSON, or lacks a field or has one of the wrong
             shape (the message names the file and the field).
     """
-    from t3kr_pin.trajectories import JointReference  # noqa: PLC0415
-    from t3kr_pin.trajectories.cycle import Event  # noqa: PLC0415
+    from t3kr_pin.trajectories import JointReference
+    from t3kr_pin.trajectories.cycle import Event
 
     path = Path(path)
     try:
