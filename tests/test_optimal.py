@@ -143,5 +143,7 @@ def test_bad_arguments_are_named(robot, plans):
     _, p = plans
     with pytest.raises(TrajectoryError, match="closed-form model"):
         minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact"))
+    with pytest.raises(TrajectoryError, match=r"hold_jerk=True needs tcp_limits"):
+        minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact", backend="closed_form"), hold_jerk=True)
     with pytest.raises(TrajectoryError, match=r"intervals = 2; expected an integer >= 4"):
         minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact", backend="closed_form"), intervals=2)

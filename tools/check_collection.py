@@ -6,7 +6,7 @@ Run on a local copy of the collection (its files are not part of this repository
 
 For each directory holding ``robot.urdf`` and ``robot.yaml``: load it with
 :func:`t3kr_pin.load_closed_chain` (fixed base), close the loops at the home (neutral) actuated
-values, and compare the actuated accelerations of :class:`t3kr_pin.ExactDynamics` with
+values (``--floating-base``: on a free-flyer root, the base at the origin), and compare the actuated accelerations of :class:`t3kr_pin.ExactDynamics` with
 Pinocchio's ``constraintDynamics`` (proximal settings: planar loops have redundant rows) at five
 seeded random rates and torques. A robot that cannot be loaded prints the loader's message.
 """
@@ -22,12 +22,12 @@ import numpy as np
 from t3kr_pin import ExactDynamics, T3KRError, load_closed_chain
 
 
-def check(directory: Path, seed: int = 0) -> str:
-    """One line: what loaded and how close it is, or why it was refused."""
+def check(directory: Path, seed: int = 0, floating_base: bool = False) -> str:
+    """One line: what loaded and how close it is, or why it was refused (``floating_base``: on a free-flyer root)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # idle freedoms are counted below
         try:
-            chain = load_closed_chain(directory / "robot.urdf", directory / "robot.yaml")
+            chain = load_closed_chain(directory / "robot.urdf", directory / "robot.yaml", floating_base=floating_base)
         except T3KRError as err:
             return f"{directory.name}: refused: {err}"
     dyn = ExactDynamics(chain)
@@ -48,9 +48,11 @@ def check(directory: Path, seed: int = 0) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("directories", nargs="+", type=Path, help="robot directories (robot.urdf + robot.yaml)")
-    for d in parser.parse_args().directories:
+    parser.add_argument("--floating-base", action="store_true", help="root each tree on a free-flyer (legged robots)")
+    args = parser.parse_args()
+    for d in args.directories:
         if (d / "robot.urdf").exists() and (d / "robot.yaml").exists():
-            print(check(d), flush=True)
+            print(check(d, floating_base=args.floating_base), flush=True)
 
 
 if __name__ == "__main__":

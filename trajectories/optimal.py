@@ -267,8 +267,8 @@ def minimum_time_cycle(
         check_step: Time step [s] of the torque check of the result.
 
     Raises:
-        TrajectoryError: bad arguments (``intervals``, ``torque_margin``, ``jerk_weight``, a
-            dynamics model that is not closed-form).
+        TrajectoryError: bad arguments (``intervals``, ``torque_margin``, ``jerk_weight``,
+            ``hold_jerk`` without ``tcp_limits``, a dynamics model that is not closed-form).
         PlanningError: the warm start cannot be planned.
     """
     params = params or T3KRParams()
@@ -277,6 +277,8 @@ def minimum_time_cycle(
             f"minimum_time_cycle needs the closed-form model (robot.dynamics('exact', backend='closed_form') or "
             f"'codourey'), got {type(dynamics).__name__}"
         )
+    if hold_jerk and tcp_limits is None:
+        raise TrajectoryError("hold_jerk=True needs tcp_limits (the jerk cap is theirs); got tcp_limits=None")
     if not (isinstance(intervals, int) and intervals >= 4):
         raise TrajectoryError(f"intervals = {intervals!r}; expected an integer >= 4 per phase")
     if not (0.5 <= torque_margin <= 1.0):
