@@ -172,6 +172,36 @@ class T3KRKinematics:
         b = np.einsum("...ij,...ij->...i", w, bprime)
         return AX, b, w, dp, bprime
 
+    def joint_motion(self, q, X, Xd, Xdd):
+        """``(q̇, q̈, J)`` of a batch of poses moving with ``Ẋ``, ``Ẍ`` [m/s, m/s²; rad/s, rad/s²].
+
+        The loop equations solved directly, without forming ``J⁻¹``: row ``i`` of
+        ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i = (A_X Ẋ)_i / b_i``, and its time derivative
+        ``A_X Ẍ = diag(b) q̈ + r(q, q̇, Ẋ)`` gives ``q̈_i = (A_X Ẍ − r)_i / b_i`` (``r`` the
+        right-hand side of :meth:`acceleration_bias`). ``J`` (..., 4, 4) is returned for the
+        caller's conditioning checks. Equal to ``J⁻¹ Ẋ`` and ``J⁻¹ (Ẍ − J̇ q̇)`` to rounding (tested).
+
+        Args:
+            q: Actuated angles (…, 4) [rad] of the poses ``X`` (…, 4) [m, rad].
+            Xd, Xdd: Pose rates and accelerations (…, 4).
+        """
+        q, X = self._array(q, "q", "joint_motion"), self._array(X, "X", "joint_motion")
+        Xd, Xdd = self._array(Xd, "Xd", "joint_motion"), self._array(Xdd, "Xdd", "joint_motion")
+        AX, b, w, dp, bprime = self._velocity_matrices(q, X)
+        qd = np.einsum("...ij,...j->...i", AX, Xd) / b
+        psid = Xd[..., 3]
+        d = self.link_direction(X[..., 3])
+        Cd = Xd[..., None, :3] + (self.side * self._half)[:, None] * (psid[..., None, None] * dp[..., None, :])
+        wd = Cd - bprime * qd[..., None]
+        bsecond = self._L * (-np.cos(q)[..., None] * self.e - np.sin(q)[..., None] * _Z)
+        rhs = (
+            -np.einsum("...ij,...ij->...i", wd, wd)
+            + self.side * self._half * psid[..., None] ** 2 * np.einsum("...ij,...j->...i", w, d)
+            + qd**2 * np.einsum("...ij,...ij->...i", w, bsecond)
+        )
+        qdd = (np.einsum("...ij,...j->...i", AX, Xdd) - rhs) / b
+        return qd, qdd, np.linalg.solve(AX, b[..., None, :] * np.eye(4))
+
     def jacobian(self, q, X=None):
         """Jacobian ``J`` with ``Ẋ = J q̇`` (rows x, y, z [m/rad], ψ [rad/rad]), shape ``(..., 4, 4)``.
 

@@ -147,3 +147,19 @@ def test_near_singular_pose_reports_the_condition_number(robot):
 def test_fk_without_assembly_raises(robot):
     with pytest.raises(WorkspaceError, match="did not converge"):
         robot.forward_kinematics(np.array([1.5, -1.5, 1.5, -1.5]))
+
+
+def test_joint_motion_equals_the_jacobian_route(robot):
+    # q̇, q̈ from the loop equations row by row against J⁻¹ Ẋ and J⁻¹ (Ẍ − J̇ q̇) with J solved for
+    rng = np.random.default_rng(12)
+    kin = robot.kinematics
+    lo, hi = kin.workspace_box()
+    X = rng.uniform(lo, hi, (50, 4))
+    Xd, Xdd = rng.normal(0, 2, (50, 4)), rng.normal(0, 50, (50, 4))
+    q = kin.inverse_kinematics(X)
+    qd, qdd, J = kin.joint_motion(q, X, Xd, Xdd)
+    np.testing.assert_allclose(J, kin.jacobian(q, X), atol=1e-12)
+    qd_ref = np.linalg.solve(J, Xd[..., None])[..., 0]
+    np.testing.assert_allclose(qd, qd_ref, rtol=1e-12, atol=1e-12)
+    qdd_ref = np.linalg.solve(J, (Xdd - kin.acceleration_bias(q, qd_ref, X))[..., None])[..., 0]
+    np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-10, atol=1e-9)

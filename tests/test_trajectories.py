@@ -138,3 +138,22 @@ def test_contradictory_or_bad_limits():
         CycleSpec(masses=(0.1,))
     with pytest.raises(TrajectoryError, match="flight_time"):
         rv([0, 0, 0], [1, 0, 0], 0.0)
+
+
+def test_joint_reference_refuses_an_ill_conditioned_stretch():
+    # with the limit lowered to 42 (home and picks: 35.9-39.3) the default cycle passes poses above it
+    # (46.1): refused, naming the worst sample's cond(J), which np.linalg.cond over every sample finds
+    import dataclasses
+    import re
+
+    from t3kr_pin import T3KR, T3KRParams
+
+    strict = T3KR.from_params(dataclasses.replace(T3KRParams(), max_condition_number=42.0))
+    plan = plan_cycle(strict.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=DT)
+    s = plan.sample(DT)
+    cond = np.linalg.cond(strict.kinematics.jacobian(strict.kinematics.inverse_kinematics(s.X), s.X))
+    assert cond.max() > 42
+    with pytest.raises(WorkspaceError, match=r"reference at t = .* s: cond\(J\) = .* > 42") as err:
+        joint_reference(strict.kinematics, s, plan.events)
+    reported = float(re.search(r"cond\(J\) = ([0-9.]+)", str(err.value)).group(1))
+    assert reported == pytest.approx(cond.max(), abs=0.06)

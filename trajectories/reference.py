@@ -60,13 +60,15 @@ def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointRefe
     """
     X, Xd, Xdd = samples.X, samples.Xd, samples.Xdd
     q = kinematics.inverse_kinematics(X)
-    J = kinematics.jacobian(q, X)
-    cond = np.linalg.cond(J)
+    qd, qdd, J = kinematics.joint_motion(q, X, Xd, Xdd)
+    # cond₂(J) ≤ ‖J‖_F ‖J⁻¹‖_F: the exact 2-norm condition number only where that bound exceeds the limit
     cmax = kinematics.params.max_condition_number
-    if not np.all(cond <= cmax):
-        k = int(np.argmax(cond))
-        raise WorkspaceError(f"reference at t = {samples.t[k]:.4f} s: cond(J) = {cond[k]:.1f} > {cmax:g} at X = {X[k]}")
-    qd = np.linalg.solve(J, Xd[..., None])[..., 0]
-    bias = kinematics.acceleration_bias(q, qd, X)
-    qdd = np.linalg.solve(J, (Xdd - bias)[..., None])[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.linalg.norm(J, axis=(-2, -1)) * np.linalg.norm(np.linalg.inv(J), axis=(-2, -1))
+    suspect = np.flatnonzero(~(bound <= cmax))
+    if suspect.size:
+        cond = np.linalg.cond(J[suspect])
+        if not np.all(cond <= cmax):
+            k = int(suspect[np.argmax(cond)])
+            raise WorkspaceError(f"reference at t = {samples.t[k]:.4f} s: cond(J) = {np.max(cond):.1f} > {cmax:g} at X = {X[k]}")
     return JointReference(samples.t, q, qd, qdd, X, Xd, Xdd, samples.payload, list(events))
