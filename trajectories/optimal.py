@@ -176,40 +176,23 @@ def _tcp_of(kinematics, piece: TimedPiece, t):
     return X, np.einsum("nij,nj->ni", J, qd), np.einsum("nij,nj->ni", J, qdd) + kinematics.acceleration_bias(q, qd, X)
 
 
-def _scurve_items(kinematics, plan: PickAndThrowPlan, dynamics, check_step):
-    """The S-curve plan as :func:`~.topp._assemble` items: timed pieces with their pick and release events."""
-    picks = iter(e for e in plan.events if e.kind == "pick")
-    rels = iter(e for e in plan.events if e.kind == "release")
-    items, carried, worst, k = [], 0.0, 0.0, 0
+def _scurve_pieces(kinematics, plan: PickAndThrowPlan) -> list[TimedPiece]:
+    """The S-curve plan's moving segments as timed pieces (move, then throw and brake per pick), in order."""
     kinds = ["move"] + ["throw", "brake"] * len(plan.spec.picks)
-    for piece in plan.pieces:
-        if isinstance(piece, _Hold):
-            pick = next(picks)
-            carried = pick.mass
-            q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
-            items.append((TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration), pick, None))
-            continue
-        kind = kinds[k]
-        k += 1
-        pick = next(picks) if kind == "throw" and (not items or items[-1][0].kind != "hold") else None
-        if pick is not None:
-            carried = pick.mass
-        timed = TimedPiece(kind, float(piece.duration), carried, SegmentTrajectory(kinematics, piece), None, piece.duration)
-        release = next(rels) if kind == "throw" else None
-        if release is not None:
-            carried = 0.0
-        items.append((timed, pick, release))
-    for piece, *_ in items:
-        worst = max(worst, _peak_torque(piece, dynamics, check_step))
-    return items, worst, 1.0
+    segments = [p for p in plan.pieces if not isinstance(p, _Hold)]
+    return [
+        TimedPiece(kind, float(seg.duration), 0.0, SegmentTrajectory(kinematics, seg), None, seg.duration)
+        for kind, seg in zip(kinds, segments)
+    ]
 
 
-def _phases(items, plan: PickAndThrowPlan):
-    """The moving phases in order, as ``(kind, payload, start, end, piece)``; ``start``/``end`` a rest point (3,) or ``None`` at a release."""
+def _phases(pieces, plan: PickAndThrowPlan):
+    """The moving phases of the warm start's ``pieces`` in order, as ``(kind, payload, start, end, piece)``;
+    ``start``/``end`` a rest point (3,), or ``None`` at a release."""
     spec = plan.spec
     rests = [np.asarray(spec.home, float)] + [np.asarray(p, float) for p in spec.picks] + [np.asarray(spec.home, float)]
     phases, k = [], 0
-    for piece, *_ in items:
+    for piece in pieces:
         if piece.kind == "hold":
             continue
         if piece.kind == "move":
@@ -288,13 +271,9 @@ def minimum_time_cycle(
     t_build = _time.perf_counter()
     if warm_start is None:  # toppra under the same limits; with the jerk cap held, the S-curve (toppra breaks it)
         warm_start = plan if hold_jerk else time_optimal_cycle(kinematics, plan, dynamics, params, tcp_limits=tcp_limits)
-    if isinstance(warm_start, PickAndThrowPlan):
-        warm_items = _scurve_items(kinematics, warm_start, dynamics, check_step)[0]
-        warm_duration = warm_start.duration
-    else:
-        warm_items = _toppra_items(warm_start, plan)
-        warm_duration = warm_start.duration
-    phases = _phases(warm_items, plan)
+    warm_pieces = _scurve_pieces(kinematics, warm_start) if isinstance(warm_start, PickAndThrowPlan) else warm_start.pieces
+    warm_duration = warm_start.duration
+    phases = _phases(warm_pieces, plan)
     spec = plan.spec
     n = intervals
     loop = loop_form(dynamics).map(2 * n + 1)
@@ -436,11 +415,6 @@ def minimum_time_cycle(
         out.pieces, out.events, out.scurve_duration, out.peak_torque, torque_margin, out.time_step, out.alignment_padding,
         releases, warm_duration, "", solver,
     )
-
-
-def _toppra_items(warm: TimeOptimalPlan, plan: PickAndThrowPlan):
-    """toppra's pieces as ``(piece, None, None)`` items (only their order and kinds are read)."""
-    return [(p, None, None) for p in warm.pieces]
 
 
 def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_step, kinematics):
