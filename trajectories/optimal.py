@@ -26,7 +26,8 @@ is the S-curve's.
 bang-bang in jerk).
 
 **Warm start and fall-back.** The initial guess is toppra's re-timing of the S-curve under
-the same limits, sampled at the nodes. If IPOPT does not converge, or converges to a cycle
+the same limits or, with the jerk cap held (which toppra breaks), the S-curve itself, sampled
+at the nodes. If IPOPT does not converge, or converges to a cycle
 slower than that warm start, the warm start is returned (``fell_back`` says why): the result
 is never slower than its warm start.
 """
