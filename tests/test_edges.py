@@ -127,13 +127,28 @@ def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path):
     )
     time.sleep(3.0)  # planning done, runs under way
     os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C sends: the whole process group, workers too
-    _, err = p.communicate(timeout=120)
+    try:
+        _, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:  # output pipes held open: a worker outlived the command
+        os.killpg(p.pid, signal.SIGKILL)
+        raise
     assert p.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == (
         "t3kr: interrupted; nothing was written, earlier results are unchanged"
     )
     assert os.listdir(out) == ["error_budget.json"] and (out / "error_budget.json").read_text() == "earlier"
     assert [p for p in os.listdir(tmp_path) if p != "out"] == []
+    # no worker outlives the command (they ignore SIGINT, so the command stops them)
+    deadline = time.monotonic() + 10.0
+    while True:
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            break
+        if time.monotonic() > deadline:
+            os.killpg(p.pid, signal.SIGKILL)
+            raise AssertionError("worker processes of the interrupted command were still running 10 s after it exited")
+        time.sleep(0.1)
 
 
 # ---- every key, random types and values: the CLI never prints a traceback ------------------------

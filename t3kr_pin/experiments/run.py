@@ -213,7 +213,8 @@ def pool_map(fn, tasks, workers: int):
     """``fn`` over ``tasks`` on ``workers`` processes, in order; Ctrl-C cancels what has not started.
 
     The workers ignore SIGINT (no traceback from each of them); the parent gets the
-    ``KeyboardInterrupt``, drops the pending tasks and does not wait for the pool.
+    ``KeyboardInterrupt``, drops the pending tasks, terminates the workers and does not wait
+    for the pool.
     """
     from ..output import sigint_deferred  # noqa: PLC0415
 
@@ -223,6 +224,11 @@ def pool_map(fn, tasks, workers: int):
             results = pool.map(fn, tasks)
         yield from results
     except BaseException:
+        # the workers ignore SIGINT and would finish their task, then wait for the next one forever
+        # (the command exits at once): stop them here (ProcessPoolExecutor has no public way to
+        # before Python 3.14's terminate_workers)
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
+            proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()
