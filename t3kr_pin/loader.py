@@ -344,8 +344,13 @@ def _joint_names_moving(model, v, tol=1e-6):
     return tuple(name for _, name in sorted(share, reverse=True))
 
 
-def _moves_a_centre_of_mass(model, data, Q, v, tol=1e-9) -> str | None:
-    """The first body with mass whose centre of mass moves along tree velocity ``v``, or ``None``."""
+def _moves_a_centre_of_mass(model, data, Q, v, tol=1e-6) -> str | None:
+    """The first body with mass whose centre of mass moves along the unit tree velocity ``v``, or ``None``.
+
+    ``tol`` [m/s per unit rate]: a centre of mass within 1 µm of the motion's axis does not move
+    (CAD inertias put the centre of a rod a few nanometres off its axis). Classing such a rod's
+    spin as idle costs nothing: the idle projection is exact whatever the idle inertia.
+    """
     pin.forwardKinematics(model, data, Q, v)
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
@@ -388,7 +393,8 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     locked that move no centre of mass), after an :class:`IdleFreedomWarning` naming them.
     """
     cc = ClosedChain(chain)
-    Q = cc.closure(chain.home)  # raises LoopClosureError naming the files
+    # seeded restarts: a chain that closes at home is not refused for a local minimum of the residual
+    Q = cc.closure(chain.home, restarts=8, seed=0)  # raises LoopClosureError naming the files
     K = cc.constraint_jacobian(Q)
     scale = max(1.0, np.abs(K).max()) if K.size else 1.0
     rank = np.linalg.matrix_rank(K, tol=1e-9 * scale) if K.size else 0
