@@ -155,11 +155,6 @@ def _gap(robot, Qs, every=10) -> float:
 def acceleration_floor(robot, n_states=20, seed=0) -> float:
     """Median relative error of MuJoCo's actuated accelerations against Pinocchio's constraintDynamics."""
     chain = robot.chain
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
     ex = export_mjcf(chain)
     m = mujoco.MjModel.from_xml_string(ex.xml)
     d = mujoco.MjData(m)
@@ -172,9 +167,7 @@ def acceleration_floor(robot, n_states=20, seed=0) -> float:
         Q = cc.closure(robot.kinematics.inverse_kinematics(lo + (hi - lo) * rng.random(4)))
         Qd = cc.projection(Q) @ rng.uniform(-3, 3, 4)
         tau = rng.uniform(-100, 100, 4)
-        t_tree = np.zeros(model.nv)
-        t_tree[chain.idx_v] = tau
-        exact = pin.constraintDynamics(model, data, Q, Qd, t_tree, chain.constraint_models, cdatas)[chain.idx_v]
+        exact = cc.constraint_dynamics(Q, Qd, tau)
         d.qpos[:], d.qvel[:], d.ctrl[:] = Q[ex.tree_index], Qd[ex.tree_index], tau / chain.gear_ratio
         mujoco.mj_forward(m, d)
         errs.append(np.linalg.norm(d.qacc[act] - exact) / np.linalg.norm(exact))

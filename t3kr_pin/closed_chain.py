@@ -64,6 +64,7 @@ class ClosedChain:
             r += lp.size
         self.nc = r
         self._zero_v = np.zeros(nv)
+        self._cdatas, self._cdyn_data = None, None  # constraintDynamics' data, made on first use
         self._S = np.zeros((nv, self.n_act))
         self._S[self.idx_v_act, np.arange(self.n_act)] = 1.0
         # the size of a restart's random move per passive velocity: 0.3 rad for a rotation (revolute,
@@ -262,6 +263,27 @@ class ClosedChain:
         factor = P_pp @ Kp_inv
         S[self.idx_v_pas] = -(Np @ G @ Np.T @ M_pa) - factor @ Ka
         return S, factor
+
+    def constraint_dynamics(self, Q: np.ndarray, Qd: np.ndarray, tau, proximal: bool = False) -> np.ndarray:
+        """Actuated accelerations [rad/s², m/s²] from Pinocchio's ``constraintDynamics`` at the tree state ``(Q, Q̇)``.
+
+        ``tau`` [N·m, N] acts on the actuated (given) coordinates, zero elsewhere; Pinocchio solves
+        the constrained tree dynamics itself, idle freedoms included. ``proximal`` uses its proximal
+        solver (``ProximalSettings(1e-14, 1e-10, 200)``), needed when loop rows are redundant
+        (planar loops); a tree whose mass matrix is singular (a massless moving link) has no answer.
+        """
+        if self._cdatas is None:
+            self._cdatas = pin.StdVec_RigidConstraintData()
+            for cm in self.chain.constraint_models:
+                self._cdatas.append(cm.createData())
+            self._cdyn_data = self.model.createData()
+            pin.initConstraintDynamics(self.model, self._cdyn_data, self.chain.constraint_models, self._cdatas)
+        tau_tree = np.zeros(self.model.nv)
+        tau_tree[self.idx_v_act] = tau
+        args = (self.model, self._cdyn_data, Q, Qd, tau_tree, self.chain.constraint_models, self._cdatas)
+        if proximal:
+            args += (pin.ProximalSettings(1e-14, 1e-10, 200),)
+        return np.array(pin.constraintDynamics(*args))[self.idx_v_act]
 
     # ---- acceleration level -------------------------------------------------------------
     def drift(self, Q: np.ndarray, Qd: np.ndarray) -> np.ndarray:

@@ -105,11 +105,7 @@ def test_actuated_accelerations_approach_the_exact_ones_as_the_impedance_approac
     # proportional to 1 - d. Measured: 4.8e-2, 4.8e-3, 4.8e-4 (median) at d = 0.99, 0.999, 0.9999 - the
     # floor at MuJoCo's cap 0.9999 (benchmarks/mujoco.py prints it).
     chain = robot.chain
-    model, data = chain.model, chain.model.createData()
-    cdatas = pin.StdVec_RigidConstraintData()
-    for cm in chain.constraint_models:
-        cdatas.append(cm.createData())
-    pin.initConstraintDynamics(model, data, chain.constraint_models, cdatas)
+    cc = ClosedChain(chain)
     rng = np.random.default_rng(5)
     states = [(Q, Qd, rng.uniform(-100.0, 100.0, 4)) for Q, Qd, _ in _closed_states(robot, 5, seed=3)]
     medians = []
@@ -119,9 +115,7 @@ def test_actuated_accelerations_approach_the_exact_ones_as_the_impedance_approac
         act = [ex.joints.index(n) for n in chain.actuated]
         errs = []
         for Q, Qd, tau in states:
-            tau_tree = np.zeros(model.nv)
-            tau_tree[chain.idx_v] = tau
-            exact = pin.constraintDynamics(model, data, Q, Qd, tau_tree, chain.constraint_models, cdatas)[chain.idx_v]
+            exact = cc.constraint_dynamics(Q, Qd, tau)
             d.qpos[:], d.qvel[:], d.ctrl[:] = Q[ex.tree_index], Qd[ex.tree_index], tau / chain.gear_ratio
             mujoco.mj_forward(m, d)
             errs.append(np.linalg.norm(d.qacc[act] - exact) / np.linalg.norm(exact))

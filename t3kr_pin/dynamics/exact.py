@@ -74,7 +74,6 @@ class ExactDynamics(Dynamics):
         self.data = self.chain.data
         self._dI = self.arm_inertia_error * self.arm_inertia_reference
         self._n = self.chain.n_act
-        self._cdatas, self._cdata_data = None, model.createData()
 
     @property
     def n(self) -> int:
@@ -152,19 +151,8 @@ class ExactDynamics(Dynamics):
                 NaN. A tree whose mass matrix is singular (a massless moving link) has no answer here.
                 The model's ``arm_inertia_error`` is not applied on this route.
         """
-        if self._cdatas is None:
-            self._cdatas = pin.StdVec_RigidConstraintData()
-            for cm in self.base_chain.constraint_models:
-                self._cdatas.append(cm.createData())
-            pin.initConstraintDynamics(self.model, self._cdata_data, self.base_chain.constraint_models, self._cdatas)
         Q = self.chain.closure(np.asarray(q, dtype=float))
-        Qd = self.chain.projection(Q) @ np.asarray(qd, dtype=float)
-        tau_tree = np.zeros(self.model.nv)
-        tau_tree[self.chain.idx_v_act] = tau
-        args = (self.model, self._cdata_data, Q, Qd, tau_tree, self.base_chain.constraint_models, self._cdatas)
-        if proximal:
-            args += (pin.ProximalSettings(1e-14, 1e-10, 200),)
-        return np.array(pin.constraintDynamics(*args))[self.chain.idx_v_act]
+        return self.chain.constraint_dynamics(Q, self.chain.projection(Q) @ np.asarray(qd, dtype=float), tau, proximal)
 
     # ---- energies (for tests and diagnostics) ----------------------------------------------
     def kinetic_energy(self, q, qd) -> float:
