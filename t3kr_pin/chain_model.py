@@ -41,11 +41,25 @@ class IdleFreedom:
         direction: The motion as a unit tree velocity (nv,) (zero on the actuated joints).
         inertia: ``nᵀ M n`` at home [kg·m² per (rad/s)² for revolute joints]: 0 when nothing
             with inertia turns, else the motion would change the actuated dynamics were it to spin.
+        com_speed: The largest speed of a body's centre of mass along the motion at home
+            [m/s per unit rate, i.e. m/rad for revolute joints]; 0 (below 1 µm/rad) for a spin that
+            moves no mass, such as a rod turning about its own axis.
+        moved_body: The joint whose body's centre of mass moves fastest, ``None`` when none moves.
+        gravity: The generalized gravity force along the motion at home [N·m per rad]: what would
+            start it moving with the motors locked (0 when no centre of mass moves).
     """
 
     joints: tuple
     direction: np.ndarray
     inertia: float
+    com_speed: float = 0.0
+    moved_body: str | None = None
+    gravity: float = 0.0
+
+    @property
+    def moves_mass(self) -> bool:
+        """Whether the motion moves a centre of mass (gravity and inertia can drive it)."""
+        return self.moved_body is not None
 
 
 @dataclass

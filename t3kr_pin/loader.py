@@ -56,8 +56,14 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating
 
     Raises:
         ModelFileError: a file is missing or malformed, a loop names a frame that does
-            not exist, ``name_mot`` names an unknown or multi-DoF joint, or the mobility
-            differs from the number of actuators.
+            not exist, ``name_mot`` names an unknown or multi-DoF joint, the mobility is
+            smaller than the number of actuators, the actuators do not determine the
+            passive joints at home, or a motion with the motors locked moves a centre of
+            mass by more than a CAD offset (:data:`PASSIVE_MOMENTUM_RATIO`).
+
+    Warns:
+        IdleFreedomWarning: the mobility exceeds the number of actuators; the warning names the
+            joints of each idle freedom and what it does (see :class:`~t3kr_pin.chain_model.IdleFreedom`).
         LoopClosureError: the loops cannot be closed at the home pose.
     """
     urdf_text = _read(Path(urdf), "URDF")
@@ -77,6 +83,7 @@ def build_closed_chain(
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
         floating_base: See :func:`load_closed_chain`.
     """
+    _check_structure(urdf_text, urdf_name)
     _check_inertials(urdf_text, urdf_name)
     try:
         model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer()) if floating_base else pin.buildModelFromXML(urdf_text)
@@ -287,6 +294,49 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
     return new
 
 
+def _check_structure(urdf_text: str, urdf_name: str) -> None:
+    """Link and joint names unique, every joint's parent and child a link, each link the child of
+    at most one joint, one root: what urdfdom checks too, but reports only as "not a valid URDF
+    model" (its reason goes to stderr)."""
+    try:
+        root = ET.fromstring(urdf_text)
+    except ET.ParseError as err:
+        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
+    where = f"URDF file '{urdf_name}'"
+    def unique_names(tag: str) -> list:
+        seen: set[str] = set()
+        for el in root.findall(tag):
+            name = el.get("name")
+            if not name:
+                raise ModelFileError(f"{where}: a <{tag}> has no name; expected <{tag} name=...>")
+            if name in seen:
+                raise ModelFileError(f"{where}: {tag} '{name}' is defined twice; {tag} names must be unique")
+            seen.add(name)
+        return root.findall(tag)
+
+    links = {el.get("name") for el in unique_names("link")}
+    child_of: dict[str, str] = {}
+    for joint in unique_names("joint"):
+        name = joint.get("name")
+        ends = {}
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            ends[tag] = None if el is None else el.get("link")
+            if ends[tag] not in links:
+                raise ModelFileError(
+                    f"{where}: joint '{name}' has {tag} link {ends[tag]!r}, which is not a <link> of the file"
+                )
+        if ends["child"] in child_of:
+            raise ModelFileError(
+                f"{where}: link '{ends['child']}' is the child of both joint '{child_of[ends['child']]}' and joint "
+                f"'{name}'; a URDF is a tree (write the second connection as a loop in the YAML)"
+            )
+        child_of[ends["child"]] = name
+    roots = sorted(links - set(child_of))
+    if len(roots) != 1:
+        raise ModelFileError(f"{where}: {len(roots)} root links {roots}; a URDF tree has exactly one")
+
+
 def _check_inertials(urdf_text: str, urdf_name: str) -> None:
     """Every ``<inertial>``: a finite mass >= 0, a finite, symmetric positive semi-definite inertia
     whose principal moments satisfy the triangle inequality (a rigid body's do), a massless link
@@ -344,23 +394,47 @@ def _joint_names_moving(model, v, tol=1e-6):
     return tuple(name for _, name in sorted(share, reverse=True))
 
 
-def _moves_a_centre_of_mass(model, data, Q, v, tol=1e-6) -> str | None:
-    """The first body with mass whose centre of mass moves along the unit tree velocity ``v``, or ``None``.
+def _caller_stacklevel() -> int:
+    """The ``stacklevel`` that points a warning issued by the caller of this function at the first
+    frame outside this package (the user's call of the loader), whichever entry point was used."""
+    import sys
+
+    frame, level = sys._getframe(2), 2
+    package = str(Path(__file__).parent)
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+def _centre_of_mass_motion(model, data, Q, v, tol=1e-6) -> tuple[str | None, float, float]:
+    """``(joint, speed, momentum)`` of the motion along the unit tree velocity ``v``: the joint whose
+    body's centre of mass moves fastest (``None`` when none moves by more than ``tol``), that speed
+    [m/s per unit rate] and ``Σ mᵢ ‖v_com,i‖`` over the bodies [kg·m/s per unit rate].
 
     ``tol`` [m/s per unit rate]: a centre of mass within 1 µm of the motion's axis does not move
-    (CAD inertias put the centre of a rod a few nanometres off its axis). Classing such a rod's
-    spin as idle costs nothing: the idle projection is exact whatever the idle inertia.
+    (CAD inertias put the centre of a rod a few nanometres off its axis).
     """
     pin.forwardKinematics(model, data, Q, v)
+    best, name, momentum = 0.0, None, 0.0
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         if inertia.mass <= 0:
             continue
         vel = data.v[j]  # body frame
-        v_com = vel.linear + np.cross(vel.angular, inertia.lever)
-        if np.linalg.norm(v_com) > tol:
-            return model.names[j]
-    return None
+        speed = float(np.linalg.norm(vel.linear + np.cross(vel.angular, inertia.lever)))
+        momentum += inertia.mass * speed
+        if speed > best:
+            best, name = speed, model.names[j]
+    return (name if best > tol else None), best, momentum
+
+
+PASSIVE_MOMENTUM_RATIO = 1e-3
+"""Largest accepted size of a passive freedom (an idle motion that moves a centre of mass), as the
+ratio of its mass-weighted centre-of-mass speed ``Σ m ‖v_com‖`` to the largest of the motors' own
+motions (each at unit rate, the loops closed). Below it the freedom is a CAD offset (a rod whose
+centre sits a millimetre off its ball-to-ball axis: 4e-6 on ``talos_like``) and is accepted
+with a warning; above it (a four-bar link 20 mm off its axis: 7e-3; the T3KR without its ψ-link
+loop: 0.8) it is a missing loop or motor, and the loader refuses it."""
 
 
 def _local_basis(rows: np.ndarray) -> np.ndarray:
@@ -390,7 +464,10 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     """Close the loops at home, compare the mobility with the number of actuators, find idle freedoms.
 
     Returns the chain with its :attr:`~ClosedChainModel.idle` freedoms (motions with the motors
-    locked that move no centre of mass), after an :class:`IdleFreedomWarning` naming them.
+    locked), after an :class:`IdleFreedomWarning` naming them and saying what each does: turns
+    nothing with inertia, spins a body with inertia about an axis through its centre of mass, or
+    moves a centre of mass by a CAD offset (a passive freedom that gravity drives, reported with its
+    size). A passive freedom larger than :data:`PASSIVE_MOMENTUM_RATIO` is refused.
     """
     cc = ClosedChain(chain)
     # seeded restarts: a chain that closes at home is not refused for a local minimum of the residual
@@ -421,37 +498,55 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     data = chain.model.createData()
     Mt = np.array(pin.crba(chain.model, data, Q))
     Mt = np.triu(Mt) + np.triu(Mt, 1).T
-    idle, floppy = [], []
+    gravity = np.array(pin.computeGeneralizedGravity(chain.model, data, Q))
+    Kp_pinv = np.linalg.pinv(Kp, rcond=1e-10) if Kp.size else np.zeros((len(idx_p), 0))
+    motor_momentum = 0.0
+    for k in range(len(chain.idx_v)):
+        v = np.zeros(chain.model.nv)
+        v[chain.idx_v[k]] = 1.0
+        if K.size:
+            v[idx_p] = -(Kp_pinv @ K[:, chain.idx_v[k]])
+        motor_momentum = max(motor_momentum, _centre_of_mass_motion(chain.model, data, Q, v)[2])
+    idle = []
     for k in range(n_free):
         v = np.zeros(chain.model.nv)
         v[idx_p] = null[:, k]
         joints = _joint_names_moving(chain.model, v)
-        body = _moves_a_centre_of_mass(chain.model, data, Q, v)
-        if body is not None:
-            floppy.append((joints, body))
-        else:
-            idle.append(IdleFreedom(joints, v, float(v @ Mt @ v)))
-    if floppy:
-        joints, body = floppy[0]
-        raise ModelFileError(
-            f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, independent loop "
-            f"constraints = {rank}) but name_mot lists {given}: with the motors locked, "
-            f"joints {list(joints)} can still move, and with them the centre of mass of the body after joint '{body}' "
-            "(a missing loop or motor?)"
-        )
+        body, speed, momentum = _centre_of_mass_motion(chain.model, data, Q, v)
+        ratio = momentum / max(motor_momentum, 1e-300)
+        if body is not None and ratio > PASSIVE_MOMENTUM_RATIO:
+            raise ModelFileError(
+                f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, independent loop "
+                f"constraints = {rank}) but name_mot lists {given}: with the motors locked, joints {list(joints)} "
+                f"can still move, and with them the centre of mass of the body after joint '{body}' "
+                f"({speed * 1e3:.3g} mm per unit rate; mass-weighted, {ratio:.2g} of the motors' motions, above "
+                f"the {PASSIVE_MOMENTUM_RATIO:g} accepted as a CAD offset): a missing loop or motor?"
+            )
+        idle.append(IdleFreedom(joints, v, float(v @ Mt @ v), speed if body else 0.0, body, float(v @ gravity) if body else 0.0))
+    scale_m = max(1.0, float(np.abs(Mt).max()))
     lines = []
     for f in idle:
-        effect = (
-            "nothing with inertia turns: the actuated dynamics are exact"
-            if f.inertia <= 1e-12 * max(1.0, float(np.abs(Mt).max()))
-            else f"it carries {f.inertia:.3g} kg m^2: the model gives it no momentum, and a spinning one would "
-            "change the dynamics"
-        )
+        if f.moves_mass:
+            effect = (
+                f"it moves the centre of mass of the body after joint '{f.moved_body}' by {f.com_speed * 1e3:.3g} mm "
+                f"per unit rate, with {abs(f.gravity):.3g} N m of gravity on it at home: a passive freedom that "
+                "gravity and inertia drive, so the actuated model holds while it has no momentum"
+            )
+        elif f.inertia <= 1e-12 * scale_m:
+            effect = "nothing with inertia turns: the actuated dynamics are exact"
+        else:
+            effect = (
+                f"it carries {f.inertia:.3g} kg m^2: the model gives it no momentum, and a spinning one would "
+                "change the dynamics"
+            )
         lines.append(f"joints {list(f.joints)} ({effect})")
+    n_mass = sum(f.moves_mass for f in idle)
+    what = "motions with the motors locked" + ("" if n_mass else " that move no centre of mass")
     warnings.warn(
-        f"{chain.source}: {len(idle)} idle freedom(s), motions with the motors locked that move no centre of mass: "
+        f"{chain.source}: the mechanism has mobility {mobility} (tree nv = {chain.model.nv}, independent loop "
+        f"constraints = {rank}) and name_mot lists {given}: {len(idle)} idle freedom(s), {what}: "
         + "; ".join(lines) + ". The passive velocities are taken with no idle momentum.",
         IdleFreedomWarning,
-        stacklevel=3,
+        stacklevel=_caller_stacklevel(),
     )
     return dataclasses.replace(chain, idle=tuple(idle))

@@ -9,6 +9,7 @@ resolves the spin itself), and the same robot with the spin joint locked by a FI
 import warnings
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from t3kr_pin import ExactDynamics, load_closed_chain
@@ -34,12 +35,40 @@ def test_idle_freedom_is_found_and_named():
     assert np.abs(f.direction[chain.idx_v]).max() == 0.0
 
 
-def test_a_body_whose_centre_of_mass_moves_is_not_idle(tmp_path):
-    # the same spin with the outer half's centre of mass off the axis: a real freedom, refused by name
+def _off_axis(tmp_path, dy):
     u = tmp_path / "r.urdf"
-    u.write_text(URDF.read_text().replace('<origin xyz="0.3 0 0"/><mass value="0.3"/>', '<origin xyz="0.3 0.02 0"/><mass value="0.3"/>'))
-    with pytest.raises(ModelFileError, match=r"mobility 2 .* joints \['spin_joint'\] can still move, and with them the centre of mass"):
-        load_closed_chain(u, YAML)
+    u.write_text(URDF.read_text().replace('<origin xyz="0.3 0 0"/><mass value="0.3"/>', f'<origin xyz="0.3 {dy} 0"/><mass value="0.3"/>'))
+    return u
+
+
+def test_a_spin_that_moves_a_centre_of_mass_by_a_cad_offset_is_a_passive_freedom(tmp_path):
+    # the outer half's centre of mass 0.1 mm off the spin axis (mass-weighted, 4e-5 of the motor's motion):
+    # gravity drives the spin, so it is reported with its size and its gravity load; the actuated
+    # dynamics at zero idle momentum still equal constraintDynamics, which resolves the spin's acceleration
+    u = _off_axis(tmp_path, 1e-4)
+    with pytest.warns(IdleFreedomWarning, match=r"mobility 2 .* joints \['spin_joint'\] \(it moves the centre of mass of the body after joint 'spin_joint' by 0.1 mm per unit rate, with .* N m of gravity on it at home: a passive freedom"):
+        chain = load_closed_chain(u, YAML)
+    (f,) = chain.idle
+    assert f.moves_mass and f.moved_body == "spin_joint"
+    assert f.com_speed == pytest.approx(1e-4, rel=1e-9)  # the offset, m per rad of spin
+    # gravity along the spin: central difference of the potential energy along the motion
+    dyn = ExactDynamics(chain)
+    Q = dyn.chain.closure(chain.home)
+    model, data = chain.model, chain.model.createData()
+    h = 1e-6
+    pot = [pin.computePotentialEnergy(model, data, pin.integrate(model, Q, s * h * f.direction)) for s in (1, -1)]
+    assert abs(f.gravity) > 1e-5  # the spin axis is not vertical here: gravity acts on it
+    assert f.gravity == pytest.approx((pot[0] - pot[1]) / (2 * h), rel=1e-6)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, qd, tau = np.array([1.2 + rng.uniform(-0.3, 0.3)]), rng.normal(0, 2, 1), rng.normal(0, 1, 1)
+        np.testing.assert_allclose(dyn.forward_dynamics(q, qd, tau), dyn.constraint_forward_dynamics(q, qd, tau, proximal=True), atol=1e-9)
+
+
+def test_a_spin_that_moves_a_centre_of_mass_more_than_a_cad_offset_is_refused(tmp_path):
+    # 20 mm off the axis: mass-weighted, 7e-3 of the motor's motion, above PASSIVE_MOMENTUM_RATIO
+    with pytest.raises(ModelFileError, match=r"mobility 2 .* joints \['spin_joint'\] can still move, and with them the centre of mass .*'spin_joint' \(20 mm per unit rate; mass-weighted, 0.0071 of the motors' motions.*missing loop or motor"):
+        load_closed_chain(_off_axis(tmp_path, 0.02), YAML)
 
 
 def test_velocity_has_no_idle_motion_and_closure_keeps_the_idle_joint():

@@ -82,6 +82,32 @@ def test_malformed_urdf(files):
         load_closed_chain(u, y)
 
 
+_TREE = (
+    "<robot name='x'>{links}"
+    "<joint name='j1' type='revolute'><parent link='a'/><child link='b'/><axis xyz='0 0 1'/><limit effort='1' velocity='1' lower='-1' upper='1'/></joint>"
+    "{joints}</robot>"
+)
+_LINK = "<link name='{}'><inertial><mass value='1'/><inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial></link>"
+
+
+@pytest.mark.parametrize(
+    "links, joints, message",
+    [
+        ("ab" "b", "", r"link 'b' is defined twice; link names must be unique"),
+        ("abc", "<joint name='j1' type='fixed'><parent link='b'/><child link='c'/></joint>", r"joint 'j1' is defined twice"),
+        ("ab", "<joint name='j2' type='fixed'><parent link='z'/><child link='b'/></joint>", r"joint 'j2' has parent link 'z', which is not a <link>"),
+        ("abc", "<joint name='j2' type='fixed'><parent link='c'/><child link='b'/></joint>", r"link 'b' is the child of both joint 'j1' and joint 'j2'.*loop in the YAML"),
+        ("abc", "", r"2 root links \['a', 'c'\]; a URDF tree has exactly one"),
+    ],
+)
+def test_urdf_structure_errors_name_the_element(tmp_path, links, joints, message):
+    # urdfdom refuses these too, but says only "not a valid URDF model" (its reason goes to stderr)
+    u = tmp_path / "r.urdf"
+    u.write_text(_TREE.format(links="".join(_LINK.format(n) for n in links), joints=joints))
+    with pytest.raises(ModelFileError, match=rf"URDF file '.*r.urdf': {message}"):
+        load_closed_chain(u)
+
+
 def test_missing_yaml(files):
     u, y = files
     with pytest.raises(ModelFileError, match=r"loop-closure YAML file '.*none.yaml' does not exist"):
