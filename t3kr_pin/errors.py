@@ -21,6 +21,7 @@ __all__ = [
     "ExportError",
     "ArgumentError",
     "IdleFreedomWarning",
+    "ModelFileWarning",
 ]
 
 
@@ -98,3 +99,9 @@ class IdleFreedomWarning(UserWarning):
     mass (a rod spinning about its axis between two ball joints). The warning names the joints
     that move and whether the motion carries inertia (the model gives it no momentum; a spinning
     one would change the dynamics)."""
+
+
+class ModelFileWarning(UserWarning):
+    """A model file has an entry the loader ignores, as the collection's own loader ignores it (the
+    message names the entry and why): for example a ``joint_name`` override of a joint the URDF
+    does not have. ``warnings.simplefilter("error", ModelFileWarning)`` makes it an error."""

@@ -30,7 +30,7 @@ import yaml as _yaml
 from .chain_model import LOOP_TYPES as _LOOP_TYPES
 from .chain_model import ClosedChainModel, IdleFreedom, Loop
 from .closed_chain import ClosedChain
-from .errors import IdleFreedomWarning, ModelFileError
+from .errors import IdleFreedomWarning, ModelFileError, ModelFileWarning
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 
@@ -243,16 +243,27 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
         raise ModelFileError(
             f"{where}: joint_name and joint_type must be lists of the same length, got {names!r} and {types!r}"
         )
-    overrides = {}
+    overrides, missing = {}, []
     for name, kind in zip(names, types):
-        if not model.existJointName(str(name)):
-            raise ModelFileError(f"{where}: joint_name names joint '{name}', which the URDF does not have")
         kind = str(kind)
         if kind not in _UJOINTS and kind not in ("FIXED", "SPHERICAL"):
             raise ModelFileError(f"{where}: joint_type {kind!r} for '{name}'; expected one of {sorted(_UJOINTS) + ['FIXED', 'SPHERICAL']}")
+        if not model.existJointName(str(name)):
+            missing.append(str(name))
+            continue
         if model.joints[model.getJointId(str(name))].nv != 1:
             raise ModelFileError(f"{where}: joint '{name}' has {model.joints[model.getJointId(str(name))].nv} dofs; overrides apply to 1-dof joints")
         overrides[str(name)] = kind
+    if missing:
+        # the collection's loader walks the URDF's joints and looks each up in joint_name, so an
+        # entry naming no joint is ignored there (its kangaroo_like lists ball joints that its URDF
+        # writes as three revolutes); here it is ignored too, but said
+        warnings.warn(
+            f"{where}: joint_name lists {len(missing)} joint(s) the URDF does not have, ignored as the "
+            f"collection's loader ignores them: {missing}",
+            ModelFileWarning,
+            stacklevel=_caller_stacklevel(),
+        )
     new = pin.Model()
     new.name, new.gravity = model.name, model.gravity
     host = {0: 0}  # old joint id -> the new joint carrying its body

@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from t3kr_pin import ExactDynamics, IdleFreedomWarning, LoopClosureError, ModelFileError
+from t3kr_pin import ExactDynamics, IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
+
 from t3kr_pin.loader import build_closed_chain
 
 from .conftest import workspace_samples
@@ -70,13 +71,22 @@ def test_a_fixed_override_locks_a_joint(robot):
     "extra,pattern",
     [
         ("joint_name: [elbow_1_a]\njoint_type: [UJOINT_QQ]\n", r"joint_type 'UJOINT_QQ' for 'elbow_1_a'; expected one of .*'SPHERICAL'"),
-        ("joint_name: [nothere]\njoint_type: [FIXED]\n", r"joint_name names joint 'nothere', which the URDF does not have"),
         ("joint_name: [elbow_1_a, elbow_2_a]\njoint_type: [FIXED]\n", r"must be lists of the same length"),
     ],
 )
 def test_bad_overrides_are_refused(extra, pattern):
     with pytest.raises(ModelFileError, match=pattern):
         build_closed_chain(URDF, YAML + extra)
+
+
+def test_an_override_of_a_joint_the_urdf_does_not_have_is_ignored_and_said(robot):
+    # the collection's loader looks each URDF joint up in joint_name, so an entry naming no joint is
+    # ignored there; here too (with a ModelFileWarning), and the chain is the T3KR's, exactly
+    with pytest.warns(ModelFileWarning, match=r"joint_name lists 1 joint\(s\) the URDF does not have, ignored .*\['nothere'\]"):
+        chain = build_closed_chain(URDF, YAML + "joint_name: [nothere]\njoint_type: [SPHERICAL]\n")
+    assert chain.model.nq == robot.chain.model.nq and not chain.model.existJointName("nothere")
+    q = robot.inverse_kinematics([0.1, 0.05, -0.75, -0.1])
+    np.testing.assert_allclose(ExactDynamics(chain).mass_matrix(q), ExactDynamics(robot.chain).mass_matrix(q), atol=1e-12)
 
 
 def test_spherical_override_is_a_ball_joint_with_idle_freedoms(robot):
