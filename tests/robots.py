@@ -32,8 +32,14 @@ def _fixed(name, parent, child, xyz, rpy=(0, 0, 0)):
             f'<origin xyz="{xyz[0]} {xyz[1]} {xyz[2]}" rpy="{rpy[0]} {rpy[1]} {rpy[2]}"/></joint>')
 
 
-def delta(rod_axial_inertia: float = 1e-6) -> tuple[str, str]:
-    """``(urdf_text, yaml_text)`` of the Delta; ``rod_axial_inertia`` [kg m²] of each rod about its axis."""
+def delta(rod_axial_inertia: float = 1e-6, top_balls: str = "spherical") -> tuple[str, str]:
+    """``(urdf_text, yaml_text)`` of the Delta; ``rod_axial_inertia`` [kg m²] of each rod about its axis.
+
+    ``top_balls``: ``"spherical"`` writes each rod's upper ball as a URDF revolute with a ``SPHERICAL``
+    override; ``"revolutes"`` writes it as the collection's newer URDFs do (``kangaroo_like``): three
+    revolutes about x, y, z at one point with two massless links between them (``{rod}_top_rev0..2``),
+    while the YAML still lists the ``SPHERICAL`` overrides of joints that then do not exist.
+    """
     g = DELTA
     R, r, L, l, w = g["R"], g["r"], g["L"], g["l"], g["w"]
     m_arm, m_rod, m_plat = 0.3, 0.05, 0.2
@@ -49,7 +55,14 @@ def delta(rod_axial_inertia: float = 1e-6) -> tuple[str, str]:
         for k, s in enumerate((1, -1)):
             rod = f"rod_{i}_{k}"
             # the rod's frame: x along the rod, pointing down at the ball's neutral (pitch +90 deg)
-            parts.append(_revolute(f"{rod}_top", f"arm_{i}", rod, (L, s * w, 0), (0, np.pi / 2, 0), (1, 0, 0)))
+            if top_balls == "revolutes":
+                links = [f"arm_{i}", f"{rod}_top_int1", f"{rod}_top_int2", rod]
+                for n, axis in enumerate(((1, 0, 0), (0, 1, 0), (0, 0, 1))):
+                    xyz, rpy = ((L, s * w, 0), (0, np.pi / 2, 0)) if n == 0 else ((0, 0, 0), (0, 0, 0))
+                    parts.append(_revolute(f"{rod}_top_rev{n}", links[n], links[n + 1], xyz, rpy, axis))
+                parts.append(f'<link name="{rod}_top_int1"/><link name="{rod}_top_int2"/>')
+            else:
+                parts.append(_revolute(f"{rod}_top", f"arm_{i}", rod, (L, s * w, 0), (0, np.pi / 2, 0), (1, 0, 0)))
             parts.append(f'<link name="{rod}">{_inertial(m_rod, (l / 2, 0, 0), (rod_axial_inertia, it, it))}</link>')
             parts.append(_fixed(f"{rod}_end_joint", rod, f"{rod}_end", (l, 0, 0)))
             parts.append(f'<link name="{rod}_end"/>')

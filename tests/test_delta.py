@@ -96,3 +96,28 @@ def test_dynamics_equal_constraint_dynamics(seed):
     # velocity instead, the difference was 2.0 x the axial inertia in kg m^2, relative.) Measured: 1e-13
     for inertia in (1e-9, 1e-6, 1e-4):
         assert _relative_errors(inertia, seed) < 1e-8
+
+
+def test_balls_written_as_three_revolutes_give_the_same_robot(chain):
+    # the collection's newer URDFs (kangaroo_like) write a ball as three revolutes about x, y, z at one
+    # point with massless links between them, while the YAML still lists SPHERICAL overrides of joints
+    # that then do not exist (ignored, said). Same bodies, same kinematics: the same actuated dynamics as
+    # the SPHERICAL Delta (the reference), and constraintDynamics on the revolute tree agrees too
+    from t3kr_pin import ModelFileWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        with pytest.warns(ModelFileWarning, match=r"joint_name lists 6 joint\(s\) the URDF does not have"):
+            revs = build_closed_chain(*delta(top_balls="revolutes"))
+    assert revs.model.nv == chain.model.nv and revs.model.nq == revs.model.nv + 1  # one quaternion left: the platform ball
+    assert len(revs.idle) == len(chain.idle) == 6
+    ref, dyn = ExactDynamics(chain), ExactDynamics(revs)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = chain.home + rng.uniform(-0.2, 0.2, 3)
+        qd, tau = rng.normal(0, 1, 3), rng.normal(0, 1, 3)
+        np.testing.assert_allclose(dyn.mass_matrix(q), ref.mass_matrix(q), rtol=1e-10, atol=1e-12)
+        qdd = dyn.forward_dynamics(q, qd, tau)
+        scale = np.abs(qdd).max()
+        assert np.abs(qdd - ref.forward_dynamics(q, qd, tau)).max() < 1e-9 * scale
+        assert np.abs(qdd - dyn.constraint_forward_dynamics(q, qd, tau)).max() < 1e-9 * scale
