@@ -221,8 +221,9 @@ class ClosedChain:
         ``K_p⁺`` [shape ``(n_passive, nc)``, ``None`` without loops] is what
         :meth:`acceleration_correction` and :meth:`projection_derivative` need at the same ``Q``.
         With idle freedoms (``chain.idle``) the passive velocity is the one with no idle momentum
-        (see :meth:`_idle_projection`); :meth:`projection_derivative` then omits the rate of change
-        of that choice (``mass_and_bias`` and forward dynamics do not use it; ``terms``' C does).
+        (see :meth:`_idle_projection`); :meth:`projection_derivative` then leaves out the rate of
+        change of that choice. What it leaves out is an idle motion, which ``Sᵀ M`` annihilates,
+        so the actuated C ``Sᵀ (C_tree S + M Ṡ)`` is exact all the same (tested: ``Ṁ − 2C`` skew).
         """
         if self.nc == 0:
             return self._S.copy(), None

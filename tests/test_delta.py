@@ -121,3 +121,24 @@ def test_balls_written_as_three_revolutes_give_the_same_robot(chain):
         scale = np.abs(qdd).max()
         assert np.abs(qdd - ref.forward_dynamics(q, qd, tau)).max() < 1e-9 * scale
         assert np.abs(qdd - dyn.constraint_forward_dynamics(q, qd, tau)).max() < 1e-9 * scale
+
+
+def test_coriolis_matrix_with_idle_spins_is_exact():
+    # projection_derivative leaves out the rate of change of the no-idle-momentum choice; that part
+    # is an idle motion, which S^T M annihilates, so C is exact: C qd + G equals mass_and_bias's h
+    # (to rounding) and Mdot - 2C is skew-symmetric, Mdot by central differences along qd (error
+    # O(eps^2): 4e-10 relative at eps = 3e-5, 1.5e-9 at 1e-4, measured)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        dyn = ExactDynamics(build_closed_chain(*delta(rod_axial_inertia=1e-4)))
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        q = dyn.chain.chain.home + rng.uniform(-0.2, 0.2, 3)
+        qd = rng.normal(0, 1, 3)
+        M, C, G = dyn.terms(q, qd)
+        h = dyn.mass_and_bias(q, qd)[1]
+        assert np.abs(C @ qd + G - h).max() < 1e-12 * np.abs(h).max()
+        eps = 3e-5
+        Md = (dyn.mass_and_bias(q + eps * qd, qd)[0] - dyn.mass_and_bias(q - eps * qd, qd)[0]) / (2 * eps)
+        N = Md - 2 * C
+        assert np.abs(N + N.T).max() < 1e-8 * np.abs(Md).max()
