@@ -39,7 +39,10 @@ def get_requires_for_build_editable(config_settings=None):
 def build_editable(wheel_directory, config_settings=None, metadata_directory=None):
     name = _setuptools.build_editable(wheel_directory, config_settings, metadata_directory)
     if not os.environ.get("T3KR_NO_PRECOMPILE"):
-        proc = subprocess.run([sys.executable, str(_ROOT / "_build" / "precompile.py")], cwd=_ROOT)
-        if proc.returncode != 0:
-            print("t3kr-pin: precompiling the kernels failed; the first t3kr command will compile them", file=sys.stderr)
+        try:
+            code = subprocess.run([sys.executable, str(_ROOT / "_build" / "precompile.py")], cwd=_ROOT, timeout=900).returncode
+        except subprocess.TimeoutExpired:
+            code = "timeout (900 s)"
+        if code != 0:
+            print(f"t3kr-pin: precompiling the kernels failed ({code}); the first t3kr command will compile them", file=sys.stderr)
     return name

@@ -28,9 +28,14 @@ class _PackageDirFinder(importlib.abc.MetaPathFinder):
         return importlib.util.spec_from_file_location(fullname, d / "__init__.py", submodule_search_locations=[str(d)])
 
 
-def main() -> int:
+def import_from_source() -> None:
+    """Make ``import t3kr_pin`` (and its mapped subpackages) load from this source tree."""
     sys.path.insert(0, str(ROOT))
     sys.meta_path.insert(0, _PackageDirFinder())
+
+
+def main() -> int:
+    import_from_source()
     from t3kr_pin.cli import main as t3kr  # noqa: PLC0415
 
     start = time.perf_counter()
