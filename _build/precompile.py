@@ -1,4 +1,5 @@
-"""Compile and cache the numba kernels of ``t3kr reproduce`` (run by ``_build/backend.py`` at install).
+"""Compile and cache the numba kernels of ``t3kr reproduce``, and of the laws it does not run (run by
+``_build/backend.py`` at install).
 
 Runs from the source tree, before the package is installed: ``control/`` and ``trajectories/``
 are mapped to ``t3kr_pin.control`` and ``t3kr_pin.trajectories`` as ``pyproject.toml``'s
@@ -41,6 +42,12 @@ def main() -> int:
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):  # the table: not needed
         code = t3kr(["reproduce", "--no-figures", "--no-progress", "--out", str(Path(tmp) / "out")])
+    if code == 0:  # the laws that reproduce does not run (t3kr simulate --controller pd+, ...)
+        from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+        from t3kr_pin.experiments import load_scenario  # noqa: PLC0415
+        from t3kr_pin.experiments.run import warm_up  # noqa: PLC0415
+
+        warm_up(load_scenario("scenario1"), [n for n in CONTROLLERS if n not in ("rise", "ffpd", "erise+")])
     print(f"t3kr-pin: compiled the simulation kernels in {time.perf_counter() - start:.0f} s", file=sys.stderr)
     return code
 
