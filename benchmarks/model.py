@@ -45,6 +45,7 @@ def main() -> None:
         ]
     for name, fn in rows:
         print(f"  {name:40s} {median_us(fn):8.1f}")
+    _generic_chains(robot)
 
     # exact (uniform-rod forearms) vs Codourey over the workspace
     n = 400
@@ -67,6 +68,29 @@ def main() -> None:
     rms = lambda x: np.sqrt(np.mean(x**2))
     print(f"test motion with {acc_peak:.1f} G peak: RMS joint torque exact {rms(te):.2f} N m, Codourey {rms(tc):.2f} N m, "
           f"RMS difference {rms(tc - te):.3f} N m ({100 * rms(tc - te) / rms(te):.1f} % of exact)")
+
+
+def _generic_chains(robot) -> None:
+    """``mass_and_bias`` on chains with no closed-form seed: each call closes the loops by damped
+    least squares from the home pose (the README's "speed on a generic chain")."""
+    import sys
+    import warnings
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from tests.robots import delta, five_bar  # noqa: PLC0415  (test robots of our own)
+
+    from t3kr_pin import ExactDynamics, IdleFreedomWarning, build_closed_chain  # noqa: PLC0415
+
+    print("generic chains, mass_and_bias (closure from home included), median ms per call:")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdleFreedomWarning)
+        chains = [("planar 5-bar", build_closed_chain(*five_bar())), ("T3KR without its seed", robot.chain),
+                  ("spatial Delta (6 idle spins)", build_closed_chain(*delta()))]
+    for name, chain in chains:
+        dyn = ExactDynamics(chain)
+        q, qd = chain.home + 0.05, np.full(len(chain.home), 0.3)
+        print(f"  {name:40s} {1e3 * median_s(lambda d=dyn: d.mass_and_bias(q, qd), 50, 7):8.3f}")
 
 
 if __name__ == "__main__":

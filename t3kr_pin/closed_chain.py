@@ -103,9 +103,9 @@ class ClosedChain:
     ) -> np.ndarray:
         """Tree configuration ``Q`` closing every loop for actuated angles ``q`` [rad].
 
-        Levenberg–Marquardt on the passive coordinates (Marquardt's diagonal scaling), from
+        Levenberg–Marquardt on the passive coordinates (see :meth:`_levenberg_marquardt`), from
         ``seed(q)`` if a seed was given, else from ``Q0`` (default: the neutral tree with the home
-        angles). A step is taken only if it lowers ``‖Φ‖₂`` (halving it up to 30 times, then
+        angles). A step is taken only if it lowers ``‖Φ‖₂`` (halving it up to 12 times, then
         raising the damping), so the residual never grows and the iterate returned or reported is
         the best one reached. ``restarts`` further attempts start from the best point moved by up
         to 0.3 rad / 0.03 m at random (``seed``); the result depends on the arguments only. The
@@ -163,24 +163,32 @@ class ClosedChain:
         )
 
     def _levenberg_marquardt(self, Q: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, bool]:
-        """``(Q, converged)``: damped Gauss–Newton steps that never increase ``‖Φ‖₂``."""
+        """``(Q, converged)``: damped Gauss–Newton steps that never increase ``‖Φ‖₂``.
+
+        Levenberg's damping ``(KᵀK + λI) δ = −Kᵀ Φ`` on the passive coordinates, with the exact
+        residual Jacobian (:meth:`_residual_jacobian`) and Nielsen's update of ``λ`` from the ratio
+        of the actual to the predicted decrease. A full step that does not lower the residual is
+        searched back (halving, up to 12 times); a step found that way is taken but counts as a
+        poor prediction (``λ`` grows), and if none lowers the residual ``λ`` grows and the step is
+        recomputed. Marquardt's diagonal scaling, used before, let λ fall while the steps crawled
+        along a near-singular direction (collection robots whose neutral pose is far from closed).
+        """
         r = self.residual(Q)
         f = float(r @ r)
-        lam = 1e-6
+        lam, nu = 1e-6, 2.0
         dv = self._zero_v.copy()
+        n = len(self.idx_v_pas)
         for _ in range(max_iter):
             if np.max(np.abs(r)) < tol:
                 return Q, True
-            Kp = self._jacobian_computed(Q)[:, self.idx_v_pas]
+            Kp = self._residual_jacobian(Q)[:, self.idx_v_pas]
             A = Kp.T @ Kp
             g = Kp.T @ r
-            d = np.diag(A).copy()
-            d[d < 1e-12] = 1e-12
-            accepted = False
-            while not accepted and lam < 1e12:
-                step = np.linalg.solve(A + lam * np.diag(d), -g)
-                alpha = 1.0
-                for _ in range(30):
+            while True:
+                step = np.linalg.solve(A + lam * np.eye(n), -g)
+                predicted = -float(2.0 * g @ step + step @ A @ step)  # decrease of ‖Φ‖² the linear model predicts
+                alpha, accepted = 1.0, False
+                for _ in range(13):
                     dv[self.idx_v_pas] = alpha * step
                     Qn = pin.integrate(self.model, Q, dv)
                     rn = self.residual(Qn)
@@ -189,13 +197,41 @@ class ClosedChain:
                         accepted = True
                         break
                     alpha *= 0.5
-                if not accepted:
-                    lam *= 10.0
-            if not accepted:  # no descent direction left: a local minimum of the residual
-                return Q, False
+                if accepted:
+                    break
+                lam, nu = lam * nu, nu * 2.0
+                if lam > 1e15:  # no descent direction left: a local minimum of the residual
+                    return Q, False
+            rho = (f - fn) / predicted if alpha == 1.0 and predicted > 0 else 0.0
+            if rho > 0:
+                lam, nu = lam * max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), 2.0
+            else:
+                lam, nu = lam * nu, nu * 2.0
+            lam = min(max(lam, 1e-15), 1e15)
             Q, r, f = Qn, rn, fn
-            lam = max(lam / 3.0, 1e-12)
         return Q, bool(np.max(np.abs(r)) < tol)
+
+    def _residual_jacobian(self, Q: np.ndarray) -> np.ndarray:
+        """``∂Φ/∂Q`` (nc, nv) away from closure, for the closure's Gauss–Newton steps.
+
+        Equal to ``K`` on a closed configuration. Off it, a 6-D loop's rotation rows are the
+        derivative of ``log3(R)`` with ``R = R₁ R₂ᵀ``: ``Ṙ = [ω₁ − R ω₂]× R``, so the rows are
+        ``Jlog3(R) (R₂ R₁ᵀ J₁ − J₂)``, not ``J₁ − J₂`` (their value at ``R = I``), so that the
+        Gauss–Newton model is right for frames that start far apart in orientation (1–3 rad, as
+        in URDFs whose neutral pose is not the assembled one).
+        """
+        K = self._jacobian_computed(Q)
+        if any(lp.size == 6 for lp in self.chain.loops):
+            pin.updateFramePlacements(self.model, self.data)
+            for lp, sl in self._rows:
+                if lp.size != 6:
+                    continue
+                R1, R2 = self.data.oMf[lp.frame1_id].rotation, self.data.oMf[lp.frame2_id].rotation
+                J1 = pin.getFrameJacobian(self.model, self.data, lp.frame1_id, _LWA)[3:]
+                J2 = pin.getFrameJacobian(self.model, self.data, lp.frame2_id, _LWA)[3:]
+                R = R1 @ R2.T
+                K[sl.start + 3 : sl.stop] = pin.Jlog3(R) @ (R.T @ J1 - J2)
+        return K
 
     # ---- velocity level ---------------------------------------------------------------
     def constraint_jacobian(self, Q: np.ndarray) -> np.ndarray:

@@ -62,3 +62,45 @@ def test_restarts_are_seeded_and_reproducible():
     assert np.abs(cc.residual(a)).max() < 1e-12
     with pytest.raises(LoopClosureError, match=r"after 1 Levenberg-Marquardt steps x 3 attempt\(s\)"):
         cc.closure(np.array([0.9]), max_iter=1, restarts=2, seed=4, tol=1e-300)
+
+
+def _fourbar():
+    return ClosedChain(load_closed_chain(DATA / "fourbar.urdf", DATA / "fourbar.yaml"))
+
+
+def test_residual_jacobian_is_exact_far_from_closure():
+    # the closure's Gauss-Newton rows for a 6-D loop are d log3(R1 R2^T) / dQ, not J1 - J2 (their value
+    # at closure): checked against central differences (eps 1e-5: error O(eps^2) ~ 1e-10) at random
+    # configurations whose loop frames are 1-3 rad apart in orientation
+    cc = _fourbar()
+    model = cc.model
+    rng = np.random.default_rng(4)
+    checked = 0
+    while checked < 5:
+        Q = pin.integrate(model, pin.neutral(model), rng.uniform(-2.5, 2.5, model.nv))
+        angle = np.linalg.norm(cc.residual(Q)[3:])
+        if not 1.0 < angle < 3.0:
+            continue
+        K = cc._residual_jacobian(Q)
+        eps = 1e-5
+        fd = np.column_stack([
+            (cc.residual(pin.integrate(model, Q, eps * e)) - cc.residual(pin.integrate(model, Q, -eps * e))) / (2 * eps)
+            for e in np.eye(model.nv)
+        ])
+        assert np.abs(K - fd).max() < 1e-8
+        np.testing.assert_allclose(cc._residual_jacobian(cc.closure(np.array([1.2]))), cc.constraint_jacobian(cc.closure(np.array([1.2]))), atol=1e-12)
+        checked += 1
+
+
+def test_closure_from_far_starts():
+    # passive joints started up to 2.5 rad from the closure (the loop frames up to ~3 rad apart): the
+    # damped steps on the exact Jacobian come back to a closure of the same crank angle, no restarts
+    cc = _fourbar()
+    model = cc.model
+    rng = np.random.default_rng(8)
+    q = np.array([1.2])
+    for _ in range(20):
+        Q0 = pin.integrate(model, pin.neutral(model), rng.uniform(-2.5, 2.5, model.nv))
+        Q0[cc.idx_q_act] = q
+        Q = cc.closure(q, Q0=Q0)
+        assert np.abs(cc.residual(Q)).max() < 1e-12 and Q[cc.idx_q_act] == pytest.approx(q)
