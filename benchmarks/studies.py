@@ -60,10 +60,14 @@ def main() -> None:
     times = []
     for k in range(10):
         case = draw_case(jit, p, 5, k)
-        t0 = time.perf_counter()
-        plan_scenario(case.scenario, case.params)
-        times.append(time.perf_counter() - t0)
-    print(f"planning a jittered 3-object cycle: median {1e3 * np.median(times):.0f} ms (10 cases)")
+        best = np.inf
+        for _ in range(3):  # the best of 3 per case: this VM's noise is one-sided
+            t0 = time.perf_counter()
+            plan_scenario(case.scenario, case.params)
+            best = min(best, time.perf_counter() - t0)
+        times.append(best)
+    print(f"planning a jittered 3-object cycle: median {1e3 * np.median(times):.0f} ms (10 cases, best of 3 each; "
+          f"range {1e3 * min(times):.0f}-{1e3 * max(times):.0f} ms)")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,9 @@ from t3kr_pin.errors import TrajectoryError
 
 from .ballistic import release_velocity
 from .limits import Limits
-from .scurve import _FastDuration, plan_segment
+from ruckig import Result, RuckigError
+
+from .scurve import _OTG, _SegmentOracle, plan_segment
 
 __all__ = ["Release", "plan_release"]
 
@@ -50,18 +52,36 @@ def _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
     """``evaluate(y) -> (value, solution or None)`` for ``y = (x, y, z, T)``: the two segments' time [s]
     plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint."""
     vmax = limits.velocity * 0.999
-    seg = _FastDuration(limits)
-    Pl, Nl, zl = P.tolist(), N.tolist(), [0.0, 0.0, 0.0]
+    # two ruckig problems, one per segment: the throw starts at the pick at rest and the brake ends
+    # at the next point at rest, so only the release state is set per evaluation
+    throw, brake = _SegmentOracle(limits), _SegmentOracle(limits)
+    zl = [0.0, 0.0, 0.0]
+    throw.inp.current_position, throw.inp.current_velocity = P.tolist(), zl
+    brake.inp.target_position, brake.inp.target_velocity = N.tolist(), zl
 
     # the objective in plain floats: it runs ~1500 times per release, and NumPy's per-call cost on
-    # 3-vectors was 4/5 of it (same arithmetic, same order as the array version)
+    # 3-vectors was 4/5 of it (same arithmetic, same order as the array version); conditional
+    # expressions instead of max(): the same values, without a builtin call each
     Fx, Fy, Fz = F.tolist()
     Px, Py, Pz = P.tolist()
     rlo_l, rhi_l, plo_l, phi_l = rlo.tolist(), rhi.tolist(), plo.tolist(), phi.tolist()
     gz = 0.5 * -gravity
+    calculate, ok = _OTG.calculate, (Result.Working, Result.Finished)
+
+    def segment(oracle, ext):
+        """``(duration or None, ext + this segment's excursion outside the path box)``."""
+        try:
+            if calculate(oracle.inp, oracle.traj) not in ok:
+                return None, ext
+        except (ValueError, RuntimeError, RuckigError):
+            return None, ext
+        for k, e in enumerate(oracle.traj.position_extrema):
+            lo, hi = plo_l[k] - e.min, e.max - phi_l[k]
+            ext += (lo if lo > 0.0 else 0.0) + (hi if hi > 0.0 else 0.0)
+        return oracle.traj.duration, ext
 
     def evaluate(y):
-        x, yy, z, T = float(y[0]), float(y[1]), float(y[2]), float(y[3])
+        x, yy, z, T = y  # floats: the search passes lists of floats
         if not T > 1e-3:
             return 1e3 + (1e-3 - T), None
         T2 = T**2
@@ -69,27 +89,34 @@ def _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
         Prl, vl = [x, yy, z], [vx, vy, vz]
         pen = 0.0
         for k in range(3):
-            pen += max(rlo_l[k] - Prl[k], 0.0)
+            d = rlo_l[k] - Prl[k]
+            if d > 0.0:
+                pen += d
         for k in range(3):
-            pen += max(Prl[k] - rhi_l[k], 0.0)
+            d = Prl[k] - rhi_l[k]
+            if d > 0.0:
+                pen += d
         over = 0.0
         for k in range(3):
-            over += max(abs(vl[k]) - vmax, 0.0)
+            d = abs(vl[k]) - vmax
+            if d > 0.0:
+                over += d
         pen += over
-        pen += max(0.0, 1e-3 - (vx * (x - Px) + vy * (yy - Py) + vz * (z - Pz)))
+        d = 1e-3 - (vx * (x - Px) + vy * (yy - Py) + vz * (z - Pz))
+        if d > 0.0:
+            pen += d
         if pen > 0:
             return 100.0 + 10.0 * pen, None
-        a, b = seg(Pl, zl, Prl, vl), seg(Prl, vl, Nl, zl)
-        if a is None or b is None:
+        throw.inp.target_position, throw.inp.target_velocity = Prl, vl
+        brake.inp.current_position, brake.inp.current_velocity = Prl, vl
+        ta, ext = segment(throw, 0.0)
+        tb, ext = (None, ext) if ta is None else segment(brake, ext)
+        if ta is None or tb is None:
             return 100.0 + 1.0, None
-        ext = 0.0
-        for _, extrema in (a, b):
-            for k, (lo_k, hi_k) in enumerate(extrema):
-                ext += max(0.0, plo_l[k] - lo_k) + max(0.0, hi_k - phi_l[k])
         if ext > 0:
             return 50.0 + 10.0 * ext, None
         # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
-        return a[0] + b[0] + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (Prl, vl, T)
+        return ta + tb + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (Prl, vl, T)
 
     return evaluate
 
@@ -190,33 +217,31 @@ def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
     iterations = 1
     while iterations < maxiter:
         s0, f0 = sim[0], fsim[0]
-        if (max(abs(p[k] - s0[k]) for p in sim[1:] for k in range(n)) <= xatol
-                and max(abs(f0 - fv) for fv in fsim[1:]) <= fatol):
+        if _within(sim, fsim, s0, f0, n, xatol, fatol):
             break
         xbar = [0.0] * n
         for p in sim[:-1]:
-            for k in range(n):
-                xbar[k] += p[k]
+            xbar = [a + b for a, b in zip(xbar, p)]
         xbar = [v / n for v in xbar]
         worst = sim[-1]
-        xr = [2.0 * xbar[k] - worst[k] for k in range(n)]
+        xr = [2.0 * a - b for a, b in zip(xbar, worst)]
         fxr = f(xr)
         shrink = False
         if fxr < fsim[0]:
-            xe = [3.0 * xbar[k] - 2.0 * worst[k] for k in range(n)]
+            xe = [3.0 * a - 2.0 * b for a, b in zip(xbar, worst)]
             fxe = f(xe)
             sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
         elif fxr < fsim[-2]:
             sim[-1], fsim[-1] = xr, fxr
         elif fxr < fsim[-1]:  # outside contraction
-            xc = [1.5 * xbar[k] - 0.5 * worst[k] for k in range(n)]
+            xc = [1.5 * a - 0.5 * b for a, b in zip(xbar, worst)]
             fxc = f(xc)
             if fxc <= fxr:
                 sim[-1], fsim[-1] = xc, fxc
             else:
                 shrink = True
         else:  # inside contraction
-            xcc = [0.5 * xbar[k] + 0.5 * worst[k] for k in range(n)]
+            xcc = [0.5 * a + 0.5 * b for a, b in zip(xbar, worst)]
             fxcc = f(xcc)
             if fxcc < fsim[-1]:
                 sim[-1], fsim[-1] = xcc, fxcc
@@ -230,6 +255,18 @@ def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
         order = _argsort(fsim)
         sim, fsim = [sim[i] for i in order], [fsim[i] for i in order]
     return sim[0]
+
+
+def _within(sim, fsim, s0, f0, n, xatol, fatol) -> bool:
+    """scipy's stopping test, ``max |x_i − x_0| <= xatol and max |f_i − f_0| <= fatol``, with an early exit."""
+    for p in sim[1:]:
+        for k in range(n):
+            if not abs(p[k] - s0[k]) <= xatol:
+                return False
+    for fv in fsim[1:]:
+        if not abs(f0 - fv) <= fatol:
+            return False
+    return True
 
 
 def _farthest_reach(rlo, rhi, F, vmax, g):

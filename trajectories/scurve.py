@@ -76,8 +76,9 @@ def _ok(result) -> bool:
     return result in (Result.Working, Result.Finished)
 
 
-class _FastDuration:
-    """Reusable ruckig objects for the release search: duration and position extrema only."""
+class _SegmentOracle:
+    """A reusable ruckig input (zero boundary accelerations, the per-axis limits) and trajectory
+    for the release search, which sets the boundary states it varies and reads the duration."""
 
     def __init__(self, limits: Limits):
         self.inp = InputParameter(3)
@@ -87,15 +88,6 @@ class _FastDuration:
         self.inp.max_acceleration = [limits.acceleration] * 3
         self.inp.max_jerk = [limits.jerk] * 3
         self.traj = Trajectory(3)
-
-    def __call__(self, p0, v0, p1, v1):
-        """``(duration [s], [(min, max)] per axis)``, or ``None`` when ruckig finds no profile."""
-        inp = self.inp
-        inp.current_position, inp.current_velocity = p0, v0
-        inp.target_position, inp.target_velocity = p1, v1
-        if not _ok(_calculate(inp, self.traj)):
-            return None
-        return self.traj.duration, [(e.min, e.max) for e in self.traj.position_extrema]
 
 
 def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_step: float | None = None) -> Segment:
