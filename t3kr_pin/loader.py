@@ -60,11 +60,13 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating
             smaller than the number of actuators, the actuators do not determine the
             passive joints at home, or a motion with the motors locked moves a centre of
             mass by more than a CAD offset (:data:`PASSIVE_MOMENTUM_RATIO`).
+        LoopClosureError: the loops cannot be closed at the home pose.
 
     Warns:
         IdleFreedomWarning: the mobility exceeds the number of actuators; the warning names the
             joints of each idle freedom and what it does (see :class:`~t3kr_pin.chain_model.IdleFreedom`).
-        LoopClosureError: the loops cannot be closed at the home pose.
+        ModelFileWarning: ``joint_name`` lists joints the URDF does not have (ignored, as the
+            collection's loader ignores them).
     """
     urdf_text = _read(Path(urdf), "URDF")
     yaml_text = None if yaml is None else _read(Path(yaml), "loop-closure YAML")
@@ -314,16 +316,17 @@ def _check_structure(urdf_text: str, urdf_name: str) -> None:
     except ET.ParseError as err:
         raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
     where = f"URDF file '{urdf_name}'"
+
     def unique_names(tag: str) -> list:
-        seen: set[str] = set()
-        for el in root.findall(tag):
+        elements, seen = root.findall(tag), set()
+        for el in elements:
             name = el.get("name")
             if not name:
                 raise ModelFileError(f"{where}: a <{tag}> has no name; expected <{tag} name=...>")
             if name in seen:
                 raise ModelFileError(f"{where}: {tag} '{name}' is defined twice; {tag} names must be unique")
             seen.add(name)
-        return root.findall(tag)
+        return elements
 
     links = {el.get("name") for el in unique_names("link")}
     child_of: dict[str, str] = {}
