@@ -52,11 +52,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         saved = tmp / "saved"
-        for f in _cache_files():  # set the tree's cache aside
-            dest = saved / f.relative_to(ROOT)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            shutil.move(f, dest)
         try:
+            for f in _cache_files():  # set the tree's cache aside (put back below, whatever happens)
+                dest = saved / f.relative_to(ROOT)
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                shutil.move(f, dest)
             compile_s = _wall([sys.executable, str(ROOT / "_build" / "precompile.py")], ROOT)
             runs = [_wall(reproduce + [str(tmp / f"warm{i}")], tmp) for i in range(3)]
             _clear()
