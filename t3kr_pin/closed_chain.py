@@ -220,31 +220,27 @@ class ClosedChain:
         Gauss–Newton model is right for frames that start far apart in orientation (1–3 rad, as
         in URDFs whose neutral pose is not the assembled one).
         """
-        K = self._jacobian_computed(Q)
-        if any(lp.size == 6 for lp in self.chain.loops):
-            pin.updateFramePlacements(self.model, self.data)
-            for lp, sl in self._rows:
-                if lp.size != 6:
-                    continue
-                R1, R2 = self.data.oMf[lp.frame1_id].rotation, self.data.oMf[lp.frame2_id].rotation
-                J1 = pin.getFrameJacobian(self.model, self.data, lp.frame1_id, _LWA)[3:]
-                J2 = pin.getFrameJacobian(self.model, self.data, lp.frame2_id, _LWA)[3:]
-                R = R1 @ R2.T
-                K[sl.start + 3 : sl.stop] = pin.Jlog3(R) @ (R.T @ J1 - J2)
-        return K
+        return self._jacobian_computed(Q, exact_rotation=True)
 
     # ---- velocity level ---------------------------------------------------------------
     def constraint_jacobian(self, Q: np.ndarray) -> np.ndarray:
         """``K(Q)``, shape ``(nc, nv)``: loop-row velocities in base-frame axes."""
         return self._jacobian_computed(Q)
 
-    def _jacobian_computed(self, Q: np.ndarray) -> np.ndarray:
+    def _jacobian_computed(self, Q: np.ndarray, exact_rotation: bool = False) -> np.ndarray:
+        """``K(Q)``; with ``exact_rotation`` a 6-D loop's rotation rows are ``∂ log3(R₁R₂ᵀ)/∂Q``
+        (see :meth:`_residual_jacobian`) instead of their value at closure, ``J₁ − J₂``."""
         pin.computeJointJacobians(self.model, self.data, Q)
+        if exact_rotation:
+            pin.updateFramePlacements(self.model, self.data)
         K = np.empty((self.nc, self.model.nv))
         for lp, sl in self._rows:
             J1 = pin.getFrameJacobian(self.model, self.data, lp.frame1_id, _LWA)
             J2 = pin.getFrameJacobian(self.model, self.data, lp.frame2_id, _LWA)
             K[sl] = J1[: lp.size] - J2[: lp.size]
+            if exact_rotation and lp.size == 6:
+                R = self.data.oMf[lp.frame1_id].rotation @ self.data.oMf[lp.frame2_id].rotation.T
+                K[sl.start + 3 : sl.stop] = pin.Jlog3(R) @ (R.T @ J1[3:] - J2[3:])
         return K
 
     def projection(self, Q: np.ndarray) -> np.ndarray:
