@@ -85,8 +85,12 @@ def build_closed_chain(
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
         floating_base: See :func:`load_closed_chain`.
     """
-    _check_structure(urdf_text, urdf_name)
-    _check_inertials(urdf_text, urdf_name)
+    try:
+        root = ET.fromstring(urdf_text)
+    except ET.ParseError as err:
+        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
+    _check_structure(root, urdf_name)
+    _check_inertials(root, urdf_name)
     try:
         model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer()) if floating_base else pin.buildModelFromXML(urdf_text)
     except (RuntimeError, ValueError) as err:
@@ -307,14 +311,10 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
     return new
 
 
-def _check_structure(urdf_text: str, urdf_name: str) -> None:
+def _check_structure(root: ET.Element, urdf_name: str) -> None:
     """Link and joint names unique, every joint's parent and child a link, each link the child of
     at most one joint, one root: what urdfdom checks too, but reports only as "not a valid URDF
-    model" (its reason goes to stderr)."""
-    try:
-        root = ET.fromstring(urdf_text)
-    except ET.ParseError as err:
-        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
+    model" (its reason goes to stderr). ``root``: the parsed ``<robot>`` element."""
     where = f"URDF file '{urdf_name}'"
 
     def unique_names(tag: str) -> list:
@@ -351,14 +351,11 @@ def _check_structure(urdf_text: str, urdf_name: str) -> None:
         raise ModelFileError(f"{where}: {len(roots)} root links {roots}; a URDF tree has exactly one")
 
 
-def _check_inertials(urdf_text: str, urdf_name: str) -> None:
-    """Every ``<inertial>``: a finite mass >= 0, a finite, symmetric positive semi-definite inertia
-    whose principal moments satisfy the triangle inequality (a rigid body's do), a massless link
-    having no inertia. Pinocchio's parser accepts ``mass="nan"``, ``"heavy"`` or ``"-3"`` silently."""
-    try:
-        root = ET.fromstring(urdf_text)
-    except ET.ParseError as err:
-        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
+def _check_inertials(root: ET.Element, urdf_name: str) -> None:
+    """Every ``<inertial>`` of the parsed ``<robot>`` element: a finite mass >= 0, a finite, symmetric
+    positive semi-definite inertia whose principal moments satisfy the triangle inequality (a rigid
+    body's do), a massless link having no inertia. Pinocchio's parser accepts ``mass="nan"``,
+    ``"heavy"`` or ``"-3"`` silently."""
     for link in root.iter("link"):
         name = link.get("name", "?")
         inertial = link.find("inertial")
