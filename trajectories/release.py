@@ -22,7 +22,6 @@ import numpy as np
 
 from t3kr_pin.errors import TrajectoryError
 
-from .ballistic import release_velocity
 from .limits import Limits
 from ruckig import Result, RuckigError
 
