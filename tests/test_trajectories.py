@@ -6,6 +6,7 @@ import pytest
 from t3kr_pin import TrajectoryError, WorkspaceError
 from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, plan_segment, release_velocity
 from t3kr_pin.trajectories.ballistic import release_velocity as rv
+from t3kr_pin.trajectories.release import trajectory_extrema
 from t3kr_pin.trajectories.scurve import plan_segment as ps
 
 DT = 4e-4
@@ -88,9 +89,9 @@ def test_release_is_locally_time_optimal(robot):
         if np.abs(v).max() > spec.limits.velocity * 0.999 or v @ (Pr - P) <= 0:
             continue
         s1, s2 = ps(P, np.zeros(3), Pr, v, spec.limits), ps(Pr, v, N, np.zeros(3), spec.limits)
-        ext = [e for seg in (s1, s2) for e in seg._traj.position_extrema]
+        ext = [e for seg in (s1, s2) for e in trajectory_extrema(seg._traj)]
         margin = [0.1, 0.1, 0.05]  # the planner's path box: CycleSpec.path_margin, half of it in z
-        if any(e.min < lo[k % 3] - margin[k % 3] or e.max > hi[k % 3] + margin[k % 3] for k, e in enumerate(ext)):
+        if any(e[0] < lo[k % 3] - margin[k % 3] or e[1] > hi[k % 3] + margin[k % 3] for k, e in enumerate(ext)):
             continue
         assert s1.duration + s2.duration + w * np.linalg.norm(v) >= best - 1e-4  # within 0.1 ms
         checked += 1

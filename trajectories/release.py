@@ -9,7 +9,14 @@ plateau of releases). Constraints: ``P_r`` in the workspace box, ``|v_r|`` withi
 ``v_r`` pointing away from the pick (``v_r·(P_r − P) > 0``) and both segments' position
 extrema inside the path box. This follows the minimum-time throw idea of Hassan et al.
 (2022): a 4-variable problem solved by Nelder–Mead from several starts on an exact
-(ruckig) objective with a penalty for the constraints (scipy's Nelder–Mead, in plain floats).
+objective with a penalty for the constraints.
+
+The search runs compiled (:mod:`.release_search`), on segment durations and extrema computed
+in closed form (:mod:`.minimum_time`) that are ruckig's; the final segments are ruckig's. The
+same search on ruckig itself (:func:`_ruckig_objective`, in plain floats) is the reference and
+the fallback for a segment the compiled oracle cannot certify. Position extrema are taken from
+the trajectory's phases, not from ruckig's ``position_extrema`` (wrong on some brakes,
+pantor/ruckig#215).
 """
 
 from __future__ import annotations
@@ -25,9 +32,14 @@ from t3kr_pin.errors import TrajectoryError
 from .limits import Limits
 from ruckig import Result, RuckigError
 
+from .minimum_time import OK
+from .release_search import problem_vector, search
 from .scurve import _OTG, _SegmentOracle, plan_segment
 
-__all__ = ["Release", "plan_release"]
+#: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
+_BOX_TOL = 1e-9
+
+__all__ = ["Release", "plan_release", "trajectory_extrema"]
 
 
 @dataclass(frozen=True)
@@ -47,7 +59,34 @@ def _violation(lo, hi, x):
     return float(np.sum(np.maximum(lo - x, 0.0)) + np.sum(np.maximum(x - hi, 0.0)))
 
 
-def _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
+def trajectory_extrema(traj) -> list[tuple[float, float]]:
+    """``(min, max)`` position [m] per axis of a ruckig trajectory, from its jerk phases (the velocity's
+    zeros inside each). ruckig's own ``position_extrema`` misses some (pantor/ruckig#215)."""
+    out = []
+    for pr in traj.profiles[0]:
+        t, j, a, v, p = pr.t, pr.j, pr.a, pr.v, pr.p
+        lo, hi = min(p[0], p[7]), max(p[0], p[7])
+        for k in range(7):
+            tk = t[k]
+            if not tk > 0.0:
+                continue
+            roots = ()
+            if j[k] != 0.0:
+                disc = a[k] * a[k] - 2.0 * j[k] * v[k]
+                if disc >= 0.0:
+                    r = math.sqrt(disc)
+                    roots = ((-a[k] - r) / j[k], (-a[k] + r) / j[k])
+            elif a[k] != 0.0:
+                roots = (-v[k] / a[k],)
+            for s in roots:
+                if 0.0 < s < tk:
+                    ps = p[k] + s * (v[k] + s * (a[k] / 2.0 + s * j[k] / 6.0))
+                    lo, hi = min(lo, ps), max(hi, ps)
+        out.append((lo, hi))
+    return out
+
+
+def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
     """``evaluate(y) -> (value, solution or None)`` for ``y = (x, y, z, T)``: the two segments' time [s]
     plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint."""
     vmax = limits.velocity * 0.999
@@ -74,8 +113,8 @@ def _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
                 return None, ext
         except (ValueError, RuntimeError, RuckigError):
             return None, ext
-        for k, e in enumerate(oracle.traj.position_extrema):
-            lo, hi = plo_l[k] - e.min, e.max - phi_l[k]
+        for k, (emin, emax) in enumerate(trajectory_extrema(oracle.traj)):
+            lo, hi = plo_l[k] - emin, emax - phi_l[k]
             ext += (lo if lo > 0.0 else 0.0) + (hi if hi > 0.0 else 0.0)
         return oracle.traj.duration, ext
 
@@ -151,7 +190,6 @@ def plan_release(
     rlo, rhi = (np.asarray(b, dtype=float)[:3] for b in release_box)
     plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
     zero = np.zeros(3)
-    evaluate = _objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
 
     # starts: points of the release box towards the target, flight times around the range
     towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
@@ -162,6 +200,42 @@ def plan_release(
         p0 = P + frac * (towards - P)
         d = np.linalg.norm((F - p0)[:2])
         x0s.append(np.concatenate([p0, [max(0.1, d / (0.8 * limits.velocity))]]))
+    scales, restarts = np.array([0.05]), np.array([0.02, 0.005])  # restarts from the best point: Nelder-Mead stalls on kinks
+
+    pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
+    status, found, _, y, v = search(pr, np.array(x0s), scales, restarts)
+    best = None
+    if status == OK and found:
+        Pr, T = np.array(y[:3]), float(y[3])
+        s1, s2 = plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
+        if _inside(s1, s2, plo, phi):
+            best = (Pr, np.array(v), T, s1, s2)
+    if best is None and (status != OK or found):  # not certified, or ruckig's segments leave the box
+        best = _ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts)
+    if best is None:
+        reach = _farthest_reach(rlo, rhi, F, limits.velocity, gravity)
+        raise TrajectoryError(
+            f"no admissible release for target {np.array2string(F, precision=3)} m from pick "
+            f"{np.array2string(P, precision=3)} m: it is {np.linalg.norm((F - (rlo + rhi) / 2)[:2]):.3f} m "
+            f"(horizontally) from the workspace centre, and the farthest reachable at {limits.velocity} m/s per axis "
+            f"is at most about {reach:.3f} m"
+        )
+    Pr, v, T, s1, s2 = best
+    return Release(Pr, v, float(T), s1.duration, s2.duration)
+
+
+def _inside(s1, s2, plo, phi) -> bool:
+    """Whether both ruckig segments stay in the path box (to :data:`_BOX_TOL`)."""
+    for seg in (s1, s2):
+        for k, (lo, hi) in enumerate(trajectory_extrema(seg._traj)):
+            if lo < plo[k] - _BOX_TOL or hi > phi[k] + _BOX_TOL:
+                return False
+    return True
+
+
+def _ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts):
+    """The search of :func:`.release_search.search` on ruckig in plain floats: ``(P_r, v_r, T, s1, s2)`` or None."""
+    evaluate = _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
     best = (np.inf, None, None)
 
     def run(x0, simplex_scale):
@@ -173,28 +247,25 @@ def plan_release(
             best = (val, sol, np.array(x))
 
     for x0 in x0s:
-        run(x0, 0.05)
-    for scale in (0.02, 0.005):  # restarts from the best point: Nelder-Mead stalls on kinks
+        run(x0, float(scales[0]))
+    for scale in restarts:
         if best[2] is not None:
-            run(best[2], scale)
+            run(best[2], float(scale))
     if best[1] is None:
-        reach = _farthest_reach(rlo, rhi, F, limits.velocity, gravity)
-        raise TrajectoryError(
-            f"no admissible release for target {np.array2string(F, precision=3)} m from pick "
-            f"{np.array2string(P, precision=3)} m: it is {np.linalg.norm((F - (rlo + rhi) / 2)[:2]):.3f} m "
-            f"(horizontally) from the workspace centre, and the farthest reachable at {limits.velocity} m/s per axis "
-            f"is at most about {reach:.3f} m"
-        )
+        return None
     Pr, v, T = (np.array(best[1][0]), np.array(best[1][1]), best[1][2])
-    s1, s2 = plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
-    return Release(Pr, v, float(T), s1.duration, s2.duration)
+    zero = np.zeros(3)
+    return Pr, v, T, plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
 
 
 def _argsort(values: list) -> list:
-    """``np.argsort(values)`` (whose order of ties the search must reproduce), by Python's sort when nothing ties."""
-    if len(set(values)) == len(values):
-        return sorted(range(len(values)), key=values.__getitem__)
-    return np.argsort(values).tolist()
+    """Indices that sort ``values``, ties in their current order (a stable sort).
+
+    scipy sorts the simplex with ``np.argsort``, whose order of ties numpy 2 leaves to SIMD
+    kernels chosen by the CPU (on this machine ``[0.5, 100, 100, 100, 0.4]`` gives ``[4 0 2 1 3]``):
+    infeasible points often tie on their penalty, so the search would depend on the machine.
+    """
+    return sorted(range(len(values)), key=values.__getitem__)
 
 
 def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
@@ -204,9 +275,8 @@ def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
     initial simplex (ρ = 1, χ = 2, ψ = σ = 1/2, the same reflection, expansion, contraction
     and shrink formulas in the same order, the same stopping test), in plain floats: the release
     search calls it ~1700 times per release on 4 coordinates, where scipy's array handling cost
-    13 µs per evaluation against 12 µs for the objective itself: the search is 25 % faster.
-    Ties are ordered as numpy's ``argsort`` orders them; on 126 releases of jittered cycles the
-    optima are bitwise scipy's.
+    13 µs per evaluation against 12 µs for the objective itself. Ties keep their order (see
+    :func:`_argsort`), as in the compiled search (:mod:`.release_search`).
     """
     n = len(simplex[0])
     sim = [list(map(float, p)) for p in simplex]
