@@ -40,12 +40,26 @@ class Segment:
     time_step: float | None = None
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position [m], velocity [m/s], acceleration [m/s²] at times ``t`` [s] (from the segment's start), each ``(n, 3)``."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        """Position [m], velocity [m/s], acceleration [m/s²] at times ``t`` [s] (from the segment's start), each ``(n, 3)``.
+
+        Evaluated on the trajectory's jerk phases at once, with ruckig's own integration formula
+        (equal to ``Trajectory.at_time`` sample by sample to rounding; tested).
+        """
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
         out = np.empty((3, t.size, 3))
-        for k, tk in enumerate(np.clip(t, 0.0, self.duration)):
-            p, v, a = self._traj.at_time(float(tk))
-            out[0, k], out[1, k], out[2, k] = p, v, a
+        for k, prof in enumerate(self._traj.profiles[0]):
+            if prof.brake.duration > 0.0 or prof.accel.duration > 0.0:  # a pre-trajectory brake: ruckig's at_time
+                for i, tk in enumerate(t):
+                    p, v, a = self._traj.at_time(float(tk))
+                    out[0, i, k], out[1, i, k], out[2, i, k] = p[k], v[k], a[k]
+                continue
+            starts = np.concatenate([[0.0], np.cumsum(prof.t)])
+            i = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, 6)
+            s = t - starts[i]
+            j, a0, v0, p0 = np.asarray(prof.j)[i], np.asarray(prof.a)[i], np.asarray(prof.v)[i], np.asarray(prof.p)[i]
+            out[0, :, k] = p0 + s * (v0 + s * (a0 / 2 + s * j / 6))
+            out[1, :, k] = v0 + s * (a0 + s * j / 2)
+            out[2, :, k] = a0 + s * j
         return out[0], out[1], out[2]
 
     def __getstate__(self):
