@@ -33,7 +33,7 @@ from .limits import Limits
 from ruckig import Result, RuckigError
 
 from .minimum_time import OK
-from .release_search import problem_vector, search
+from .release_search import problem_vector, release_state, search
 from .scurve import _OTG, _SegmentOracle, plan_segment
 
 #: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
@@ -88,22 +88,18 @@ def trajectory_extrema(traj) -> list[tuple[float, float]]:
 
 def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
     """``evaluate(y) -> (value, solution or None)`` for ``y = (x, y, z, T)``: the two segments' time [s]
-    plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint."""
-    vmax = limits.velocity * 0.999
+    plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint.
+
+    The constraints are :func:`.release_search.release_state`'s; the segments are ruckig's."""
     # two ruckig problems, one per segment: the throw starts at the pick at rest and the brake ends
     # at the next point at rest, so only the release state is set per evaluation
     throw, brake = _SegmentOracle(limits), _SegmentOracle(limits)
     zl = [0.0, 0.0, 0.0]
     throw.inp.current_position, throw.inp.current_velocity = P.tolist(), zl
     brake.inp.target_position, brake.inp.target_velocity = N.tolist(), zl
-
-    # the objective in plain floats: it runs ~1500 times per release, and NumPy's per-call cost on
-    # 3-vectors was 4/5 of it (same arithmetic, same order as the array version); conditional
-    # expressions instead of max(): the same values, without a builtin call each
-    Fx, Fy, Fz = F.tolist()
-    Px, Py, Pz = P.tolist()
-    rlo_l, rhi_l, plo_l, phi_l = rlo.tolist(), rhi.tolist(), plo.tolist(), phi.tolist()
-    gz = 0.5 * -gravity
+    pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
+    point, velocity = np.empty(3), np.empty(3)
+    plo_l, phi_l = plo.tolist(), phi.tolist()
     calculate, ok = _OTG.calculate, (Result.Working, Result.Finished)
 
     def segment(oracle, ext):
@@ -119,32 +115,10 @@ def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight
         return oracle.traj.duration, ext
 
     def evaluate(y):
-        x, yy, z, T = y  # floats: the search passes lists of floats
-        if not T > 1e-3:
-            return 1e3 + (1e-3 - T), None
-        T2 = T**2
-        vx, vy, vz = ((Fx - x) - 0.0 * T2) / T, ((Fy - yy) - 0.0 * T2) / T, ((Fz - z) - gz * T2) / T
-        Prl, vl = [x, yy, z], [vx, vy, vz]
-        pen = 0.0
-        for k in range(3):
-            d = rlo_l[k] - Prl[k]
-            if d > 0.0:
-                pen += d
-        for k in range(3):
-            d = Prl[k] - rhi_l[k]
-            if d > 0.0:
-                pen += d
-        over = 0.0
-        for k in range(3):
-            d = abs(vl[k]) - vmax
-            if d > 0.0:
-                over += d
-        pen += over
-        d = 1e-3 - (vx * (x - Px) + vy * (yy - Py) + vz * (z - Pz))
-        if d > 0.0:
-            pen += d
-        if pen > 0:
-            return 100.0 + 10.0 * pen, None
+        pen = release_state(np.asarray(y, dtype=float), pr, point, velocity)
+        if pen != 0.0:
+            return pen, None
+        Prl, vl = point.tolist(), velocity.tolist()
         throw.inp.target_position, throw.inp.target_velocity = Prl, vl
         brake.inp.current_position, brake.inp.current_velocity = Prl, vl
         ta, ext = segment(throw, 0.0)
@@ -154,7 +128,8 @@ def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight
         if ext > 0:
             return 50.0 + 10.0 * ext, None
         # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
-        return ta + tb + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (Prl, vl, T)
+        vx, vy, vz = vl
+        return ta + tb + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (Prl, vl, y[3])
 
     return evaluate
 

@@ -17,7 +17,7 @@ from numba import njit
 
 from .minimum_time import OK, segment_time
 
-__all__ = ["problem_vector", "search"]
+__all__ = ["problem_vector", "release_state", "search"]
 
 _KW = dict(cache=True, error_model="numpy")
 
@@ -33,31 +33,36 @@ def problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight) -
 
 
 @njit(**_KW)
-def _evaluate(y, pr, a, b, c, d):
-    """``(value, feasible, status)`` of ``y = (x, y, z, T)``: the objective of ``release._objective``.
-    ``a``–``d`` are (3,) scratch arrays (the two segments' boundary states)."""
+def release_state(y, pr, point, velocity):
+    """The constraints of the release ``y = (x, y, z, T)`` [m, s]: 0.0 when it is admissible, else its
+    penalty (``1e3 + …`` for a flight time under 1 ms, ``100 + 10 × violation`` otherwise).
+
+    Writes the release point [m] and the ballistic release velocity [m/s] (base frame) into
+    ``point`` and ``velocity`` (3,). The one definition of the constraints, for the compiled
+    search and for the search on ruckig.
+    """
     x, yy, z, T = y[0], y[1], y[2], y[3]
     if not T > 1e-3:
-        return 1e3 + (1e-3 - T), False, OK
+        return 1e3 + (1e-3 - T)
     vmax = pr[_V] * 0.999
     gz = 0.5 * -pr[_G]
     T2 = T**2
     vx, vy = ((pr[_F] - x) - 0.0 * T2) / T, ((pr[_F + 1] - yy) - 0.0 * T2) / T
     vz = ((pr[_F + 2] - z) - gz * T2) / T
-    a[0], a[1], a[2] = x, yy, z  # the release point
-    b[0], b[1], b[2] = vx, vy, vz  # the release velocity
+    point[0], point[1], point[2] = x, yy, z
+    velocity[0], velocity[1], velocity[2] = vx, vy, vz
     pen = 0.0
     for k in range(3):
-        dd = pr[_RLO + k] - a[k]
+        dd = pr[_RLO + k] - point[k]
         if dd > 0.0:
             pen += dd
     for k in range(3):
-        dd = a[k] - pr[_RHI + k]
+        dd = point[k] - pr[_RHI + k]
         if dd > 0.0:
             pen += dd
     over = 0.0
     for k in range(3):
-        dd = abs(b[k]) - vmax
+        dd = abs(velocity[k]) - vmax
         if dd > 0.0:
             over += dd
     pen += over
@@ -65,7 +70,17 @@ def _evaluate(y, pr, a, b, c, d):
     if dd > 0.0:
         pen += dd
     if pen > 0:
-        return 100.0 + 10.0 * pen, False, OK
+        return 100.0 + 10.0 * pen
+    return 0.0
+
+
+@njit(**_KW)
+def _evaluate(y, pr, a, b, c, d):
+    """``(value, feasible, status)`` of ``y = (x, y, z, T)``: the objective of ``release._ruckig_objective``.
+    ``a``–``d`` are (3,) scratch arrays (the two segments' boundary states)."""
+    pen = release_state(y, pr, a, b)
+    if pen != 0.0:
+        return pen, False, OK
     for k in range(3):
         c[k], d[k] = pr[_P + k], 0.0
     V, A, J = pr[_V], pr[_A], pr[_J]
@@ -81,7 +96,7 @@ def _evaluate(y, pr, a, b, c, d):
     ext = ext + ext2
     if ext > 0:
         return 50.0 + 10.0 * ext, False, OK
-    return ta + tb + pr[_W] * math.sqrt(vx * vx + vy * vy + vz * vz), True, OK
+    return ta + tb + pr[_W] * math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]), True, OK
 
 
 @njit(**_KW)
