@@ -75,28 +75,22 @@ def _release_search_ratio(jit, p) -> None:
     """The compiled release search against the same search on ruckig, on the same releases (best of 3 each)."""
     from t3kr_pin import T3KR, T3KRParams  # noqa: PLC0415
     from t3kr_pin.trajectories import release as rel  # noqa: PLC0415
+    from t3kr_pin.trajectories.cycle import release_boxes  # noqa: PLC0415
     from t3kr_pin.trajectories.release_search import problem_vector, search  # noqa: PLC0415
 
     compiled, ruckig = [], []
     for k in range(4):
         case = draw_case(jit, p, 5, k)
         spec = plan_scenario(case.scenario, case.params)[0].spec
-        lo, hi = T3KR.from_params(case.params or T3KRParams()).kinematics.workspace_box()
-        m = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+        rbox, pbox = release_boxes(T3KR.from_params(case.params or T3KRParams()).kinematics, spec)
         pts = [np.asarray(x, float) for x in spec.picks] + [np.asarray(spec.home, float)]
         for j in range(len(spec.picks)):
             P, N, F = pts[j], pts[j + 1], np.asarray(spec.target, float)
-            rbox, pbox = (lo[:3], hi[:3]), (lo[:3] - m, hi[:3] + m)
-            towards = np.clip(P + 0.8 * (F - P), *rbox)
-            towards[2] = np.clip(max(P[2], N[2]) + 0.05, rbox[0][2], rbox[1][2])
-            x0s = []
-            for i in range(3):
-                p0 = P + (0.4 + 0.3 * i) * (towards - P)
-                x0s.append(np.concatenate([p0, [max(0.1, np.linalg.norm((F - p0)[:2]) / (0.8 * spec.limits.velocity))]]))
+            x0s = rel.start_points(P, N, F, spec.limits, rbox)
             pr = problem_vector(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3)
-            args = (np.array(x0s), np.array([0.05]), np.array([0.02, 0.005]))
-            for out, fn in ((compiled, lambda: search(pr, *args)),
-                            (ruckig, lambda: rel._ruckig_search(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3, x0s, *args[1:]))):
+            edges = (rel.SIMPLEX_EDGE, rel.RESTART_EDGES)
+            for out, fn in ((compiled, lambda: search(pr, x0s, *edges)),
+                            (ruckig, lambda: rel._ruckig_search(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3, x0s, *edges))):
                 best = np.inf
                 for _ in range(3):
                     t0 = time.perf_counter()

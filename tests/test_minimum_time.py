@@ -7,7 +7,8 @@ from ruckig import InputParameter, Ruckig, Trajectory
 import t3kr_pin.trajectories.release as rel
 from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 from t3kr_pin.trajectories.minimum_time import OK, segment_time
-from t3kr_pin.trajectories.release import trajectory_extrema
+from t3kr_pin.trajectories.cycle import release_boxes
+from t3kr_pin.trajectories.release import RESTART_EDGES, SIMPLEX_EDGE, start_points, trajectory_extrema
 from t3kr_pin.trajectories.release_search import problem_vector, search
 from t3kr_pin.trajectories.scurve import plan_segment
 
@@ -122,20 +123,15 @@ def test_sampling_equals_ruckigs_at_time():
 def _releases(robot, lim, picks):
     """The inputs plan_cycle gives plan_release, for a cycle through ``picks``."""
     spec = CycleSpec(limits=lim, picks=picks)
-    lo, hi = robot.kinematics.workspace_box()
-    m = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+    rbox, pbox = release_boxes(robot.kinematics, spec)
     pts = [np.array(p) for p in spec.picks] + [np.array(spec.home)]
-    return [(pts[k], pts[k + 1], np.array(spec.target), (lo[:3], hi[:3]), (lo[:3] - m, hi[:3] + m)) for k in range(len(picks))]
+    return [(pts[k], pts[k + 1], np.array(spec.target), rbox, pbox) for k in range(len(picks))]
 
 
-def _starts(P, N, F, lim, rlo, rhi):
-    towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
-    towards[2] = np.clip(max(P[2], N[2]) + 0.05, rlo[2], rhi[2])
-    out = []
-    for k in range(3):
-        p0 = P + (0.4 + 0.3 * k) * (towards - P)
-        out.append(np.concatenate([p0, [max(0.1, np.linalg.norm((F - p0)[:2]) / (0.8 * lim.velocity))]]))
-    return out
+def _ruckig_search(P, N, F, lim, rbox, pbox, w=1e-3):
+    """The search on ruckig from plan_release's starts: ``(P_r, v_r, T, s1, s2)``."""
+    x0s = start_points(P, N, F, lim, rbox)
+    return rel._ruckig_search(P, N, F, lim, *rbox, *pbox, 9.81, w, x0s, SIMPLEX_EDGE, RESTART_EDGES)
 
 
 @pytest.mark.parametrize("lim", LIMITS, ids=["4.2G", "9G"])
@@ -150,10 +146,9 @@ def test_compiled_search_finds_the_ruckig_searchs_optimum(robot, lim):
         picks = tuple(tuple(np.array(p) + np.append(rng.uniform(-0.05, 0.05, 2), 0.0)) for p in CycleSpec().picks)
         cases += _releases(robot, lim, picks)
     for P, N, F, rbox, pbox in cases:
-        x0s = _starts(P, N, F, lim, *rbox)
-        ref = rel._ruckig_search(P, N, F, lim, *rbox, *pbox, 9.81, w, x0s, np.array([0.05]), np.array([0.02, 0.005]))
-        st, found, val, y, v = search(problem_vector(P, N, F, lim, *rbox, *pbox, 9.81, w), np.array(x0s),
-                                      np.array([0.05]), np.array([0.02, 0.005]))
+        ref = _ruckig_search(P, N, F, lim, rbox, pbox, w)
+        st, found, val, y, v = search(problem_vector(P, N, F, lim, *rbox, *pbox, 9.81, w),
+                                      start_points(P, N, F, lim, rbox), SIMPLEX_EDGE, RESTART_EDGES)
         assert st == OK and found
         ref_val = ref[3].duration + ref[4].duration + w * np.linalg.norm(ref[1])
         diffs.append(val - ref_val)
@@ -168,8 +163,7 @@ def test_an_uncertified_search_falls_back_to_ruckig(robot, monkeypatch):
     direct = rel.plan_release(P, N, F, lim, rbox, pbox)
     monkeypatch.setattr(rel, "search", lambda *a: (1, False, np.inf, np.zeros(4), np.zeros(3)))
     fallback = rel.plan_release(P, N, F, lim, rbox, pbox)
-    x0s = _starts(P, N, F, lim, *rbox)
-    ref = rel._ruckig_search(P, N, F, lim, *rbox, *pbox, 9.81, 1e-3, x0s, np.array([0.05]), np.array([0.02, 0.005]))
+    ref = _ruckig_search(P, N, F, lim, rbox, pbox)
     np.testing.assert_array_equal(fallback.point, ref[0])
     assert fallback.throw_duration + fallback.brake_duration == pytest.approx(
         direct.throw_duration + direct.brake_duration, abs=1e-3)
@@ -180,9 +174,8 @@ def test_planned_cycles_stay_in_the_path_box(robot):
     for g in (4.2, 9.0):
         spec = CycleSpec(limits=Limits.at(g))
         plan = plan_cycle(robot.kinematics, spec)
-        lo, hi = robot.kinematics.workspace_box()
-        m = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+        _, (lo, hi) = release_boxes(robot.kinematics, spec)
         for piece in plan.pieces:
             if hasattr(piece, "_traj"):
                 for k, (a, b) in enumerate(trajectory_extrema(piece._traj)):
-                    assert a >= lo[k] - m[k] - 1e-9 and b <= hi[k] + m[k] + 1e-9
+                    assert a >= lo[k] - 1e-9 and b <= hi[k] + 1e-9

@@ -18,7 +18,7 @@ from .limits import Limits
 from .release import Release, plan_release
 from .scurve import plan_segment
 
-__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
+__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
 
 #: Most samples a plan may be sampled into: 400 s at the 0.4 ms control period, ~0.5 GB of
 #: reference and simulation records. A longer cycle is almost surely a typo (a 1e9 s dwell).
@@ -152,6 +152,14 @@ class PickAndThrowPlan:
         return CartesianSamples(t, X, Xd, Xdd, self.payload_at(t))
 
 
+def release_boxes(kinematics: T3KRKinematics, spec: CycleSpec) -> tuple[tuple, tuple]:
+    """``(release_box, path_box)``, each ``(lower, upper)`` (3,) [m] in the base frame: releases stay in
+    the workspace box; segments may leave it by ``spec.path_margin`` (half of it in z)."""
+    lo, hi = kinematics.workspace_box()
+    margin = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
+    return (lo[:3], hi[:3]), (lo[:3] - margin, hi[:3] + margin)
+
+
 def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_step: float | None = None) -> PickAndThrowPlan:
     """Plan the pick-and-throw cycle of ``spec`` for the robot of ``kinematics``.
 
@@ -166,17 +174,16 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
         TrajectoryError: a target is out of throwing range, or limits are contradictory.
     """
     spec = spec or CycleSpec()
-    lo, hi = kinematics.workspace_box()
-    margin = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
-    path_box = (lo[:3] - margin, hi[:3] + margin)
+    release_box, path_box = release_boxes(kinematics, spec)
+    lo, hi = release_box
     home = np.asarray(spec.home, dtype=float)
     picks = [np.asarray(p, dtype=float) for p in spec.picks]
     for name, p in [("home P0", home)] + [(f"pick P{k + 1}", p) for k, p in enumerate(picks)]:
         kinematics.check_pose(np.append(p, 0.0), what=name)
-        if np.any(p < lo[:3] - 1e-12) or np.any(p > hi[:3] + 1e-12):
+        if np.any(p < lo - 1e-12) or np.any(p > hi + 1e-12):
             raise WorkspaceError(
                 f"{name} = {np.array2string(p, precision=3)} m is outside the workspace box "
-                f"{np.array2string(lo[:3], precision=3)} .. {np.array2string(hi[:3], precision=3)} m"
+                f"{np.array2string(lo, precision=3)} .. {np.array2string(hi, precision=3)} m"
             )
     zero = np.zeros(3)
     pieces, events, releases = [], [], []
@@ -197,7 +204,7 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
         if dwell > 0:
             add(_Hold(P, dwell))
         N = picks[k + 1] if k + 1 < len(picks) else home
-        rel = plan_release(P, N, spec.target, spec.limits, (lo[:3], hi[:3]), path_box, gravity=9.81)
+        rel = plan_release(P, N, spec.target, spec.limits, release_box, path_box, gravity=9.81)
         releases.append(rel)
         add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits, ts))
         events.append(Event("release", k, t, float(spec.masses[k])))

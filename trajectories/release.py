@@ -39,7 +39,7 @@ from .scurve import _OTG, _SegmentOracle, plan_segment
 #: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
 _BOX_TOL = 1e-9
 
-__all__ = ["Release", "plan_release", "trajectory_extrema"]
+__all__ = ["RESTART_EDGES", "Release", "SIMPLEX_EDGE", "plan_release", "start_points", "trajectory_extrema"]
 
 
 @dataclass(frozen=True)
@@ -166,19 +166,11 @@ def plan_release(
     plo, phi = (np.asarray(b, dtype=float)[:3] for b in path_box)
     zero = np.zeros(3)
 
-    # starts: points of the release box towards the target, flight times around the range
-    towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
-    towards[2] = np.clip(max(P[2], N[2]) + 0.05, rlo[2], rhi[2])
-    x0s = []
-    for k in range(starts):
-        frac = 0.4 + 0.6 * k / max(1, starts - 1)
-        p0 = P + frac * (towards - P)
-        d = np.linalg.norm((F - p0)[:2])
-        x0s.append(np.concatenate([p0, [max(0.1, d / (0.8 * limits.velocity))]]))
-    scales, restarts = np.array([0.05]), np.array([0.02, 0.005])  # restarts from the best point: Nelder-Mead stalls on kinks
+    x0s = start_points(P, N, F, limits, (rlo, rhi), starts)
+    scales, restarts = SIMPLEX_EDGE, RESTART_EDGES
 
     pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
-    status, found, _, y, v = search(pr, np.array(x0s), scales, restarts)
+    status, found, _, y, v = search(pr, x0s, scales, restarts)
     best = None
     if status == OK and found:
         Pr, T = np.array(y[:3]), float(y[3])
@@ -197,6 +189,28 @@ def plan_release(
         )
     Pr, v, T, s1, s2 = best
     return Release(Pr, v, float(T), s1.duration, s2.duration)
+
+
+#: Edge [m, s] of the first simplex from each start, and of the restarts from the best point
+#: (Nelder-Mead stalls on the objective's kinks).
+SIMPLEX_EDGE, RESTART_EDGES = np.array([0.05]), np.array([0.02, 0.005])
+
+
+def start_points(P, N, F, limits: Limits, release_box, starts: int = 3) -> np.ndarray:
+    """The search's ``starts`` × ``(x, y, z, T)`` starts [m, s]: points from the pick ``P`` towards the target
+    ``F`` (0.4 to 1.0 of the way to a point of the release box), 5 cm above the higher of ``P`` and the
+    next point ``N``, with a flight time for 80 % of the velocity limit over the horizontal distance."""
+    P, N, F = (np.asarray(x, dtype=float).reshape(3) for x in (P, N, F))
+    rlo, rhi = (np.asarray(b, dtype=float)[:3] for b in release_box)
+    towards = np.clip(P + 0.8 * (F - P), rlo, rhi)
+    towards[2] = np.clip(max(P[2], N[2]) + 0.05, rlo[2], rhi[2])
+    x0s = []
+    for k in range(starts):
+        frac = 0.4 + 0.6 * k / max(1, starts - 1)
+        p0 = P + frac * (towards - P)
+        d = np.linalg.norm((F - p0)[:2])
+        x0s.append(np.concatenate([p0, [max(0.1, d / (0.8 * limits.velocity))]]))
+    return np.array(x0s)
 
 
 def _inside(s1, s2, plo, phi) -> bool:
