@@ -610,15 +610,24 @@ def main(argv: list[str] | None = None) -> int:
         "tune": _cmd_tune_gains,
         "plan": _cmd_plan,
     }
+    compiling = []  # (what, estimated seconds) this command will compile on an empty numba cache
     if args.command not in ("model", "export-mjcf", "check", "plan"):
         from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():
-            print(
-                f"t3kr: compiling the simulation kernels once, ~{COMPILE_ESTIMATE_S} s (numba caches them for later runs)",
-                file=sys.stderr,
-                flush=True,
-            )
+            compiling.append(("the simulation kernels", COMPILE_ESTIMATE_S))
+    if args.command not in ("model", "export-mjcf"):  # every other command plans a cycle
+        from .trajectories import release_search
+
+        if not release_search.compiled_cached():
+            compiling.append(("the release planner", release_search.COMPILE_ESTIMATE_S))
+    if compiling:
+        print(
+            f"t3kr: compiling {' and '.join(w for w, _ in compiling)} once, ~{sum(s for _, s in compiling)} s "
+            f"(numba caches {'them' if len(compiling) > 1 else 'it'} for later runs)",
+            file=sys.stderr,
+            flush=True,
+        )
     try:
         return commands[args.command](args)
     except T3KRError as err:

@@ -215,3 +215,18 @@ def test_random_scenario_files_never_give_a_traceback(tmp_path_factory, capsys, 
     assert rc in (0, 2), (text, out, err)
     if rc == 2:
         assert err.count("\n") == 1 and err.startswith("t3kr: error: "), (text, err)
+
+
+def test_the_first_planning_command_announces_the_planner_compile_once(tmp_path):
+    # an empty numba cache: `t3kr check` (which plans, never simulates) says it compiles the planner,
+    # with its estimate; the second run loads it and says nothing
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), PYTHONWARNINGS="ignore")
+    runs = [subprocess.run([sys.executable, "-m", "t3kr_pin.cli", "check", "scenario1"], capture_output=True, text=True,
+                           env=env, timeout=600) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0]
+    from t3kr_pin.trajectories.release_search import COMPILE_ESTIMATE_S  # noqa: PLC0415
+
+    assert runs[0].stderr.strip() == (
+        f"t3kr: compiling the release planner once, ~{COMPILE_ESTIMATE_S} s (numba caches it for later runs)"
+    )
+    assert runs[1].stderr.strip() == "" and runs[0].stdout == runs[1].stdout

@@ -33,7 +33,7 @@ from .limits import Limits
 from ruckig import Result, RuckigError
 
 from .minimum_time import OK
-from .release_search import problem_vector, release_state, search
+from .release_search import mark_compiled, problem_vector, release_state, search
 from .scurve import _OTG, _SegmentOracle, plan_segment
 
 #: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
@@ -171,6 +171,7 @@ def plan_release(
 
     pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
     status, found, _, y, v = search(pr, x0s, scales, restarts)
+    mark_compiled()  # it ran, so it is in numba's cache now
     best = None
     if status == OK and found:
         Pr, T = np.array(y[:3]), float(y[3])

@@ -10,14 +10,16 @@ caller then runs the ruckig search instead.
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 from .minimum_time import OK, segment_time
 
-__all__ = ["problem_vector", "release_state", "search"]
+__all__ = ["COMPILE_ESTIMATE_S", "compiled_cached", "mark_compiled", "problem_vector", "release_state", "search"]
 
 _KW = dict(cache=True, error_model="numpy")
 
@@ -236,3 +238,37 @@ def search(pr, starts, scales, restarts):
             best[:] = sim[0]
             vel[:] = scratch[1]
     return OK, found, best_val, best, vel
+
+
+# ---- first-run compilation ---------------------------------------------------------------------
+#: Measured wall time [s] of compiling the release search and its oracle once (numba, empty cache,
+#: the 2-core machine the README quotes). The editable install does it at install time.
+COMPILE_ESTIMATE_S = 9
+
+
+def _marker() -> Path:
+    import numba  # noqa: PLC0415
+
+    here = Path(__file__).resolve().parent
+    digest = hashlib.sha1(b"".join((here / f).read_bytes() for f in ("minimum_time.py", "release_search.py")))
+    return Path(search.stats.cache_path) / f"t3kr-planner-{digest.hexdigest()[:16]}-numba{numba.__version__}.ok"
+
+
+def compiled_cached() -> bool:
+    """Whether the release search of this source and numba version is in numba's on-disk cache."""
+    return _marker().exists()
+
+
+_marked = False  # whether this process has recorded it
+
+
+def mark_compiled() -> None:
+    """Record that the search is cached (called after a search ran; once per process); silent if the
+    cache is read-only."""
+    global _marked
+    if not _marked:
+        _marked = True
+        try:
+            _marker().touch()
+        except OSError:
+            pass
