@@ -263,10 +263,9 @@ def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
 
     The algorithm and its arithmetic are scipy's ``minimize(method="Nelder-Mead")`` with an
     initial simplex (ρ = 1, χ = 2, ψ = σ = 1/2, the same reflection, expansion, contraction
-    and shrink formulas in the same order, the same stopping test), in plain floats: the release
-    search calls it ~1700 times per release on 4 coordinates, where scipy's array handling cost
-    13 µs per evaluation against 12 µs for the objective itself. Ties keep their order (see
-    :func:`_argsort`), as in the compiled search (:mod:`.release_search`).
+    and shrink formulas in the same order, the same stopping test), in plain floats, step for
+    step the compiled search's (:mod:`.release_search`): this one runs the search on ruckig, the
+    reference and the fallback. Ties keep their order (see :func:`_argsort`).
     """
     n = len(simplex[0])
     sim = [list(map(float, p)) for p in simplex]

@@ -1,9 +1,10 @@
 """The release search compiled: the objective of :mod:`.release` on :func:`.minimum_time.segment_time`,
 minimised by the same Nelder–Mead from the same starts.
 
-Every formula, penalty and comparison is the one :mod:`.release` applies in plain floats, in the
-same order, so the two searches walk the same simplices wherever their segment durations agree
-(they do to 1e-12 s except in ruckig's position-tolerance band, see :mod:`.minimum_time`).
+The constraints are :func:`release_state`, which the search on ruckig calls too; the Nelder–Mead
+is ``release._nelder_mead`` step for step, in the same arithmetic. So the two searches walk the
+same simplices wherever their segment durations agree (to 1e-9 s, mostly to rounding, except in
+ruckig's position-tolerance band, see :mod:`.minimum_time`).
 A search that meets a segment the compiled oracle cannot certify stops and says so; the
 caller then runs the ruckig search instead.
 """
