@@ -5,8 +5,8 @@ loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and appl
 (:mod:`t3kr_pin.experiments`, :mod:`t3kr_pin.cli`) live in subpackages imported on demand.
 """
 
-from .closed_chain import ClosedChain
-from .dynamics import MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
+from importlib import import_module
+
 from .errors import (
     ArgumentError,
     ExportError,
@@ -23,11 +23,44 @@ from .errors import (
     TrajectoryError,
     WorkspaceError,
 )
-from .kinematics import T3KRKinematics
-from .loader import ClosedChainModel, Loop, build_closed_chain, load_closed_chain
-from .mjcf import MjcfExport, export_mjcf
-from .params import FailureCriteria, PlantParams, T3KRParams, describe
-from .robot import T3KR
+
+# The rest is imported on first use (PEP 562): ``import t3kr_pin`` costs no Pinocchio or numba
+# import, so the command line starts inside its own Ctrl-C handler and ``t3kr --help`` is quick.
+_LAZY = {
+    "ClosedChain": ".closed_chain",
+    "MODELS": ".dynamics",
+    "ClosedFormDynamics": ".dynamics",
+    "CodoureyDynamics": ".dynamics",
+    "Dynamics": ".dynamics",
+    "ExactDynamics": ".dynamics",
+    "T3KRKinematics": ".kinematics",
+    "ClosedChainModel": ".loader",
+    "Loop": ".loader",
+    "build_closed_chain": ".loader",
+    "load_closed_chain": ".loader",
+    "MjcfExport": ".mjcf",
+    "export_mjcf": ".mjcf",
+    "FailureCriteria": ".params",
+    "PlantParams": ".params",
+    "T3KRParams": ".params",
+    "describe": ".params",
+    "T3KR": ".robot",
+}
+
+
+def __getattr__(name: str):
+    """Import a public name of the package on first use."""
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(module, __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "T3KR",

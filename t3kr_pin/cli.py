@@ -12,13 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import T3KR, T3KRError, describe
+from .errors import T3KRError
 
 __all__ = ["main"]
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from .params import PlantParams
+    from .params import PlantParams, describe
+    from .robot import T3KR
 
     robot = T3KR.load()
     p = robot.params
@@ -53,6 +54,7 @@ def _carrying(plan, t) -> np.ndarray:
 def _figures(rep, out: Path, written: list) -> None:
     from . import plots
     from t3kr_pin.trajectories import fly
+    from .robot import T3KR
 
     robot = T3KR.load()
     limit = robot.params.motor_torque_limit
@@ -76,6 +78,7 @@ def _figures(rep, out: Path, written: list) -> None:
 def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
     from .viz import Scene, start_viewer, stop_viewer
+    from .robot import T3KR
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
@@ -95,6 +98,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from .experiments import load_scenario, plan_scenario, run
     from .output import check_file, staged_file
     from .viz import Scene, start_viewer, stop_viewer
+    from .robot import T3KR
 
     if args.html:
         check_file(args.html, args.force, "--html")  # before the work, not after it
@@ -468,6 +472,7 @@ def _cmd_export_mjcf(args: argparse.Namespace) -> int:
     from .errors import ExportError
     from .loader import load_closed_chain
     from .mjcf import export_mjcf
+    from .robot import T3KR
 
     if (args.urdf is None) != (args.yaml is None):
         raise ExportError("--urdf and --yaml go together (a closed chain needs both files)")
@@ -514,8 +519,8 @@ def _workers(text: str) -> int:
     return value
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``t3kr`` console script; returns the exit code."""
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    """The command line's arguments (argparse exits on ``--help`` and on a usage error)."""
     from t3kr_pin.control import CONTROLLERS
 
     parser = argparse.ArgumentParser(prog="t3kr", description=__doc__)
@@ -596,7 +601,37 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--integrator", default="implicitfast", help="Euler, implicit, implicitfast (default) or RK4")
     p.add_argument("--impedance", type=_positive_float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
     p.add_argument("--force", action="store_true", help="replace an existing file")
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
+
+
+def _announce_compiling(command: str) -> None:
+    """Say on stderr what ``command`` will compile on an empty numba cache, and for how long."""
+    compiling = []  # (what, estimated seconds)
+    if command not in ("model", "export-mjcf", "check", "plan"):
+        from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
+
+        if not kernels_cached():
+            compiling.append(("the simulation kernels", COMPILE_ESTIMATE_S))
+    if command not in ("model", "export-mjcf"):  # every other command plans a cycle
+        from .trajectories import release_search
+
+        if not release_search.compiled_cached():
+            compiling.append(("the release planner", release_search.COMPILE_ESTIMATE_S))
+    if compiling:
+        print(
+            f"t3kr: compiling {' and '.join(w for w, _ in compiling)} once, ~{sum(s for _, s in compiling)} s "
+            f"(numba caches {'them' if len(compiling) > 1 else 'it'} for later runs)",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``t3kr`` console script; returns the exit code.
+
+    A Ctrl-C at any point after the package's import, start-up imports included, ends the
+    command with exit code 130 and one line on stderr.
+    """
     commands = {
         "model": _cmd_model,
         "reproduce": _cmd_reproduce,
@@ -610,25 +645,10 @@ def main(argv: list[str] | None = None) -> int:
         "tune": _cmd_tune_gains,
         "plan": _cmd_plan,
     }
-    compiling = []  # (what, estimated seconds) this command will compile on an empty numba cache
-    if args.command not in ("model", "export-mjcf", "check", "plan"):
-        from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
-
-        if not kernels_cached():
-            compiling.append(("the simulation kernels", COMPILE_ESTIMATE_S))
-    if args.command not in ("model", "export-mjcf"):  # every other command plans a cycle
-        from .trajectories import release_search
-
-        if not release_search.compiled_cached():
-            compiling.append(("the release planner", release_search.COMPILE_ESTIMATE_S))
-    if compiling:
-        print(
-            f"t3kr: compiling {' and '.join(w for w, _ in compiling)} once, ~{sum(s for _, s in compiling)} s "
-            f"(numba caches {'them' if len(compiling) > 1 else 'it'} for later runs)",
-            file=sys.stderr,
-            flush=True,
-        )
+    args = None
     try:
+        args = _parse(argv)
+        _announce_compiling(args.command)
         return commands[args.command](args)
     except T3KRError as err:
         print(f"t3kr: error: {err}", file=sys.stderr)

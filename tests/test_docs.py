@@ -2,6 +2,8 @@
 
 import importlib
 import inspect
+import subprocess
+import sys
 
 import pytest
 
@@ -44,3 +46,17 @@ def test_public_api_is_documented(qualname, obj):
     # a parameter-set field documents itself with its unit and reason (see t3kr_pin.params.describe)
     missing = [n for n in names if n not in doc and not (n in fields and fields[n].metadata.get("reason"))]
     assert not missing, f"{qualname}: arguments {missing} are not mentioned in its docstring"
+
+
+def test_the_package_imports_its_parts_on_first_use():
+    # `import t3kr_pin.cli` loads neither Pinocchio nor numba (the command line's Ctrl-C handler
+    # covers their import); every public name then resolves, and an unknown one is refused
+    code = (
+        "import sys, t3kr_pin.cli, t3kr_pin\n"
+        "print(sorted(m for m in ('pinocchio', 'numba', 'casadi') if m in sys.modules))\n"
+        "print(all(getattr(t3kr_pin, n) is not None for n in t3kr_pin.__all__))\n"
+        "print('pinocchio' in sys.modules)\n"
+        "try:\n    t3kr_pin.T3RK\nexcept AttributeError as e:\n    print(e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.splitlines() == ["[]", "True", "True", "module 't3kr_pin' has no attribute 'T3RK'"]

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import psutil
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -114,18 +115,36 @@ def test_earlier_results_are_never_replaced_silently(tmp_path, capsys, monkeypat
     assert [p for p in os.listdir(tmp_path) if p.startswith(".")] == []
 
 
-def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path):
+def _importing_pinocchio(proc) -> bool:
+    """The command has loaded Pinocchio's library: it is inside ``main``, importing what it runs."""
+    return any("pinocchio" in m.path for m in proc.memory_maps())
+
+
+def _running_workers(proc) -> bool:
+    """The command's process pool has started: planning is done and the runs are under way."""
+    return len(proc.children()) >= 2
+
+
+@pytest.mark.parametrize("moment", [_importing_pinocchio, _running_workers], ids=["start-up", "runs"])
+def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path, moment):
     # the error budget (42 runs, ~12 s here) rather than the 12-run reproduction, which a fast
-    # machine finishes before the signal arrives
+    # machine finishes before the signal arrives; the signal is sent once the command has reached
+    # the moment, not after a fixed sleep, so that a slow machine interrupts the same phase
     out = tmp_path / "out"
     out.mkdir()
     (out / "error_budget.json").write_text("earlier")
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     p = subprocess.Popen(
-        [sys.executable, "-m", "t3kr_pin.cli", "budget", "--out", str(out), "--force", "--no-progress"],
+        [sys.executable, "-m", "t3kr_pin.cli", "budget", "--out", str(out), "--force", "--no-progress", "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
     )
-    time.sleep(3.0)  # planning done, runs under way
+    proc = psutil.Process(p.pid)
+    deadline = time.monotonic() + 120.0
+    while not moment(proc):
+        if p.poll() is not None or time.monotonic() > deadline:
+            os.killpg(p.pid, signal.SIGKILL)
+            raise AssertionError(f"the command never reached {moment.__name__} (return code {p.poll()})")
+        time.sleep(0.005)
     os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C sends: the whole process group, workers too
     try:
         _, err = p.communicate(timeout=120)
