@@ -202,6 +202,43 @@ class T3KRKinematics:
         qdd = (np.einsum("...ij,...j->...i", AX, Xdd) - rhs) / b
         return qd, qdd, np.linalg.solve(AX, b[..., None, :] * np.eye(4))
 
+    def joint_path(self, X, Xd, Xdd, t=None):
+        """``(q, q̇, q̈, cond_bound)`` along ``n`` sampled poses ``X`` moving with ``Ẋ``, ``Ẍ`` (each (n, 4)).
+
+        :meth:`inverse_kinematics` and :meth:`joint_motion` in one compiled pass (the planner's
+        hot path; equal to them to rounding, tested): ``q`` [rad], ``q̇`` [rad/s], ``q̈``
+        [rad/s²] (n, 4), and ``cond_bound`` (n,) ``= ‖J‖_F ‖J⁻¹‖_F ≥ cond₂(J)``, a cheap
+        upper bound of the Jacobian's condition number.
+
+        Args:
+            X: Poses (n, 4) [m, m, m, rad] in the base frame.
+            Xd, Xdd: Their rates [m/s, rad/s] and accelerations [m/s², rad/s²] (n, 4).
+            t: The samples' times (n,) [s], to name a failing sample by its time (default: by its index).
+
+        Raises:
+            WorkspaceError: a pose is unreachable (names the sample or its time, the chain and the
+                pose) or at a parallel singularity.
+            ArgumentError: an array is not of shape (n, 4).
+        """
+        X = np.ascontiguousarray(self._array(X, "X", "joint_path"))
+        Xd = np.ascontiguousarray(self._array(Xd, "Xd", "joint_path"))
+        Xdd = np.ascontiguousarray(self._array(Xdd, "Xdd", "joint_path"))
+        if X.ndim != 2 or Xd.shape != X.shape or Xdd.shape != X.shape:
+            raise ArgumentError(
+                f"joint_path: X, Xd, Xdd have shapes {X.shape}, {Xd.shape}, {Xdd.shape}; expected the same (n, 4)"
+            )
+        n = X.shape[0]
+        q, qd, qdd, bound = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n)
+        k = kk.joint_path(X, Xd, Xdd, self.geometry, self.SERIAL_MARGIN, q, qd, qdd, bound)
+        if k >= 0:
+            where = f"sample {k} of the path" if t is None else f"path at t = {float(t[k]):.4f} s"
+            try:
+                self.inverse_kinematics(X[k])  # raises the unreachable pose's own message
+            except WorkspaceError as err:
+                raise WorkspaceError(f"{where}: {err}", chain=err.chain) from None
+            raise WorkspaceError(f"{where}: parallel singularity at X = {np.array2string(X[k], precision=4)}")
+        return q, qd, qdd, bound
+
     def jacobian(self, q, X=None):
         """Jacobian ``J`` with ``Ẋ = J q̇`` (rows x, y, z [m/rad], ψ [rad/rad]), shape ``(..., 4, 4)``.
 

@@ -219,6 +219,40 @@ def velocity(q, qd, X, geo, want_jd, ws):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FM)
+def joint_path(X, Xd, Xdd, geo, margin, q, qd, qdd, cond_bound):
+    """Joint motion along ``n`` sampled poses: :func:`ik`, then ``q̇``, ``q̈`` from the loop equations.
+
+    Row ``i`` of ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i``, and of its derivative
+    ``A_X Ẍ = diag(b) q̈ + r`` gives ``q̈_i`` (``r`` from :func:`velocity`), as in
+    :meth:`t3kr_pin.kinematics.T3KRKinematics.joint_motion`. ``cond_bound[k] = ‖J‖_F ‖J⁻¹‖_F``
+    bounds ``cond₂(J)`` from above, with ``J⁻¹ = diag(1/b) A_X`` formed without a solve.
+    Writes ``q``, ``qd``, ``qdd`` (n, 4) and ``cond_bound`` (n,); returns -1, or the first
+    sample whose pose is unreachable or whose ``A_X`` is singular.
+    """
+    ws = kin_work()
+    rest = np.zeros(4)
+    AX, b, rhs, J = ws.AX, ws.b, ws.rhs, ws.J
+    for k in range(X.shape[0]):
+        if ik(X[k], geo, margin, q[k]) >= 0:
+            return k
+        if not velocity(q[k], rest, X[k], geo, False, ws):  # A_X and b, at rest
+            return k
+        for i in range(4):
+            qd[k, i] = (AX[i, 0] * Xd[k, 0] + AX[i, 1] * Xd[k, 1] + AX[i, 2] * Xd[k, 2] + AX[i, 3] * Xd[k, 3]) / b[i]
+        velocity(q[k], qd[k], X[k], geo, False, ws)  # r at the rates (A_X, b, J unchanged)
+        nj = 0.0
+        ni = 0.0
+        for i in range(4):
+            ax = AX[i, 0] * Xdd[k, 0] + AX[i, 1] * Xdd[k, 1] + AX[i, 2] * Xdd[k, 2] + AX[i, 3] * Xdd[k, 3]
+            qdd[k, i] = (ax - rhs[i]) / b[i]
+            for j in range(4):
+                nj += J[i, j] * J[i, j]
+                ni += (AX[i, j] / b[i]) ** 2
+        cond_bound[k] = math.sqrt(nj * ni)
+    return -1
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
 def tree_seed(q, X, geo, template, i_mot, i_ea, i_eb, i_pa, i_pb, i_psi, home_plates, axes):
     """Closed-form configuration of the T3KR spanning tree (URDF order) for actuated ``q`` at pose ``X``.
 

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from t3kr_pin import WorkspaceError
+from t3kr_pin import ArgumentError, WorkspaceError
 
 from .conftest import workspace_samples
 
@@ -149,13 +149,17 @@ def test_fk_without_assembly_raises(robot):
         robot.forward_kinematics(np.array([1.5, -1.5, 1.5, -1.5]))
 
 
+def _random_motion(kin, seed, n):
+    """``n`` poses uniform in the workspace box with random rates (σ 2) and accelerations (σ 50)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = kin.workspace_box()
+    return rng.uniform(lo, hi, (n, 4)), rng.normal(0, 2, (n, 4)), rng.normal(0, 50, (n, 4))
+
+
 def test_joint_motion_equals_the_jacobian_route(robot):
     # q̇, q̈ from the loop equations row by row against J⁻¹ Ẋ and J⁻¹ (Ẍ − J̇ q̇) with J solved for
-    rng = np.random.default_rng(12)
     kin = robot.kinematics
-    lo, hi = kin.workspace_box()
-    X = rng.uniform(lo, hi, (50, 4))
-    Xd, Xdd = rng.normal(0, 2, (50, 4)), rng.normal(0, 50, (50, 4))
+    X, Xd, Xdd = _random_motion(kin, 12, 50)
     q = kin.inverse_kinematics(X)
     qd, qdd, J = kin.joint_motion(q, X, Xd, Xdd)
     np.testing.assert_allclose(J, kin.jacobian(q, X), atol=1e-12)
@@ -163,3 +167,33 @@ def test_joint_motion_equals_the_jacobian_route(robot):
     np.testing.assert_allclose(qd, qd_ref, rtol=1e-12, atol=1e-12)
     qdd_ref = np.linalg.solve(J, (Xdd - kin.acceleration_bias(q, qd_ref, X))[..., None])[..., 0]
     np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-10, atol=1e-9)
+
+
+def test_compiled_joint_path_equals_ik_and_joint_motion(robot):
+    # the planner's compiled pass against the NumPy batch route; its condition bound against
+    # the Frobenius norms of J and J⁻¹ solved by LAPACK, and above the exact cond₂(J)
+    kin = robot.kinematics
+    X, Xd, Xdd = _random_motion(kin, 13, 200)
+    q, qd, qdd, bound = kin.joint_path(X, Xd, Xdd)
+    q_ref = kin.inverse_kinematics(X)
+    qd_ref, qdd_ref, J = kin.joint_motion(q_ref, X, Xd, Xdd)
+    np.testing.assert_allclose(q, q_ref, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(qd, qd_ref, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(qdd, qdd_ref, rtol=1e-11, atol=1e-10)
+    frob = np.linalg.norm(J, axis=(-2, -1)) * np.linalg.norm(np.linalg.inv(J), axis=(-2, -1))
+    np.testing.assert_allclose(bound, frob, rtol=1e-12)
+    assert np.all(bound >= np.linalg.cond(J) * (1 - 1e-12))
+
+
+def test_joint_path_names_the_time_and_chain_of_an_unreachable_sample(robot):
+    kin = robot.kinematics
+    X = np.tile([0.0, 0.0, -0.7, 0.0], (5, 1))
+    X[3, 2] = -2.0  # far below the reach
+    t = 0.0004 * np.arange(5)
+    with pytest.raises(WorkspaceError, match=r"^path at t = 0\.0012 s: chain \d: attachment point at") as err:
+        kin.joint_path(X, np.zeros((5, 4)), np.zeros((5, 4)), t)
+    assert err.value.chain is not None
+    with pytest.raises(WorkspaceError, match=r"^sample 3 of the path: chain"):
+        kin.joint_path(X, np.zeros((5, 4)), np.zeros((5, 4)))
+    with pytest.raises(ArgumentError, match=r"joint_path: X, Xd, Xdd have shapes \(5, 4\), \(4, 4\), \(5, 4\)"):
+        kin.joint_path(X, np.zeros((4, 4)), np.zeros((5, 4)))

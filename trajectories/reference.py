@@ -53,21 +53,19 @@ def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointRefe
     """Map Cartesian ``samples`` (``t, X, Xd, Xdd, payload``) to joint space with the robot's
     closed-form ``kinematics``; ``events`` (picks, releases) are passed through.
 
-    ``q_d = IK(X)``, ``q̇_d = J⁻¹ Ẋ``, ``q̈_d = J⁻¹ (Ẍ − J̇ q̇_d)``.
+    ``q_d = IK(X)``, ``q̇_d = J⁻¹ Ẋ``, ``q̈_d = J⁻¹ (Ẍ − J̇ q̇_d)``, in one compiled pass
+    (:meth:`~t3kr_pin.kinematics.T3KRKinematics.joint_path`).
 
     Raises:
         WorkspaceError: a sample is unreachable or ``cond(J)`` exceeds the limit (names its time).
     """
     X, Xd, Xdd = samples.X, samples.Xd, samples.Xdd
-    q = kinematics.inverse_kinematics(X)
-    qd, qdd, J = kinematics.joint_motion(q, X, Xd, Xdd)
+    q, qd, qdd, bound = kinematics.joint_path(X, Xd, Xdd, samples.t)
     # cond₂(J) ≤ ‖J‖_F ‖J⁻¹‖_F: the exact 2-norm condition number only where that bound exceeds the limit
     cmax = kinematics.params.max_condition_number
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = np.linalg.norm(J, axis=(-2, -1)) * np.linalg.norm(np.linalg.inv(J), axis=(-2, -1))
     suspect = np.flatnonzero(~(bound <= cmax))
     if suspect.size:
-        cond = np.linalg.cond(J[suspect])
+        cond = np.linalg.cond(kinematics.jacobian(q[suspect], X[suspect]))
         if not np.all(cond <= cmax):
             k = int(suspect[np.argmax(cond)])
             raise WorkspaceError(f"reference at t = {samples.t[k]:.4f} s: cond(J) = {np.max(cond):.1f} > {cmax:g} at X = {X[k]}")

@@ -242,9 +242,10 @@ def search(pr, starts, scales, restarts):
 
 
 # ---- first-run compilation ---------------------------------------------------------------------
-#: Measured wall time [s] of compiling the release search and its oracle once (numba, empty cache,
-#: the 2-core machine the README quotes). The editable install does it at install time.
-COMPILE_ESTIMATE_S = 9
+#: Measured wall time [s] of compiling what a first plan compiles (numba, empty cache, the 2-core
+#: machine the README quotes): the release search and its oracle (10.3 s) and the joint reference
+#: pass, ``kinematics_kernels.joint_path`` (1.2 s). The editable install does it at install time.
+COMPILE_ESTIMATE_S = 11
 
 
 def _marker() -> Path:
