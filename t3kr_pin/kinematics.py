@@ -178,8 +178,9 @@ class T3KRKinematics:
         The loop equations solved directly, without forming ``J⁻¹``: row ``i`` of
         ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i = (A_X Ẋ)_i / b_i``, and its time derivative
         ``A_X Ẍ = diag(b) q̈ + r(q, q̇, Ẋ)`` gives ``q̈_i = (A_X Ẍ − r)_i / b_i`` (``r`` the
-        right-hand side of :meth:`acceleration_bias`). ``J`` (..., 4, 4) is returned for the
-        caller's conditioning checks. Equal to ``J⁻¹ Ẋ`` and ``J⁻¹ (Ẍ − J̇ q̇)`` to rounding (tested).
+        right-hand side of :meth:`acceleration_bias`). ``J`` (..., 4, 4) is returned too. Equal to
+        ``J⁻¹ Ẋ`` and ``J⁻¹ (Ẍ − J̇ q̇)`` to rounding (tested). Any batch shape; for an (n, 4) path
+        the planner uses the compiled :meth:`joint_path`, which this route checks in the tests.
 
         Args:
             q: Actuated angles (…, 4) [rad] of the poses ``X`` (…, 4) [m, rad].

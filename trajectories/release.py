@@ -55,10 +55,6 @@ class Release:
     brake_duration: float  # release -> next point [s]
 
 
-def _violation(lo, hi, x):
-    return float(np.sum(np.maximum(lo - x, 0.0)) + np.sum(np.maximum(x - hi, 0.0)))
-
-
 def trajectory_extrema(traj) -> list[tuple[float, float]]:
     """``(min, max)`` position [m] per axis of a ruckig trajectory, from its jerk phases (the velocity's
     zeros inside each). ruckig's own ``position_extrema`` misses some (pantor/ruckig#215)."""
