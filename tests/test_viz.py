@@ -44,7 +44,7 @@ def test_displayed_configurations_are_closed(robot, viewer):
 
 def _render(html_path, png_path):
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert exe, "headless Chromium is required (.ci/run installs Debian's chromium)"
+    assert exe, "headless Chromium is required (scripts/test installs Debian's chromium)"
     subprocess.run(
         [exe, *CHROMIUM_FLAGS, f"--user-data-dir={png_path.parent / 'profile'}", f"--screenshot={png_path}", f"file://{html_path}"],
         check=True, capture_output=True, timeout=180,
