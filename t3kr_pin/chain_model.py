@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["IdleFreedom", "Loop", "ClosedChainModel", "LOOP_TYPES"]
+from .errors import ModelFileError
+
+__all__ = ["IdleFreedom", "Loop", "ClosedChainModel", "LOOP_TYPES", "frame_id"]
 
 #: Loop kinds of the YAML convention and their number of constraint rows.
 LOOP_TYPES = {"3d": 3, "6d": 6}
@@ -107,3 +109,24 @@ class ClosedChainModel:
 
     def __post_init__(self) -> None:
         self.n_constraints = sum(lp.size for lp in self.loops)
+
+
+def frame_id(model: pin.Model, name: str, where: str = "model") -> int:
+    """The id of frame ``name``: a link's (BODY) frame where a joint shares the link's name, as
+    URDF allows; any other name given to several frames is refused.
+
+    Args:
+        model: The Pinocchio model.
+        name: The frame's name.
+        where: How the caller is named in the error (``"'robot.yaml': closed_loop[0]"``).
+
+    Raises:
+        ModelFileError: no frame, or several frames none of them a link's, have that name.
+    """
+    if model.existFrame(name, pin.FrameType.BODY):
+        return model.getFrameId(name, pin.FrameType.BODY)
+    matches = [i for i in range(model.nframes) if model.frames[i].name == name]
+    if len(matches) != 1:
+        kinds = sorted(str(model.frames[i].type).rsplit(".", 1)[-1] for i in matches)
+        raise ModelFileError(f"{where} names frame '{name}', which names {len(matches)} frames {kinds}; expected one: rename one of them")
+    return matches[0]

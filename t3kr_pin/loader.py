@@ -28,19 +28,21 @@ import pinocchio as pin
 import yaml as _yaml
 
 from .chain_model import LOOP_TYPES as _LOOP_TYPES
-from .chain_model import ClosedChainModel, IdleFreedom, Loop
+from .chain_model import ClosedChainModel, IdleFreedom, Loop, frame_id
 from .closed_chain import ClosedChain
 from .errors import IdleFreedomWarning, ModelFileError, ModelFileWarning
+from .urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 
 def _read(path: Path, what: str) -> str:
     try:
-        return Path(path).read_text()
+        data = Path(path).read_bytes()
     except FileNotFoundError:
         raise ModelFileError(f"{what} file '{path}' does not exist") from None
     except OSError as err:
         raise ModelFileError(f"{what} file '{path}' cannot be read: {err}") from None
+    return decode(data, what, f"'{path}'")
 
 
 def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating_base: bool = False) -> ClosedChainModel:
@@ -85,16 +87,18 @@ def build_closed_chain(
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
         floating_base: See :func:`load_closed_chain`.
     """
+    urdf_text = urdf_text.removeprefix("\ufeff")  # a byte-order mark decoded as text
     try:
         root = ET.fromstring(urdf_text)
     except ET.ParseError as err:
         raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: not well-formed XML: {err}") from None
-    _check_structure(root, urdf_name)
-    _check_inertials(root, urdf_name)
-    try:
-        model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer()) if floating_base else pin.buildModelFromXML(urdf_text)
-    except (RuntimeError, ValueError) as err:
-        raise ModelFileError(f"URDF file '{urdf_name}' could not be parsed: {err}") from None
+    check_structure(root, urdf_name)
+    normalised = check_numbers(root, urdf_name)
+    check_inertials(root, urdf_name)
+    if normalised:
+        urdf_text = ET.tostring(root, encoding="unicode")
+        warnings.warn(f"URDF file '{urdf_name}': " + "; ".join(normalised), ModelFileWarning, stacklevel=_caller_stacklevel())
+    model = _parse_urdf(urdf_text, urdf_name, floating_base)
 
     if yaml_text is None:
         names = [model.names[j] for j in range(1, model.njoints) if model.joints[j].nv == 1]
@@ -102,7 +106,7 @@ def build_closed_chain(
         yaml_name = "<none: serial robot>"
     else:
         try:
-            spec = _yaml.safe_load(yaml_text)
+            spec = _yaml.safe_load(yaml_text.removeprefix("\ufeff"))
         except _yaml.YAMLError as err:
             raise ModelFileError(f"loop-closure YAML '{yaml_name}' is malformed: {err}") from None
         if not isinstance(spec, dict):
@@ -142,8 +146,21 @@ def build_closed_chain(
                     f"{where}: closed_loop[{k}] names frame '{f}', which URDF '{urdf_name}' does not have"
                     f" (it has {len(frames)} frames, e.g. {frames[1:6]})"
                 )
-        loops.append(Loop(str(f1), str(f2), kind_l, model.getFrameId(str(f1)), model.getFrameId(str(f2))))
+        if str(f1) == str(f2):
+            raise ModelFileError(f"{where}: closed_loop[{k}] joins frame '{f1}' to itself; expected two different frames")
+        id1, id2 = (frame_id(model, str(f), f"{where}: closed_loop[{k}]") for f in (f1, f2))
+        body1, body2 = model.frames[id1].parentJoint, model.frames[id2].parentJoint
+        if body1 == body2:
+            raise ModelFileError(
+                f"{where}: closed_loop[{k}] joins frames '{f1}' and '{f2}', which are fixed to the same body (the one "
+                f"moved by joint '{model.names[body1]}'): such a loop holds always or never and closes nothing; "
+                "expected frames on two different bodies"
+            )
+        loops.append(Loop(str(f1), str(f2), kind_l, id1, id2))
 
+    repeated = sorted({str(n) for n in motors if [str(m) for m in motors].count(str(n)) > 1})
+    if repeated:
+        raise ModelFileError(f"{where}: name_mot lists joint(s) {repeated} more than once; expected each actuated joint once")
     idx_q, idx_v = [], []
     for name in motors:
         if not model.existJointName(str(name)):
@@ -167,6 +184,8 @@ def build_closed_chain(
         home = np.array([float(home_spec.get(n, 0.0)) for n in motors])
     except (TypeError, ValueError):
         raise ModelFileError(f"{where}: 'home' values must be numbers [rad], got {home_spec!r}") from None
+    if not np.all(np.isfinite(home)):
+        raise ModelFileError(f"{where}: 'home' values must be finite numbers [rad], got {home_spec!r}")
 
     drive = spec.get("motors") or {}
     if not isinstance(drive, dict):
@@ -185,6 +204,8 @@ def build_closed_chain(
     payload_frame = spec.get("payload_frame")
     if payload_frame is not None and not model.existFrame(str(payload_frame)):
         raise ModelFileError(f"{where}: payload_frame '{payload_frame}' is not a frame of URDF '{urdf_name}'")
+    if payload_frame is not None:
+        frame_id(model, str(payload_frame), f"{where}: payload_frame")
 
     armature = np.array(model.armature)
     armature[idx_v] += gear**2 * rotor
@@ -224,7 +245,27 @@ def build_closed_chain(
     return _check_mobility(chain)
 
 
-_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+def _parse_urdf(urdf_text: str, urdf_name: str, floating_base: bool) -> pin.Model:
+    """Pinocchio's model of the (checked) document, with urdfdom's output captured: its errors become
+    one :class:`ModelFileError` line (a part it could not read would be dropped from the model), its
+    warnings a :class:`ModelFileWarning`; nothing reaches the terminal."""
+    failure = None
+    with native_stderr() as captured:
+        try:
+            model = pin.buildModelFromXML(urdf_text, pin.JointModelFreeFlyer()) if floating_base else pin.buildModelFromXML(urdf_text)
+        except (RuntimeError, ValueError) as err:
+            failure = str(err).strip()
+    text = "".join(captured)
+    errors = urdfdom_reasons("\n".join(line for line in text.splitlines() if not line.lstrip().startswith("Warning:")))
+    if failure is not None or errors:
+        reasons = "; ".join(errors) or failure
+        raise ModelFileError(f"URDF file '{urdf_name}' could not be read by urdfdom: {reasons}")
+    if text.strip():
+        warnings.warn(f"URDF file '{urdf_name}': urdfdom says: " + "; ".join(urdfdom_reasons(text)), ModelFileWarning,
+                      stacklevel=_caller_stacklevel())
+    return model
+
+
 #: Keys of the loop-closure YAML this loader reads (the collection's closed_loop, type, name_mot,
 #: joint_name, joint_type, plus this project's home, motors and payload_frame).
 _YAML_KEYS = {"closed_loop", "type", "name_mot", "joint_name", "joint_type", "home", "motors", "payload_frame"}
@@ -245,9 +286,12 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
     makes it a ball joint at its origin (Pinocchio's ``JointModelSpherical``: a unit quaternion,
     nq = 4, nv = 3), keeping its body and frames.
     """
-    if not isinstance(names, list) or not isinstance(types, list) or len(names) != len(types):
+    if not isinstance(names, list) or not isinstance(types, list):
+        raise ModelFileError(f"{where}: joint_name and joint_type must both be lists, got {names!r} and {types!r}")
+    if len(names) != len(types):
         raise ModelFileError(
-            f"{where}: joint_name and joint_type must be lists of the same length, got {names!r} and {types!r}"
+            f"{where}: joint_name lists {len(names)} joint(s) but joint_type {len(types)} type(s); expected one type "
+            f"per joint (joint_name {names!r}, joint_type {types!r})"
         )
     overrides, missing = {}, []
     for name, kind in zip(names, types):
@@ -309,89 +353,6 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
     if fixed:
         new = pin.buildReducedModel(new, fixed, pin.neutral(new))
     return new
-
-
-def _check_structure(root: ET.Element, urdf_name: str) -> None:
-    """Link and joint names unique, every joint's parent and child a link, each link the child of
-    at most one joint, one root: what urdfdom checks too, but reports only as "not a valid URDF
-    model" (its reason goes to stderr). ``root``: the parsed ``<robot>`` element."""
-    where = f"URDF file '{urdf_name}'"
-
-    def unique_names(tag: str) -> list:
-        elements, seen = root.findall(tag), set()
-        for el in elements:
-            name = el.get("name")
-            if not name:
-                raise ModelFileError(f"{where}: a <{tag}> has no name; expected <{tag} name=...>")
-            if name in seen:
-                raise ModelFileError(f"{where}: {tag} '{name}' is defined twice; {tag} names must be unique")
-            seen.add(name)
-        return elements
-
-    links = {el.get("name") for el in unique_names("link")}
-    child_of: dict[str, str] = {}
-    for joint in unique_names("joint"):
-        name = joint.get("name")
-        ends = {}
-        for tag in ("parent", "child"):
-            el = joint.find(tag)
-            ends[tag] = None if el is None else el.get("link")
-            if ends[tag] not in links:
-                raise ModelFileError(
-                    f"{where}: joint '{name}' has {tag} link {ends[tag]!r}, which is not a <link> of the file"
-                )
-        if ends["child"] in child_of:
-            raise ModelFileError(
-                f"{where}: link '{ends['child']}' is the child of both joint '{child_of[ends['child']]}' and joint "
-                f"'{name}'; a URDF is a tree (write the second connection as a loop in the YAML)"
-            )
-        child_of[ends["child"]] = name
-    roots = sorted(links - set(child_of))
-    if len(roots) != 1:
-        raise ModelFileError(f"{where}: {len(roots)} root links {roots}; a URDF tree has exactly one")
-
-
-def _check_inertials(root: ET.Element, urdf_name: str) -> None:
-    """Every ``<inertial>`` of the parsed ``<robot>`` element: a finite mass >= 0, a finite, symmetric
-    positive semi-definite inertia whose principal moments satisfy the triangle inequality (a rigid
-    body's do), a massless link having no inertia. Pinocchio's parser accepts ``mass="nan"``,
-    ``"heavy"`` or ``"-3"`` silently."""
-    for link in root.iter("link"):
-        name = link.get("name", "?")
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        where = f"URDF file '{urdf_name}': link '{name}'"
-        mass_el = inertial.find("mass")
-        try:
-            mass = float(mass_el.get("value")) if mass_el is not None else float("nan")
-        except (TypeError, ValueError):
-            raise ModelFileError(f"{where}: mass value = {mass_el.get('value')!r}; expected a number [kg]") from None
-        if not (np.isfinite(mass) and mass >= 0):
-            raise ModelFileError(f"{where}: mass = {mass!r} kg; expected a finite mass >= 0")
-        el = inertial.find("inertia")
-        if el is None:
-            raise ModelFileError(f"{where}: <inertial> has no <inertia>; expected ixx ixy ixz iyy iyz izz [kg m^2]")
-        try:
-            v = {k: float(el.get(k, "0")) for k in _INERTIA_KEYS}
-        except ValueError:
-            raise ModelFileError(f"{where}: inertia {dict(el.attrib)} has a non-number; expected numbers [kg m^2]") from None
-        if not all(np.isfinite(x) for x in v.values()):
-            raise ModelFileError(f"{where}: inertia {v} is not finite")
-        I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
-        w = np.linalg.eigvalsh(I)
-        tol = 1e-9 * max(1e-12, np.abs(w).max())
-        if mass == 0 and np.abs(w).max() > 0:
-            raise ModelFileError(f"{where}: mass 0 kg with inertia {v}; a massless link has no inertia")
-        if w.min() < -tol:
-            raise ModelFileError(
-                f"{where}: inertia {v} is not positive semi-definite (principal moments {np.round(w, 9).tolist()} kg m^2)"
-            )
-        if w[0] + w[1] < w[2] - tol:
-            raise ModelFileError(
-                f"{where}: principal moments {np.round(w, 9).tolist()} kg m^2 violate the triangle inequality "
-                "(I1 + I2 >= I3 for any rigid body)"
-            )
 
 
 def _joint_names_moving(model, v, tol=1e-6):

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .chain_model import ClosedChainModel
+from .chain_model import ClosedChainModel, frame_id
 from .closed_chain import ClosedChain
 from .errors import ExportError
 
@@ -188,7 +188,7 @@ def export_mjcf(
         children[model.parents[j]].append(j)
     needed = {lp.frame1_id for lp in chain.loops} | {lp.frame2_id for lp in chain.loops}
     if chain.payload_frame is not None:
-        needed.add(model.getFrameId(chain.payload_frame))
+        needed.add(frame_id(model, chain.payload_frame))
     # sites: the loop and payload frames, and every link fixed to a moving one (ends, attachments, TCP)
     sites: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
     for i, f in enumerate(model.frames):

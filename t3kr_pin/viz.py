@@ -8,7 +8,12 @@ which meshcat 0.3.2 cannot close by itself). Every configuration shown is closed
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+
+from .errors import ModelFileWarning
+from .urdf_checks import native_stderr, urdfdom_reasons
 
 __all__ = ["Scene", "start_viewer", "stop_viewer"]
 
@@ -64,7 +69,10 @@ class Scene:
         self.robot = robot
         self.viewer = viewer
         model = robot.pinocchio_model
-        visual = pin.buildGeomFromUrdfString(model, robot.chain.urdf_text, pin.GeometryType.VISUAL)
+        with native_stderr() as said:  # the URDF was checked at load: urdfdom has nothing to say
+            visual = pin.buildGeomFromUrdfString(model, robot.chain.urdf_text, pin.GeometryType.VISUAL)
+        if urdfdom_reasons("".join(said)):
+            warnings.warn(f"{robot.chain.source}: urdfdom says: " + "; ".join(urdfdom_reasons("".join(said))), ModelFileWarning, stacklevel=2)
         self.viz = MeshcatVisualizer(model, visual, visual)
         self.viz.initViewer(viewer=viewer)
         self.viz.loadViewerModel(rootNodeName="t3kr")

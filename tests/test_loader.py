@@ -189,12 +189,12 @@ _REAR_ARM_INERTIA = 'ixx="0.0014759999999999999" ixy="0" ixz="0" iyy="0.04252299
 @pytest.mark.parametrize(
     "old,new,pattern",
     [
-        (_REAR_ARM_INERTIAL, '<mass value="nan"/>', r"link 'rear_arm_1': mass = nan kg; expected a finite mass >= 0"),
-        (_REAR_ARM_INERTIAL, '<mass value="heavy"/>', r"link 'rear_arm_1': mass value = 'heavy'; expected a number \[kg\]"),
-        (_REAR_ARM_INERTIAL, '<mass value="-3.0"/>', r"link 'rear_arm_1': mass = -3.0 kg; expected a finite mass >= 0"),
+        (_REAR_ARM_INERTIAL, '<mass value="nan"/>', r"link 'rear_arm_1' <mass> value = 'nan'; expected a finite number \[kg\]"),
+        (_REAR_ARM_INERTIAL, '<mass value="heavy"/>', r"link 'rear_arm_1' <mass> value = 'heavy'; expected a finite number \[kg\]"),
+        (_REAR_ARM_INERTIAL, '<mass value="-3.0"/>', r"link 'rear_arm_1': mass value = '-3.0'; expected a finite mass >= 0 \[kg\]"),
         (_REAR_ARM_INERTIA, 'ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"', r"link 'rear_arm_1': inertia .* is not positive semi-definite"),
         (_REAR_ARM_INERTIA, 'ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01"', r"link 'rear_arm_1': principal moments .* violate the triangle inequality"),
-        (_REAR_ARM_INERTIA, 'ixx="inf" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.04"', r"link 'rear_arm_1': inertia .* is not finite"),
+        (_REAR_ARM_INERTIA, 'ixx="inf" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.04"', r"link 'rear_arm_1' <inertia> ixx = 'inf'; expected a finite number \[kg m\^2\]"),
     ],
 )
 def test_implausible_inertials_are_refused_naming_the_link(files, old, new, pattern):

@@ -71,7 +71,7 @@ def test_a_fixed_override_locks_a_joint(robot):
     "extra,pattern",
     [
         ("joint_name: [elbow_1_a]\njoint_type: [UJOINT_QQ]\n", r"joint_type 'UJOINT_QQ' for 'elbow_1_a'; expected one of .*'SPHERICAL'"),
-        ("joint_name: [elbow_1_a, elbow_2_a]\njoint_type: [FIXED]\n", r"must be lists of the same length"),
+        ("joint_name: [elbow_1_a, elbow_2_a]\njoint_type: [FIXED]\n", r"joint_name lists 2 joint\(s\) but joint_type 1 type\(s\); expected one type per joint"),
     ],
 )
 def test_bad_overrides_are_refused(extra, pattern):

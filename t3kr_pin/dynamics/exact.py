@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from ..closed_chain import ClosedChain
 from ..errors import ParameterError
-from ..loader import ClosedChainModel
+from ..chain_model import ClosedChainModel, frame_id
 from .base import Dynamics
 
 __all__ = ["ExactDynamics"]
@@ -65,7 +65,7 @@ class ExactDynamics(Dynamics):
         self._recipe = recipe
         model = pin.Model(chain.model)
         if payload > 0:
-            frame = model.frames[model.getFrameId(chain.payload_frame)]
+            frame = model.frames[frame_id(model, chain.payload_frame)]
             point = pin.Inertia(self.payload, frame.placement.translation, np.zeros((3, 3)))
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + point
         self.chain = ClosedChain(dataclasses.replace(chain, model=model), seed=seed, seed_is_exact=seed_is_exact)
