@@ -88,6 +88,10 @@ class ClosedChainModel:
         idle: The idle freedoms found at home (motions with the motors locked that move no
             centre of mass), one :class:`IdleFreedom` each; the closed chain then takes the
             passive velocity with no idle momentum.
+        home_tree: The closed tree configuration at home (nq,) the loader found, from which the
+            closure starts by default (``None``: the neutral tree with the home values). When the
+            given home could not be closed, the loader moved the home there (see
+            :func:`~t3kr_pin.load_closed_chain`'s ``move_home``).
     """
 
     model: pin.Model
@@ -105,6 +109,7 @@ class ClosedChainModel:
     urdf_text: str = ""
     idle: tuple = ()
     floating_base: bool = False
+    home_tree: np.ndarray | None = None
     n_constraints: int = field(init=False)
 
     def __post_init__(self) -> None:

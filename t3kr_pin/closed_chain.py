@@ -55,8 +55,11 @@ class ClosedChain:
         self.idx_q_act = chain.idx_q
         self.idx_v_pas = np.setdiff1d(np.arange(nv), chain.idx_v)
         self.n_act = len(chain.idx_v)
-        self._Q_home = pin.neutral(self.model)
-        self._Q_home[self.idx_q_act] = chain.home
+        if chain.home_tree is not None:  # the closed home the loader found
+            self._Q_home = np.array(chain.home_tree, dtype=float)
+        else:
+            self._Q_home = pin.neutral(self.model)
+            self._Q_home[self.idx_q_act] = chain.home
         self._rows = []
         r = 0
         for lp in chain.loops:
@@ -74,7 +77,8 @@ class ClosedChain:
             jm = self.model.joints[j]
             if jm.shortname().startswith("JointModelP"):
                 v_prism.update(range(jm.idx_v, jm.idx_v + jm.nv))
-        self._restart_scale = np.array([0.03 if i in v_prism else 0.3 for i in self.idx_v_pas])
+        self._restart_scale_all = np.array([0.03 if i in v_prism else 0.3 for i in range(nv)])
+        self._restart_scale = self._restart_scale_all[self.idx_v_pas]
 
     # ---- position level --------------------------------------------------------------
     def residual(self, Q: np.ndarray) -> np.ndarray:
@@ -152,20 +156,90 @@ class ClosedChain:
             if done:
                 return Q
         err, Q = best
-        r = self.residual(Q)
-        worst, size = max(((lp, float(np.max(np.abs(r[sl])))) for lp, sl in self._rows), key=lambda x: x[1])
         raise LoopClosureError(
             f"{self.chain.source}: the loops cannot be closed for actuated q = "
             f"{np.array2string(q, precision=5)}: best residual {err:.3e} (tolerance {tol:g}) after "
-            f"{max_iter} Levenberg-Marquardt steps x {restarts + 1} attempt(s); worst loop "
-            f"{worst.frame1} = {worst.frame2} ({worst.kind}, {size:.3e}). The configuration is unreachable, "
-            "or the loop frames do not match"
+            f"{max_iter} Levenberg-Marquardt steps x {restarts + 1} attempt(s); {self._worst_loop(Q)}. "
+            "The configuration is unreachable, or the loop frames do not match."
         )
 
-    def _levenberg_marquardt(self, Q: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, bool]:
+    def _worst_loop(self, Q: np.ndarray) -> str:
+        """``worst loop A = B (kind, residual)`` at ``Q``, for error messages."""
+        r = self.residual(Q)
+        worst, size = max(((lp, float(np.max(np.abs(r[sl])))) for lp, sl in self._rows), key=lambda x: x[1])
+        return f"worst loop {worst.frame1} = {worst.frame2} ({worst.kind}, {size:.3e})"
+
+    def nearest_closure(
+        self, Q0: np.ndarray | None = None, tol: float = 1e-12, max_iter: int = 200, restarts: int = 8, seed: int = 0
+    ) -> np.ndarray:
+        """The closed tree configuration nearest to ``Q0``, every coordinate free (motors included).
+
+        Nearest in the tree's tangent space with unit weights (rad for rotations, m for
+        translations): ``min ‖Q ⊖ Q0‖²`` subject to ``Φ(Q) = 0``, as the collection's closed-loop
+        inverse kinematics finds a closed configuration near its neutral one. Levenberg–Marquardt
+        on all coordinates closes the loops from ``Q0`` (its small-damping steps are minimum-norm);
+        then the gap ``Q0 ⊖ Q``'s part along the closed set (the null space of the residual
+        Jacobian) is stepped and the loops closed again, until that part is below 1e-10 (the
+        first-order condition of the nearest point: the gap is normal to the closed set).
+        ``restarts`` further attempts start from ``Q0`` moved at random (``seed``) when the
+        loops do not close.
+
+        Args:
+            Q0: Tree configuration to start from (default: the neutral tree with the home values).
+            tol: Closure tolerance ``‖Φ‖∞`` [m, rad].
+            max_iter: Levenberg–Marquardt steps per closing.
+            restarts: Further random starts if the first does not close.
+            seed: Seed of the restarts' moves.
+
+        Raises:
+            LoopClosureError: the loops close from none of the starts; names the best residual and
+                the loop farthest from closing there.
+        """
+        Q0 = np.array(self._Q_home if Q0 is None else Q0, dtype=float)
+        if Q0.shape != (self.model.nq,) or not np.all(np.isfinite(Q0)):
+            raise LoopClosureError(f"{self.chain.source}: Q0 must have {self.model.nq} finite tree coordinates, got {Q0!r}")
+        if self.nc == 0:
+            return Q0
+        every = np.arange(self.model.nv)
+        rng = np.random.default_rng(seed)
+        best = (np.inf, Q0)
+        for attempt in range(restarts + 1):
+            start = Q0 if attempt == 0 else pin.integrate(self.model, Q0, rng.uniform(-1, 1, self.model.nv) * self._restart_scale_all)
+            Q, done = self._levenberg_marquardt(start, tol, max_iter, every)
+            if done:
+                break
+            err = float(np.max(np.abs(self.residual(Q))))
+            if err < best[0]:
+                best = (err, Q)
+        else:
+            err, Q = best
+            raise LoopClosureError(
+                f"{self.chain.source}: the loops cannot be closed anywhere near Q0 with every coordinate free: best "
+                f"residual {err:.3e} (tolerance {tol:g}) over {restarts + 1} start(s); {self._worst_loop(Q)}"
+            )
+        for _ in range(100):  # slide along the closed set towards Q0
+            gap = pin.difference(self.model, Q, Q0)
+            K = self._residual_jacobian(Q)
+            along = gap - np.linalg.pinv(K, rcond=1e-10) @ (K @ gap)
+            if np.linalg.norm(along) < 1e-10:
+                break
+            for _ in range(20):
+                Qn, done = self._levenberg_marquardt(pin.integrate(self.model, Q, along), tol, max_iter, every)
+                if done and np.linalg.norm(pin.difference(self.model, Qn, Q0)) < np.linalg.norm(gap):
+                    break
+                along = 0.5 * along
+            else:
+                break  # no shorter closed configuration along the set: Q is the nearest found
+            Q = Qn
+        return Q
+
+    def _levenberg_marquardt(
+        self, Q: np.ndarray, tol: float, max_iter: int, columns: np.ndarray | None = None
+    ) -> tuple[np.ndarray, bool]:
         """``(Q, converged)``: damped Gauss–Newton steps that never increase ``‖Φ‖₂``.
 
-        Levenberg's damping ``(KᵀK + λI) δ = −Kᵀ Φ`` on the passive coordinates, with the exact
+        Levenberg's damping ``(KᵀK + λI) δ = −Kᵀ Φ`` on the passive coordinates (or on the
+        velocity ``columns`` given: all of them for :meth:`nearest_closure`), with the exact
         residual Jacobian (:meth:`_residual_jacobian`) and Nielsen's update of ``λ`` from the ratio
         of the actual to the predicted decrease. A full step that does not lower the residual is
         searched back (halving, up to 12 times); a step found that way is taken but counts as a
@@ -177,11 +251,12 @@ class ClosedChain:
         f = float(r @ r)
         lam, nu = 1e-6, 2.0
         dv = self._zero_v.copy()
-        n = len(self.idx_v_pas)
+        cols = self.idx_v_pas if columns is None else columns
+        n = len(cols)
         for _ in range(max_iter):
             if np.max(np.abs(r)) < tol:
                 return Q, True
-            Kp = self._residual_jacobian(Q)[:, self.idx_v_pas]
+            Kp = self._residual_jacobian(Q)[:, cols]
             A = Kp.T @ Kp
             g = Kp.T @ r
             while True:
@@ -189,7 +264,7 @@ class ClosedChain:
                 predicted = -float(2.0 * g @ step + step @ A @ step)  # decrease of ‖Φ‖² the linear model predicts
                 alpha, accepted = 1.0, False
                 for _ in range(13):
-                    dv[self.idx_v_pas] = alpha * step
+                    dv[cols] = alpha * step
                     Qn = pin.integrate(self.model, Q, dv)
                     rn = self.residual(Qn)
                     fn = float(rn @ rn)

@@ -30,7 +30,7 @@ import yaml as _yaml
 from .chain_model import LOOP_TYPES as _LOOP_TYPES
 from .chain_model import ClosedChainModel, IdleFreedom, Loop, frame_id
 from .closed_chain import ClosedChain
-from .errors import IdleFreedomWarning, ModelFileError, ModelFileWarning
+from .errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
 from .urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
@@ -45,7 +45,9 @@ def _read(path: Path, what: str) -> str:
     return decode(data, what, f"'{path}'")
 
 
-def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating_base: bool = False) -> ClosedChainModel:
+def load_closed_chain(
+    urdf: str | Path, yaml: str | Path | None = None, floating_base: bool = False, move_home: bool = True
+) -> ClosedChainModel:
     """Load ``urdf`` (spanning tree) and ``yaml`` (loops, actuation) from files.
 
     Args:
@@ -55,6 +57,11 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating
             quaternion, 7 coordinates, 6 velocities), as the collection's loader does for its legged
             robots. The base pose then comes first among the given coordinates of the closure and of
             the dynamics (``idx_q``, ``idx_v``, ``home``), before the motors.
+        move_home: Where the loops cannot be closed at the home motor values (the YAML's ``home``,
+            else 0), take as home the closed configuration nearest to them with every coordinate free
+            (:meth:`~t3kr_pin.closed_chain.ClosedChain.nearest_closure`, as the collection's toolbox
+            does), with a :class:`ModelFileWarning` giving the motor values it moved to and how far.
+            ``False`` refuses such a chain instead (:class:`LoopClosureError`).
 
     Raises:
         ModelFileError: a file is missing or malformed, a loop names a frame that does
@@ -62,22 +69,26 @@ def load_closed_chain(urdf: str | Path, yaml: str | Path | None = None, floating
             smaller than the number of actuators, the actuators do not determine the
             passive joints at home, or a motion with the motors locked moves a centre of
             mass by more than a CAD offset (:data:`PASSIVE_MOMENTUM_RATIO`).
-        LoopClosureError: the loops cannot be closed at the home pose.
+        LoopClosureError: the loops cannot be closed at the home pose and, with ``move_home``,
+            nowhere near it either (the message gives the best residual and the worst loop).
 
     Warns:
         IdleFreedomWarning: the mobility exceeds the number of actuators; the warning names the
             joints of each idle freedom and what it does (see :class:`~t3kr_pin.chain_model.IdleFreedom`).
         ModelFileWarning: ``joint_name`` lists joints the URDF does not have (ignored, as the
-            collection's loader ignores them).
+            collection's loader ignores them); the home was moved (``move_home``); an axis was
+            normalised.
     """
     urdf_text = _read(Path(urdf), "URDF")
     yaml_text = None if yaml is None else _read(Path(yaml), "loop-closure YAML")
-    return build_closed_chain(urdf_text, yaml_text, urdf_name=str(urdf), yaml_name=str(yaml), floating_base=floating_base)
+    return build_closed_chain(
+        urdf_text, yaml_text, urdf_name=str(urdf), yaml_name=str(yaml), floating_base=floating_base, move_home=move_home
+    )
 
 
 def build_closed_chain(
     urdf_text: str, yaml_text: str | None = None, urdf_name: str = "<urdf>", yaml_name: str = "<yaml>",
-    floating_base: bool = False,
+    floating_base: bool = False, move_home: bool = True,
 ) -> ClosedChainModel:
     """Same as :func:`load_closed_chain` from the files' contents.
 
@@ -85,7 +96,7 @@ def build_closed_chain(
         urdf_text: The URDF document.
         yaml_text: The loop-closure YAML document, or ``None`` for a serial robot.
         urdf_name, yaml_name: How to name the two in error messages (e.g. their paths).
-        floating_base: See :func:`load_closed_chain`.
+        floating_base, move_home: See :func:`load_closed_chain`.
     """
     urdf_text = urdf_text.removeprefix("\ufeff")  # a byte-order mark decoded as text
     try:
@@ -242,7 +253,7 @@ def build_closed_chain(
         urdf_text=urdf_text,
         floating_base=bool(floating_base),
     )
-    return _check_mobility(chain)
+    return _check_mobility(chain, move_home)
 
 
 def _parse_urdf(urdf_text: str, urdf_name: str, floating_base: bool) -> pin.Model:
@@ -271,18 +282,15 @@ def _parse_urdf(urdf_text: str, urdf_name: str, floating_base: bool) -> pin.Mode
 _YAML_KEYS = {"closed_loop", "type", "name_mot", "joint_name", "joint_type", "home", "motors", "payload_frame"}
 #: The collection's universal-joint overrides: a joint becomes two revolutes at its placement,
 #: named with these suffixes (its frames and inertia go to the second).
-_UJOINTS = {
-    "UJOINT_XY": (pin.JointModelRX, pin.JointModelRY, "_X", "_Y"),
-    "UJOINT_YZ": (pin.JointModelRY, pin.JointModelRZ, "_Y", "_Z"),
-    "UJOINT_ZX": (pin.JointModelRZ, pin.JointModelRX, "_Z", "_X"),
-}
+_AXIS_JOINTS = {"X": pin.JointModelRX, "Y": pin.JointModelRY, "Z": pin.JointModelRZ}
+_UJOINTS = {f"UJOINT_{a}{b}": (_AXIS_JOINTS[a], _AXIS_JOINTS[b], f"_{a}", f"_{b}") for a in "XYZ" for b in "XYZ" if a != b}
 
 
 def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Model:
     """The tree with the YAML's ``joint_name`` / ``joint_type`` overrides applied, as the collection's loader does.
 
-    ``UJOINT_XY`` / ``UJOINT_YZ`` / ``UJOINT_ZX`` turn a joint into two revolutes about the named
-    axes of its frame; ``FIXED`` locks a joint at zero (removed from the tree); ``SPHERICAL``
+    ``UJOINT_AB`` (A ≠ B in X, Y, Z: all six orders) turns a joint into two revolutes at its
+    placement, about axis A then axis B of its frame, named with the suffixes ``_A`` and ``_B``; ``FIXED`` locks a joint at zero (removed from the tree); ``SPHERICAL``
     makes it a ball joint at its origin (Pinocchio's ``JointModelSpherical``: a unit quaternion,
     nq = 4, nv = 3), keeping its body and frames.
     """
@@ -432,8 +440,59 @@ def _local_basis(rows: np.ndarray) -> np.ndarray:
     return (A / np.linalg.norm(A, axis=1, keepdims=True)).T
 
 
-def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
-    """Close the loops at home, compare the mobility with the number of actuators, find idle freedoms.
+def _check_mobility(chain: ClosedChainModel, move_home: bool = True) -> ClosedChainModel:
+    """Close the loops at home (moving the home if needed and allowed), then check the mobility and
+    find the idle freedoms (:func:`_check_freedoms`). A moved home is said once, after the checks pass;
+    a moved home where the checks fail is refused as a home that cannot be closed."""
+    chain, Q, moved = _closed_home(chain, move_home)
+    try:
+        chain = _check_freedoms(chain, Q)
+    except ModelFileError as err:
+        if moved is None:
+            raise
+        why = str(err).removeprefix(f"{chain.source}: ")
+        raise LoopClosureError(
+            f"{moved[0].rstrip('.')}. With every coordinate free they close, the motors at {np.array2string(chain.home, precision=4)}, "
+            f"but there {why}"
+        ) from None
+    if moved is not None:
+        warnings.warn(f"{chain.source}: {moved[1]}, which is taken as the home (move_home=False refuses instead)",
+                      ModelFileWarning, stacklevel=_caller_stacklevel())
+    return chain
+
+
+def _closed_home(chain: ClosedChainModel, move_home: bool) -> tuple[ClosedChainModel, np.ndarray, tuple[str, str] | None]:
+    """``(chain, Q, moved)``: the chain with its closed home tree configuration ``Q``; ``moved`` is
+    ``None``, or (the closure's error at the given home, what the home was moved to) when the loops
+    could not be closed there and ``move_home`` let the home move to the nearest closed configuration."""
+    cc = ClosedChain(chain)
+    # seeded restarts: a chain that closes at home is not refused for a local minimum of the residual
+    try:
+        Q = cc.closure(chain.home, restarts=8, seed=0)
+        return dataclasses.replace(chain, home_tree=Q), Q, None
+    except LoopClosureError as err:
+        if not move_home:
+            raise
+        try:
+            Q = cc.nearest_closure(restarts=8, seed=0)
+        except LoopClosureError as nowhere:
+            why = str(nowhere).split("with every coordinate free: ", 1)[-1]
+            raise LoopClosureError(f"{err} Nor with every coordinate free: {why}") from None
+        home = Q[chain.idx_q]
+        moved = home - chain.home
+        start = pin.neutral(chain.model)
+        start[chain.idx_q] = chain.home
+        note = (
+            f"the loops cannot be closed at the home motor values {np.array2string(chain.home, precision=4)}; the "
+            f"nearest closed configuration (every coordinate free) has them at {np.array2string(home, precision=4)} "
+            f"(moved by {np.array2string(moved, precision=4)}, at most {np.abs(moved).max():.3g}; the whole tree by "
+            f"{np.linalg.norm(pin.difference(chain.model, start, Q)):.3g} in rad and m)"
+        )
+        return dataclasses.replace(chain, home=home, home_tree=Q), Q, (str(err), note)
+
+
+def _check_freedoms(chain: ClosedChainModel, Q: np.ndarray) -> ClosedChainModel:
+    """At the closed home ``Q``: compare the mobility with the number of actuators, find idle freedoms.
 
     Returns the chain with its :attr:`~ClosedChainModel.idle` freedoms (motions with the motors
     locked), after an :class:`IdleFreedomWarning` naming them and saying what each does: turns
@@ -442,8 +501,6 @@ def _check_mobility(chain: ClosedChainModel) -> ClosedChainModel:
     size). A passive freedom larger than :data:`PASSIVE_MOMENTUM_RATIO` is refused.
     """
     cc = ClosedChain(chain)
-    # seeded restarts: a chain that closes at home is not refused for a local minimum of the residual
-    Q = cc.closure(chain.home, restarts=8, seed=0)  # raises LoopClosureError naming the files
     K = cc.constraint_jacobian(Q)
     scale = max(1.0, np.abs(K).max()) if K.size else 1.0
     rank = np.linalg.matrix_rank(K, tol=1e-9 * scale) if K.size else 0

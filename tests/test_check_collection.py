@@ -40,7 +40,7 @@ def test_a_robot_that_closes_is_reported_with_its_residuals(tmp_path, name, file
 
 def test_a_robot_that_cannot_close_is_refused_with_the_loaders_message(tmp_path):
     urdf, yaml = five_bar()
-    cut = urdf.rindex('xyz="0.4 0 0"')  # the right rod shortened to 1 cm: the rods' ends cannot meet
-    urdf = urdf[:cut] + 'xyz="0.01 0 0"' + urdf[cut + len('xyz="0.4 0 0"'):]
+    # the motors 2 m apart: the rods' ends (at most 0.65 m from each motor) meet nowhere, motors free or not
+    urdf = urdf.replace('xyz="-0.15 0 0"', 'xyz="-1.0 0 0"', 1).replace('xyz="0.15 0 0"', 'xyz="1.0 0 0"', 1)
     line = _tool().check(_robot(tmp_path, "apart", urdf, yaml))
     assert re.match(r"apart: refused: .*the loops cannot be closed .*best residual .*worst loop end_left = end_right", line), line

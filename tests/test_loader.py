@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from t3kr_pin import T3KR, ExactDynamics, LoopClosureError, ModelFileError, load_closed_chain
+from t3kr_pin.errors import ModelFileWarning
 from t3kr_pin.urdf_gen import urdf_text, yaml_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -162,7 +163,15 @@ def test_home_pose_where_loops_cannot_close(files):
     u, y = files
     y.write_text(YAML.read_text().replace("mot_3: -0.04156916800762023", "mot_3: 1.4"))
     with pytest.raises(LoopClosureError, match=r"the loops cannot be closed for actuated q = .*1\.4"):
-        load_closed_chain(u, y)
+        load_closed_chain(u, y, move_home=False)
+    # by default the home moves to the nearest closed configuration, said once
+    with pytest.warns(ModelFileWarning, match=r"cannot be closed at the home motor values .* taken as the home") as said:
+        chain = load_closed_chain(u, y)
+    assert len([w for w in said if issubclass(w.category, ModelFileWarning)]) == 1
+    from t3kr_pin.closed_chain import ClosedChain
+
+    assert np.abs(ClosedChain(chain).residual(chain.home_tree)).max() < 1e-12
+    assert chain.home[2] < 1.4 and np.allclose(chain.home_tree[chain.idx_q], chain.home)
 
 
 def test_t3kr_load_needs_both_files():

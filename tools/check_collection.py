@@ -8,7 +8,8 @@ For each directory holding ``robot.urdf`` and ``robot.yaml``: load it with
 :func:`t3kr_pin.load_closed_chain` (fixed base), close the loops at the home (neutral) actuated
 values (``--floating-base``: on a free-flyer root, the base at the origin), and compare the actuated accelerations of :class:`t3kr_pin.ExactDynamics` with
 Pinocchio's ``constraintDynamics`` (proximal settings: planar loops have redundant rows) at five
-seeded random rates and torques. A robot that cannot be loaded prints the loader's message.
+seeded random rates and torques. A robot that cannot be loaded prints the loader's message; one
+whose home the loader had to move (the loops do not close at its neutral motor values) says so.
 """
 
 from __future__ import annotations
@@ -24,12 +25,13 @@ from t3kr_pin import ExactDynamics, T3KRError, load_closed_chain
 
 def check(directory: Path, seed: int = 0, floating_base: bool = False) -> str:
     """One line: what loaded and how close it is, or why it was refused (``floating_base``: on a free-flyer root)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # idle freedoms are counted below
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")  # idle freedoms are counted below, a moved home is said
         try:
             chain = load_closed_chain(directory / "robot.urdf", directory / "robot.yaml", floating_base=floating_base)
         except T3KRError as err:
             return f"{directory.name}: refused: {err}"
+    moved = [str(w.message) for w in said if "taken as the home" in str(w.message)]
     dyn = ExactDynamics(chain)
     Q = dyn.chain.closure(chain.home)
     residual = float(np.abs(dyn.chain.residual(Q)).max()) if chain.loops else 0.0
@@ -41,6 +43,8 @@ def check(directory: Path, seed: int = 0, floating_base: bool = False) -> str:
         ref = dyn.constraint_forward_dynamics(chain.home, qd, tau, proximal=True)
         worst = max(worst, float(np.abs(qdd - ref).max() / max(np.abs(qdd).max(), 1e-300)))
     notes = f"; {len(chain.idle)} idle freedom(s)" if chain.idle else ""
+    if moved:
+        notes += f"; home moved: motors at {np.array2string(chain.home, precision=4)}"
     return (f"{directory.name}: nq {chain.model.nq}, nv {chain.model.nv}, {len(chain.loops)} loops, {len(chain.actuated)} motors{notes}: "
             f"closure residual {residual:.1e}, relative difference from constraintDynamics {worst:.1e}")
 
