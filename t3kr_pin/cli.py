@@ -444,14 +444,22 @@ def _with_gains(sc, gains_file):
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    """Check every file given, one line each: ``ok`` on stdout, or its first error on stderr (naming the
+    file, as every error does); exit code 2 if any failed."""
     from .experiments import load_scenario, plan_scenario
 
+    failed = 0
     for source in args.scenarios:
-        sc = load_scenario(source)
-        plan, ref = plan_scenario(sc)
+        try:
+            sc = load_scenario(source)
+            plan, ref = plan_scenario(sc)
+        except T3KRError as err:  # one line, naming the file (the planner's errors too: plan_scenario)
+            failed += 1
+            print(f"t3kr: error: {err}", file=sys.stderr, flush=True)
+            continue
         print(f"{source}: ok - {len(sc.picks)} objects, cycle {plan.duration:.3f} s, {len(ref)} samples of "
-              f"{sc.plant.control_period * 1e3:g} ms, controllers on the {sc.controller_model} model")
-    return 0
+              f"{sc.plant.control_period * 1e3:g} ms, controllers on the {sc.controller_model} model", flush=True)
+    return 2 if failed else 0
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

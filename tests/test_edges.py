@@ -66,6 +66,23 @@ def test_a_planner_failure_names_the_limits(tmp_path, capsys):
     assert rc == 2 and err.count("\n") == 1 and "m/s per axis" in err, err
 
 
+def test_check_reports_every_file_in_one_line_each_naming_it(tmp_path, capsys):
+    bad, outside, good = tmp_path / "bad.toml", tmp_path / "outside.toml", tmp_path / "good.toml"
+    bad.write_text("[motion]\nacceleration_g = 'fast'\n")
+    outside.write_text("[motion]\npicks = [[-0.5, -0.1, -0.78], [-0.15, 0.2, -0.8], [0.1, -0.15, -0.8]]\n")
+    good.write_text("")
+    rc, out, err = _run(["check", str(bad), str(outside), "scenario1", str(good)], capsys)
+    assert rc == 2
+    assert [line.split(":")[0] for line in out.splitlines()] == ["scenario1", str(good)]
+    lines = err.splitlines()
+    assert len(lines) == 2
+    assert lines[0].startswith(f"t3kr: error: scenario file '{bad}': motion.acceleration_g = 'fast'")
+    # the planner's own error (a pick outside the workspace) names the file too
+    assert lines[1].startswith(f"t3kr: error: scenario file '{outside}': pick P1") and "outside the workspace box" in lines[1]
+    rc, out, err = _run(["check", "scenario1", "scenario2"], capsys)
+    assert rc == 0 and err == "" and len(out.splitlines()) == 2
+
+
 @pytest.mark.parametrize(
     "argv,pattern",
     [

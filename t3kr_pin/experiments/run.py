@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SimulationError
+from ..errors import SimulationError, T3KRError
 from ..params import T3KRParams
 from ..robot import T3KR
 from ..sim import Metrics, SimResult, simulate
@@ -100,8 +100,13 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
         dwell=scenario.dwell,
     )
     T = scenario.plant.control_period
-    plan = plan_cycle(robot.kinematics, spec, time_step=T)
-    return plan, joint_reference(robot.kinematics, plan.sample(T), plan.events)
+    try:
+        plan = plan_cycle(robot.kinematics, spec, time_step=T)
+        return plan, joint_reference(robot.kinematics, plan.sample(T), plan.events)
+    except T3KRError as err:  # a pick outside the workspace, a target too far: name the file
+        if scenario.source and not str(err).startswith(scenario.source):
+            err.args = (f"{scenario.source}: {err}",) + err.args[1:]
+        raise
 
 
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):

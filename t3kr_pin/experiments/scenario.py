@@ -32,6 +32,8 @@ class Scenario:
         gains: Per-controller gain overrides ``{name: {gain: value}}``.
         montecarlo: The ``[montecarlo]`` table of a study's perturbations (validated; see
             :mod:`t3kr_pin.studies.perturbations`), ``{}`` for the defaults.
+        source: How errors name the file it came from (``"scenario file 'x.toml'"``; ``""`` for one
+            built in code).
     """
 
     name: str = "scenario"
@@ -52,6 +54,7 @@ class Scenario:
     inform_payload: bool = False
     gains: dict = field(default_factory=dict)
     montecarlo: dict = field(default_factory=dict)
+    source: str = field(default="", compare=False)
 
     def replace(self, **changes) -> "Scenario":
         """A copy with some fields changed (``plant`` fields may be given as ``plant={...}``)."""
@@ -117,6 +120,7 @@ def load_scenario(source: str | Path) -> Scenario:
         inform_payload=f.controllers.inform_payload,
         gains={k: dict(v) for k, v in f.gains.items()},
         montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
+        source=where,
     )
 
 
