@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,6 +39,7 @@ import pinocchio as pin
 from .chain_model import ClosedChainModel, frame_id
 from .closed_chain import ClosedChain
 from .errors import ExportError
+from .output import replace_atomically
 
 __all__ = ["MjcfExport", "export_mjcf", "INTEGRATORS"]
 
@@ -295,7 +295,7 @@ def export_mjcf(
         solimp=solimp,
     )
     if target is not None:
-        _write_atomically(target, text)
+        replace_atomically(target, lambda fh: fh.write(text))
     return out
 
 
@@ -343,12 +343,4 @@ def _check_target(path, overwrite: bool) -> Path | None:
     return target
 
 
-def _write_atomically(target: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+

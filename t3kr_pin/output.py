@@ -12,14 +12,14 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from .errors import T3KRError
 
 __all__ = [
     "OutputError", "check_directory", "check_file", "staged_directory", "staged_file", "sigint_deferred",
-    "sigint_ignored_by_children",
+    "sigint_ignored_by_children", "replace_atomically",
 ]
 
 
@@ -113,6 +113,28 @@ def staged_file(path: str | Path, force: bool, what: str) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
         raise
     os.replace(tmp, path)
+
+
+def replace_atomically(path: str | Path, write: Callable, newline: str | None = None) -> None:
+    """Write text file ``path`` through ``write(fh)`` into a temporary file beside it, then rename it
+    into place: a reader never sees half a file, an error leaves the old one. The file gets the mode
+    an ordinary ``open`` would give it (0666 less the umask), not ``mkstemp``'s 0600.
+
+    Args:
+        path: The file to write or replace.
+        write: Called with the open text file (UTF-8).
+        newline: ``open``'s newline argument (``""`` for the csv module).
+    """
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())
+        with os.fdopen(fd, "w", encoding="utf-8", newline=newline) as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 @contextlib.contextmanager

@@ -87,6 +87,20 @@ def test_tree_mass_matrix_bias_sites_and_loop_jacobian_equal_pinocchio(robot, ex
         assert np.abs(d.efc_pos[: d.nefc][eq_rows]).max() < 1e-12
 
 
+@pytest.mark.parametrize("mask", [0o022, 0o077])
+def test_the_written_file_gets_the_mode_the_umask_gives(tmp_path, mask):
+    import os
+    import stat
+
+    old = os.umask(mask)
+    try:
+        path = tmp_path / f"t3kr-{mask:o}.xml"
+        export_mjcf(load_closed_chain(ROOT / "urdf" / "t3kr.urdf", ROOT / "urdf" / "t3kr.yaml"), path)
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
+
+
 def test_home_keyframe_closes_the_loops(tmp_path):
     # from the committed files, through the file MuJoCo reads
     path = tmp_path / "t3kr.xml"

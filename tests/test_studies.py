@@ -164,6 +164,12 @@ def test_the_study_commands_end_to_end(tmp_path, capsys):
         "failure_vs_noise_std.png", "rmse_distributions.png", "runs.csv", "study.json", "summary.csv",
     ]
     assert "ERISE+ < FFPD < RISE in" in capsys.readouterr().out
+    import os
+    import stat
+
+    mask = os.umask(0)
+    os.umask(mask)  # every file is written with the mode open() would give it (runs.csv was 0600)
+    assert {p.name: oct(stat.S_IMODE(p.stat().st_mode)) for p in out.iterdir()} == {p.name: oct(0o666 & ~mask) for p in out.iterdir()}
     assert main(["montecarlo", "scenario1", "--runs", "3", "--out", str(out)]) == 2  # a study is there
     assert "holds earlier results" in capsys.readouterr().err
     assert main(["montecarlo", "scenario1", "--runs", "3", "--controllers", "lqr", "--out", str(tmp_path / "x")]) == 2

@@ -12,13 +12,12 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ScenarioError, T3KRError
+from ..output import replace_atomically
 from ..experiments.run import plan_scenario, run
 from .perturbations import Perturbations, draw_case
 
@@ -198,12 +197,12 @@ def _results(todo, controllers, planned, client):
 
 def _rewrite(path: Path, columns, rows) -> None:
     """Write ``rows`` (dicts of cells) to ``path`` atomically."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", newline="") as fh:
+    def write(fh):
         w = csv.DictWriter(fh, fieldnames=columns)
         w.writeheader()
         w.writerows({k: r.get(k, "") if isinstance(r.get(k), str) else _cell(r.get(k)) for k in columns} for r in rows)
-    os.replace(tmp, path)
+
+    replace_atomically(path, write, newline="")
 
 
 def _f(x) -> float | None:
