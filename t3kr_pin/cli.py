@@ -187,7 +187,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     planned, what = None, ""
     if args.plan:
         planned = _tracked_plan(sc, args.plan)
-        what = f" / {planned[0].method} plan ({planned[0].limits.get('set', '')} limits)"
+        of = f" of {planned[0].scenario}" if planned[0].scenario and planned[0].scenario != sc.name else ""
+        what = f" / {planned[0].method} plan{of} ({planned[0].limits.get('set', '')} limits)"
     rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
     m = rec.metrics
     print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant{what}: cycle {rec.cycle_time:.3f} s")
@@ -221,6 +222,18 @@ def _tracked_plan(sc, path):
     if not np.allclose(plan.target, sc.target, atol=1e-12):
         raise ScenarioError(
             f"{path}: throws at target {plan.target.tolist()} m, but scenario {sc.name}'s target is {list(sc.target)} m"
+        )
+    # the same task: the objects picked where the scenario puts them, with its masses
+    picks = [e for e in ref.events if e.kind == "pick"]
+    at = [ref.X[int(np.argmin(np.abs(ref.t - e.time))), :3] for e in picks]
+    same = len(picks) == len(sc.picks) and all(
+        np.allclose(x, p, atol=1e-6) and abs(e.mass - m) <= 1e-12 for x, p, e, m in zip(at, sc.picks, picks, sc.masses)
+    )
+    if not same:
+        raise ScenarioError(
+            f"{path}: picks {[np.round(x, 4).tolist() for x in at]} m with masses {[e.mass for e in picks]} kg (planned for "
+            f"scenario '{plan.scenario}'), but scenario {sc.name} picks {[list(p) for p in sc.picks]} m with "
+            f"{list(sc.masses)} kg; plan it for this scenario (`t3kr plan {sc.name} ...`)"
         )
     return plan, ref
 

@@ -61,6 +61,18 @@ def test_simulate_tracks_a_plan_file(toppra_file, capsys):
     assert "toppra plan (same limits)" in out and "RMSE_x =" in out and "cycle 1.44" in out
 
 
+def test_a_plan_of_another_scenario_is_named_or_refused(toppra_file, tmp_path, capsys):
+    # scenario 2 is scenario 1's task at 9 G: the plan is tracked, and the run says whose plan it is
+    assert main(["simulate", "scenario2", "--plan", str(toppra_file / "plan.json"), "--controller", "ffpd", "--no-progress"]) == 0
+    assert "scenario2 / ffpd / exact (closed_form) plant / toppra plan of scenario1 (same limits)" in capsys.readouterr().out
+    # another task (the first object picked elsewhere): refused by name
+    other = tmp_path / "other.toml"
+    other.write_text("[motion]\npicks = [[-0.1, -0.2, -0.8], [-0.15, 0.2, -0.8], [0.1, -0.15, -0.8]]\n")
+    assert main(["simulate", str(other), "--plan", str(toppra_file / "plan.json"), "--controller", "ffpd", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "planned for scenario 'scenario1'), but scenario other picks [[-0.1, -0.2, -0.8]" in err, err
+
+
 @pytest.mark.parametrize(
     "argv,pattern",
     [
