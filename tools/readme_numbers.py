@@ -84,7 +84,7 @@ def _budget(rows) -> str:
                 cells.append("failed")
                 continue
             text = _sig3(r["rmse_x_mm"])
-            change = -r["share_x_pct"] if r["share_x_pct"] is not None else 0.0
+            change = r["change_x_pct"] if r["change_x_pct"] is not None else 0.0
             if abs(change) >= 1.0:
                 text += f" ({change:+.0f} %)".replace("-", "−")
             cells.append(text)

@@ -137,10 +137,11 @@ def _described(params) -> dict:
 
 
 def budget_text(rows: list[dict]) -> str:
-    """The error budget from :func:`error_budget`'s ``rows``: RMSE_x per controller with each effect off, and the share it removes."""
+    """The error budget from :func:`error_budget`'s ``rows``: RMSE_x per controller with each effect off, and its
+    change from the default (the README's sign: −46 % where the effect made 46 % of the error)."""
     out = []
     for s in dict.fromkeys(r["scenario"] for r in rows):
-        out.append(f"== {s}: RMSE_x [mm] (share of the default error removed) ==")
+        out.append(f"== {s}: RMSE_x [mm] (change from the default) ==")
         out.append(f"{'effect switched off':34s}" + "".join(f"{_NAMES[c]:>26s}" for c in CONTROLLERS))
         for effect in dict.fromkeys(r["effect"] for r in rows if r["scenario"] == s):
             cells = []
@@ -148,10 +149,10 @@ def budget_text(rows: list[dict]) -> str:
                 r = next(r for r in rows if r["scenario"] == s and r["effect"] == effect and r["controller"] == c)
                 if r["failed"]:
                     cells.append("failed")
-                elif r["share_x_pct"] is None:
+                elif r["change_x_pct"] is None:
                     cells.append(f"{r['rmse_x_mm']:12.4f} (   -    )")
                 else:
-                    cells.append(f"{r['rmse_x_mm']:12.4f} ({r['share_x_pct']:+6.1f} %)")
+                    cells.append(f"{r['rmse_x_mm']:12.4f} ({r['change_x_pct']:+6.1f} %)")
             out.append(f"{effect:34s}" + "".join(f"{c:>26s}" for c in cells))
         out.append("")
     return "\n".join(out)

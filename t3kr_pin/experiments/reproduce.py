@@ -153,9 +153,9 @@ def error_budget(scenarios=PAPER_SCENARIOS, workers=None, progress=False) -> lis
     Runs every scenario of ``scenarios`` (names or objects) on ``workers`` processes, with a
     ``progress`` bar if asked.
 
-    Returns rows ``{scenario, effect, controller, failed, failure, rmse_x_mm, rmse_q_deg, share_x_pct}``
-    where ``share_x_pct`` is the part of the default RMSE_x that disappears without the effect
-    (figures ``None`` where a run failed).
+    Returns rows ``{scenario, effect, controller, failed, failure, rmse_x_mm, rmse_q_deg, change_x_pct}``
+    where ``change_x_pct`` is the change of RMSE_x from the default when the effect is switched off
+    [%]: −46 means the effect made 46 % of the default error (figures ``None`` where a run failed).
     """
     jobs, keys = [], []
     for s in scenarios:
@@ -175,7 +175,7 @@ def error_budget(scenarios=PAPER_SCENARIOS, workers=None, progress=False) -> lis
                 "scenario": s, "effect": effect, "controller": c, "failed": rec.failed, "failure": rec.failure,
                 "rmse_x_mm": None if rec.failed else rec.metrics.rmse_x_mm,
                 "rmse_q_deg": None if rec.failed else rec.metrics.rmse_q_deg,
-                "share_x_pct": 100.0 * (base.metrics.rmse_x_mm - rec.metrics.rmse_x_mm) / base.metrics.rmse_x_mm if ok else None,
+                "change_x_pct": 100.0 * (rec.metrics.rmse_x_mm - base.metrics.rmse_x_mm) / base.metrics.rmse_x_mm if ok else None,
             }
         )
     return rows
