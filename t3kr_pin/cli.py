@@ -348,9 +348,13 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     summary = summarize(rows, controllers)
     _write_csv(out / "summary.csv", summary)
     plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
-    param = _driving_parameter(rows)
-    bins = int(np.clip(args.runs // 60, 4, 15))  # about 60 cases per bin
-    plots.failure_rate_against(rows, controllers, param, bins=bins).savefig(out / f"failure_vs_{param}.png", dpi=110)
+    if any(r["failed"] == "true" for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
+        from .studies.perturbations import PERTURBATIONS
+
+        param = _driving_parameter(rows)
+        unit = PERTURBATIONS.get(param, ("m" if param.startswith(("pick_", "target_")) else "kg",))[0]
+        bins = int(np.clip(args.runs // 60, 4, 15))  # about 60 cases per bin
+        plots.failure_rate_against(rows, controllers, param, bins=bins, unit=unit).savefig(out / f"failure_vs_{param}.png", dpi=110)
     print(f"{sc.name}: {args.runs} cases x {len(controllers)} controllers in {wall:.1f} s ({out})")
     print(f"{'controller':>10s} {'failed':>8s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
     for r in summary:

@@ -97,25 +97,34 @@ def cartesian_errors(records, title="Cartesian tracking errors") -> Figure:
 
 
 def torques(records, limit: float, title="Control input torques (motor side)") -> Figure:
-    """Applied motor-side torques [N·m] of each joint vs time [s] for each of ``records``, with the ±``limit`` [N·m] drawn (Figs. 4 and 6), under ``title``."""
-    fig = Figure(figsize=(8, 8))
-    axes = fig.subplots(4, 1, sharex=True)
-    for rec in records:
+    """Applied motor-side torques [N·m] of each joint vs time [s] for each of ``records``, with the ±``limit``
+    [N·m] drawn (Figs. 4 and 6), under ``title``; beside each joint, every controller's torque less the last
+    record's (the three controllers' torques differ by a few percent of the limit: on one axis they would
+    sit on each other). The legend is the figure's, above the panels, so it covers no curve."""
+    fig = Figure(figsize=(11, 8.5))
+    axes = fig.subplots(4, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]})
+    runs = [rec for rec in records if rec.result is not None]
+    base = runs[-1] if runs else None
+    for rec in runs:
         r = rec.result
-        if r is None:
-            continue
         motor = r.tau / r.gear_ratio
-        for j, ax in enumerate(axes):
-            ax.plot(r.t, motor[:, j], **_style(rec))
-    for j, ax in enumerate(axes):
+        for j in range(4):
+            axes[j, 0].plot(r.t, motor[:, j], **_style(rec))
+            if rec is not base and base.result.t.shape == r.t.shape:
+                axes[j, 1].plot(r.t, motor[:, j] - base.result.tau[:, j] / base.result.gear_ratio, **_style(rec))
+    for j in range(4):
         for s in (-1, 1):
-            ax.axhline(s * limit, color="r", ls="--", lw=0.8)
-        ax.set_ylabel(f"$\\Gamma_{j + 1}$ [N m]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8, ncol=3)
-    axes[-1].set_xlabel("t [s]")
+            axes[j, 0].axhline(s * limit, color="r", ls="--", lw=0.8)
+        axes[j, 0].set_ylabel(f"$\\Gamma_{j + 1}$ [N m]")
+        axes[j, 1].set_ylabel(f"$\\Gamma_{j + 1} - \\Gamma_{j + 1}$({_label(base) if base else ''}) [N m]", fontsize=8)
+        for ax in axes[j]:
+            ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.suptitle(f"{title}\nmotor limit ±{limit} N m (red dashes)", fontsize=11)
-    fig.tight_layout()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels) or 1, fontsize=8, bbox_to_anchor=(0.5, 0.945), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     return fig
 
 
@@ -156,8 +165,9 @@ def failure_rate_against(rows, controllers, parameter: str, bins: int = 6, unit:
         idx = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, len(edges) - 2)
         rate = [100 * f[idx == b].mean() if np.any(idx == b) else np.nan for b in range(len(edges) - 1)]
         ax.plot(0.5 * (edges[1:] + edges[:-1]), rate, "o-", color=_COLORS.get(c), label=_LABELS.get(c, c))
-    ax.set_xlabel(f"{parameter}" + (f" [{unit}]" if unit else ""))
+    ax.set_xlabel(f"{parameter}" + (f" [{unit}]" if unit and unit != "-" else ""))
     ax.set_ylabel("failure rate [%]")
+    ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.suptitle(f"Failures against {parameter}", fontsize=11)

@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
 from t3kr_pin import plots
 from t3kr_pin.experiments import load_scenario, plan_scenario, run
 from t3kr_pin.trajectories import fly
@@ -35,8 +37,24 @@ def test_torque_and_error_figures_keep_their_long_titles_and_distinct_curves(rob
     # FFPD's curve is not hidden under ERISE+'s: another dash pattern, and ERISE+ thinner on top
     assert lines["FFPD"].get_linestyle() != lines["ERISE+"].get_linestyle()
     assert lines["ERISE+"].get_linewidth() < lines["FFPD"].get_linewidth() < lines["RISE"].get_linewidth()
+    # the legend is the figure's and covers no panel (it covered Fig. 6's Gamma_1 peak)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    legend = fig.legends[0].get_window_extent(renderer)
+    assert not any(legend.overlaps(ax.get_window_extent(renderer)) for ax in fig.axes)
+    # beside each joint, each controller's torque less ERISE+'s: the differences the left panels hide
+    erise = next(r for r in recs if r.controller == "erise+").result
+    for rec in (r for r in recs if r.controller != "erise+"):
+        diff = next(ln for ln in fig.axes[1].get_lines() if ln.get_label() == lines[_label_of(rec)].get_label())
+        expected = rec.result.tau[:, 0] / rec.result.gear_ratio - erise.tau[:, 0] / erise.gear_ratio
+        np.testing.assert_allclose(diff.get_ydata(), expected, rtol=0, atol=1e-12)
     fig = plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. 3)")
     assert _inside(fig, fig._suptitle)
+
+
+def _label_of(rec) -> str:
+    return {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}[rec.controller]
 
 
 def test_trajectory_figure_marks_picks_releases_and_flights(robot, records):

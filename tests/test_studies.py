@@ -160,9 +160,8 @@ def test_the_study_commands_end_to_end(tmp_path, capsys):
 
     out = tmp_path / "mc"
     assert main(["montecarlo", "scenario1", "--runs", "3", "--workers", "1", "--out", str(out), "--no-progress"]) == 0
-    assert sorted(p.name for p in out.iterdir()) == [
-        "failure_vs_noise_std.png", "rmse_distributions.png", "runs.csv", "study.json", "summary.csv",
-    ]
+    # nothing failed in these 3 cases: no failure plot (it was a flat line at 0 %)
+    assert sorted(p.name for p in out.iterdir()) == ["rmse_distributions.png", "runs.csv", "study.json", "summary.csv"]
     assert "ERISE+ < FFPD < RISE in" in capsys.readouterr().out
     import os
     import stat
@@ -217,3 +216,14 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
     done = subprocess.run(argv + ["--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert len((out / "runs.csv").read_text().splitlines()) == 1 + 900
+
+
+def test_the_failure_plot_starts_at_zero_and_names_the_unit():
+    from t3kr_pin import plots
+
+    rows = [{"controller": "erise+", "noise_std": f"{1e-6 * (1 + k)}", "failed": "true" if k % 3 == 0 else "false"} for k in range(12)]
+    fig = plots.failure_rate_against(rows, ["erise+"], "noise_std", bins=3, unit="rad")
+    ax = fig.axes[0]
+    assert ax.get_ylim()[0] == 0 and ax.get_xlabel() == "noise_std [rad]"
+    rates = ax.get_lines()[0].get_ydata()
+    assert np.allclose(rates, [100 * 2 / 4, 100 * 1 / 4, 100 * 1 / 4])  # failures at k = 0, 3 | 6 | 9
