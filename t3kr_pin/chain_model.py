@@ -115,6 +115,15 @@ class ClosedChainModel:
     def __post_init__(self) -> None:
         self.n_constraints = sum(lp.size for lp in self.loops)
 
+    def __repr__(self) -> str:
+        """One line: the files, the tree's size, the loops and the motors (not the URDF text it holds)."""
+        motors = ", ".join(self.actuated[:6]) + (", ..." if len(self.actuated) > 6 else "")
+        return (
+            f"ClosedChainModel({self.source}: nq {self.model.nq}, nv {self.model.nv}, {len(self.loops)} loops "
+            f"({self.n_constraints} rows), {len(self.actuated)} motors [{motors}], {len(self.idle)} idle freedom(s)"
+            f"{', floating base' if self.floating_base else ''})"
+        )
+
 
 def frame_id(model: pin.Model, name: str, where: str = "model") -> int:
     """The id of frame ``name``: a link's (BODY) frame where a joint shares the link's name, as

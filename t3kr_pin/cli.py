@@ -143,6 +143,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     rep = reproduce(variants=variants, scenarios=scenarios, workers=args.workers, progress=not args.no_progress)
     t_runs = time.perf_counter() - t0
+    if args.gains:
+        print(f"note: gains from {args.gains} over Table 2's; the 'paper' and 'ratio' columns compare them with the paper's Table 2 gains\n")
     print(table3_text(rep))
     print(ordering_text(rep))
     names = ["table3.csv", "table3.json"]
@@ -199,7 +201,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                   f"saturated samples {m.saturations}, max |e_x| = {m.max_x_mm:.1f} mm)")
         return 1
     print(f"  RMSE_x = {m.rmse_x_mm:.4f} mm, RMSE_q = {m.rmse_q_deg:.5f} deg, max |e_x| = {m.max_x_mm:.4f} mm")
-    print(f"  motor torque RMS {m.torque_rms_motor:.2f} N m, peak {m.torque_peak_motor:.2f} N m, saturated samples {m.saturations}, energy {m.energy:.1f} J")
+    print(f"  motor torque RMS {m.torque_rms_motor:.2f} N m, peak {m.torque_peak_motor:.2f} N m, saturated samples {m.saturations}")
+    print(f"  energy {m.energy:.1f} J (the integral of sum |tau_i qdot_i| dt: the work of the applied joint torques, both signs counted)")
     for t in rec.throws:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
     for w in rec.warnings:
@@ -544,11 +547,22 @@ def _workers(text: str) -> int:
     return value
 
 
+def _version() -> str:
+    """The installed distribution's version (``unknown`` when run from a tree that is not installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("t3kr-pin")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     """The command line's arguments (argparse exits on ``--help`` and on a usage error)."""
     from t3kr_pin.control import CONTROLLERS
 
     parser = argparse.ArgumentParser(prog="t3kr", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"t3kr (t3kr-pin) {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("model", help="print every parameter, with the reason for every assumed value")
     p = sub.add_parser("reproduce", help="reproduce Table 3 and Figures 2-6 of the paper")

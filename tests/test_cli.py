@@ -20,7 +20,7 @@ def test_reproduce_quick_writes_the_table_and_figures_with_the_paper_s_ordering(
     for s in ("scenario1", "scenario2"):
         e, f, r = (rows[s, c]["rmse_x_mm"] for c in ("erise+", "ffpd", "rise"))
         assert e < f < r
-        assert rows[s, "erise+"]["paper_rmse_x_mm"] in (0.0127, 0.0259)
+        assert rows[s, "erise+"]["ratio_x"] == pytest.approx(rows[s, "erise+"]["rmse_x_mm"] / rows[s, "erise+"]["paper_rmse_x_mm"])
     for run in data["runs"]:
         assert len(run["throws"]) == 3
         for th in run["throws"]:
@@ -33,6 +33,30 @@ def test_simulate_prints_metrics(capsys):
     assert main(["simulate", "scenario1", "--controller", "ffpd", "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert "RMSE_x =" in out and "object 3 (150 g)" in out
+    assert "energy" in out and "the work of the applied joint torques" in out  # defined where it is printed
+
+
+def test_reproduce_with_other_gains_says_the_paper_columns_compare_other_gains(tmp_path, capsys):
+    gains = tmp_path / "gains.toml"
+    gains.write_text("[gains.ffpd]\nkp = 5000.0\n")
+    assert main(["reproduce", "--quick", "--no-figures", "--gains", str(gains), "--out", str(tmp_path / "o"), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"note: gains from {gains} over Table 2's; the 'paper' and 'ratio' columns compare them")
+    assert "saturated [joint-samples]" in out
+    assert main(["reproduce", "--quick", "--no-figures", "--out", str(tmp_path / "p"), "--no-progress"]) == 0
+    assert "note: gains" not in capsys.readouterr().out
+
+
+def test_version_and_a_short_chain_repr(capsys):
+    from importlib import metadata
+
+    from t3kr_pin import T3KR
+
+    with pytest.raises(SystemExit) as ex:
+        main(["--version"])
+    assert ex.value.code == 0 and capsys.readouterr().out.strip() == f"t3kr (t3kr-pin) {metadata.version('t3kr-pin')}"
+    text = repr(T3KR.load().chain)
+    assert len(text) < 300 and "nq 19, nv 19, 5 loops (15 rows), 4 motors [mot_1, mot_2, mot_3, mot_4]" in text
 
 
 @pytest.mark.parametrize(

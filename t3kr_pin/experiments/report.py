@@ -22,7 +22,7 @@ def table3_text(rep: Reproduction) -> str:
     out = []
     head = (
         f"{'':28s} {'RMSE_x [mm]':>11s} {'paper':>8s} {'ratio':>6s}   {'RMSE_q [deg]':>12s} {'paper':>8s} {'ratio':>6s}"
-        f"   {'peak [N m]':>10s} {'sat':>4s} {'miss [mm]':>9s}"
+        f"   {'peak [N m]':>10s} {'saturated [joint-samples]':>25s} {'miss [mm]':>9s}"
     )
     for v in rep.variants:
         out.append(f"== {_VARIANTS.get(v, v)} ==")
@@ -37,7 +37,7 @@ def table3_text(rep: Reproduction) -> str:
                 out.append(
                     f"{label:28s} {r['rmse_x_mm']:11.4f} {r['paper_rmse_x_mm']:8.4f} {r['ratio_x']:6.2f}   "
                     f"{r['rmse_q_deg']:12.5f} {r['paper_rmse_q_deg']:8.4f} {r['ratio_q']:6.2f}   "
-                    f"{r['torque_peak_motor']:10.2f} {r['saturations']:4d} {r['mean_miss_mm']:9.2f}"
+                    f"{r['torque_peak_motor']:10.2f} {r['saturations']:25d} {r['mean_miss_mm']:9.2f}"
                     + (f"   warning: {r['warnings']}" if r["warnings"] else "")
                 )
             else:
