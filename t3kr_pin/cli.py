@@ -509,7 +509,9 @@ def _cmd_export_mjcf(args: argparse.Namespace) -> int:
         chain, args.out, timestep=args.timestep, integrator=args.integrator, impedance=args.impedance, overwrite=args.force
     )
     print(f"wrote {args.out}: {len(ex.joints)} joints, {len(ex.actuators)} motors, {len(chain.loops)} loops "
-          f"(timestep {ex.timestep:g} s, solref {ex.solref[0]:g} s, impedance {ex.solimp[0]:g})")
+          f"(timestep {ex.timestep:g} s, solref {ex.solref[0]:g} s, impedance {ex.solimp[0]:g}), {ex.geoms} visual geoms")
+    if ex.mesh_visuals:
+        print(f"  mesh visuals not exported (their files belong to the URDF's package): {', '.join(ex.mesh_visuals)}")
     for link, host in ex.folded:
         print(f"  massless link {link} folded into {host}")
     for link, what in ex.regularised:

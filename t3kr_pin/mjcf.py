@@ -5,8 +5,11 @@ carrying Pinocchio's inertia of its joint (the URDF link with every link fixed t
 the loops become ``<equality>`` constraints between two sites at the loop frames (``connect``
 for '3d', ``weld`` for '6d'); the actuated joints get ``motor`` actuators whose control is the
 motor torque [N·m] (``gear`` = the gear ratio, ``ctrlrange`` = the motor torque limit) and the
-rotor's reflected inertia ``N² J_rotor`` as ``armature``. Contacts are disabled; a keyframe
-``home`` holds the closed home configuration.
+rotor's reflected inertia ``N² J_rotor`` as ``armature``. The URDF's visual primitives (box,
+cylinder, sphere) become geoms of their bodies, with their colours, so MuJoCo's viewer shows the
+robot; they collide with nothing and add no mass (the bodies' inertias are the URDF's). Mesh
+visuals are not exported (their files are the URDF's package's): :attr:`MjcfExport.mesh_visuals`
+lists them. Contacts are disabled; a keyframe ``home`` holds the closed home configuration.
 
 What MuJoCo requires that the URDF does not, and what the export does about it:
 
@@ -62,6 +65,8 @@ class MjcfExport:
         regularised: ``(link, what was added)`` for every inertia MuJoCo required to change.
         home_qpos: The closed home configuration in MuJoCo's order [rad, m].
         timestep: [s]; solref: ``(time constant [s], damping ratio)``; solimp: the five values.
+        geoms: Number of visual geoms written (one per primitive ``<visual>`` of the URDF).
+        mesh_visuals: Links whose mesh visuals were not exported.
     """
 
     xml: str
@@ -74,6 +79,8 @@ class MjcfExport:
     timestep: float
     solref: tuple
     solimp: tuple
+    geoms: int = 0
+    mesh_visuals: tuple = ()
 
 
 def _num(v: float) -> str:
@@ -100,6 +107,45 @@ def _link_names(model: pin.Model) -> dict[int, str]:
         if f.type == pin.FrameType.BODY and model.frames[f.parentFrame].type == pin.FrameType.JOINT:
             out.setdefault(f.parentJoint, f.name)
     return out
+
+
+def _visuals(chain: ClosedChainModel) -> tuple[list, list]:
+    """``([(link, parent joint, pose in the joint's frame, MJCF geom attributes)], [mesh link names])``
+    of the URDF's ``<visual>`` elements (read from the checked URDF text, so no mesh file is needed)."""
+    model = chain.model
+    root = ET.fromstring(chain.urdf_text)
+    colours = {m.get("name"): m.find("color").get("rgba") for m in root.findall("material") if m.find("color") is not None}
+    out, meshes = [], []
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not model.existFrame(name, pin.FrameType.BODY):
+            continue  # a link the overrides removed
+        frame = model.frames[model.getFrameId(name, pin.FrameType.BODY)]
+        for k, vis in enumerate(link.findall("visual")):
+            shape = vis.find("geometry")[0]
+            if shape.tag == "mesh":
+                meshes.append(name)
+                continue
+            origin = vis.find("origin")
+            xyz = np.fromstring(origin.get("xyz", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+            rpy = np.fromstring(origin.get("rpy", "0 0 0"), sep=" ") if origin is not None else np.zeros(3)
+            pose = frame.placement * pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+            if shape.tag == "box":
+                attrs = {"type": "box", "size": _vec(0.5 * np.fromstring(shape.get("size"), sep=" "))}
+            elif shape.tag == "cylinder":
+                attrs = {"type": "cylinder", "size": _vec([float(shape.get("radius")), 0.5 * float(shape.get("length"))])}
+            else:
+                attrs = {"type": "sphere", "size": _vec(float(shape.get("radius")))}
+            material = vis.find("material")
+            rgba = None
+            if material is not None:
+                color = material.find("color")
+                rgba = color.get("rgba") if color is not None else colours.get(material.get("name"))
+            if rgba is not None:
+                attrs["rgba"] = _vec(np.fromstring(rgba, sep=" "))
+            attrs.update(name=f"{name}_visual_{k}", contype="0", conaffinity="0", group="1")
+            out.append((name, frame.parentJoint, pose, attrs))
+    return out, meshes
 
 
 def _axes(model: pin.Model) -> dict[int, tuple[str, np.ndarray]]:
@@ -212,6 +258,8 @@ def export_mjcf(
     )
     ET.SubElement(opt, "flag", contact="disable")
     world = ET.SubElement(mjx, "worldbody")
+    visuals, mesh_visuals = _visuals(chain)
+    placed = {0: (world, pin.SE3.Identity())}  # joint -> (the MJCF body carrying it, its frame in that body at q = 0)
     for i in sites[0]:
         f = model.frames[i]
         ET.SubElement(world, "site", name=f.name, pos=_vec(f.placement.translation), quat=_quat(f.placement.rotation))
@@ -243,6 +291,7 @@ def export_mjcf(
         for j, t in zip(group, tails):
             kind, axis = axes[j]
             frame = t.inverse()  # joint j's frame in host coordinates at q = 0
+            placed[j] = (body, frame)
             attrs = {"name": model.names[j], "type": kind, "pos": _vec(frame.translation), "axis": _vec(frame.rotation @ axis)}
             iv = model.joints[j].idx_v
             if model.armature[iv] > 0:
@@ -259,6 +308,11 @@ def export_mjcf(
 
     for c in children[0]:
         add_group(world, c)
+    # each visual in the body that moves it (a folded massless link's, at its q = 0 place in that body)
+    for _, joint, pose, attrs in visuals:
+        body, frame = placed[joint]
+        at = frame * pose
+        body.insert(_after_inertial(body), ET.Element("geom", pos=_vec(at.translation), quat=_quat(at.rotation), **attrs))
 
     act = ET.SubElement(mjx, "actuator")
     for jname in chain.actuated:
@@ -293,6 +347,8 @@ def export_mjcf(
         timestep=float(timestep),
         solref=solref,
         solimp=solimp,
+        geoms=len(visuals),
+        mesh_visuals=tuple(dict.fromkeys(mesh_visuals)),
     )
     if target is not None:
         replace_atomically(target, lambda fh: fh.write(text))
@@ -326,6 +382,12 @@ def _inertial(model, j, link, rod_inertia, massless_mass, massless_inertia, regu
         "mass": _vec(mass),
         "fullinertia": _vec([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]),
     }
+
+
+def _after_inertial(body: ET.Element) -> int:
+    """Where a geom goes among ``body``'s children: after its inertial and joints, before its sites and bodies."""
+    kinds = [el.tag for el in body]
+    return max((k + 1 for k, tag in enumerate(kinds) if tag in ("inertial", "joint", "geom")), default=0)
 
 
 def _check_target(path, overwrite: bool) -> Path | None:

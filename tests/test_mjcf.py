@@ -224,3 +224,33 @@ def test_mujoco_rk4_closed_loop_follows_the_project_simulator(robot):
         mujoco.mj_step(m, d)
     assert np.abs(res.q - ref.q).max() > 1e-4  # the PD really lags: the comparison is not trivial
     np.testing.assert_allclose(q_mj, res.q, rtol=0, atol=1e-6)
+
+
+def test_the_urdf_visuals_are_mujoco_geoms_where_pinocchio_puts_them():
+    import xml.etree.ElementTree as ET
+
+    chain = load_closed_chain(ROOT / "urdf" / "t3kr.urdf", ROOT / "urdf" / "t3kr.yaml")
+    ex = export_mjcf(chain)
+    n_visuals = sum(len(link.findall("visual")) for link in ET.parse(ROOT / "urdf" / "t3kr.urdf").getroot().iter("link"))
+    m = mujoco.MjModel.from_xml_string(ex.xml)
+    assert ex.geoms == n_visuals == m.ngeom == 29 and ex.mesh_visuals == ()
+    assert set(m.geom_contype) == {0} and set(m.geom_conaffinity) == {0}  # drawn, never colliding
+    # at home, each geom sits where Pinocchio's own URDF geometry model puts the visual
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    mujoco.mj_forward(m, d)
+    visual = pin.buildGeomFromUrdfString(chain.model, chain.urdf_text, pin.GeometryType.VISUAL)
+    data, gdata = chain.model.createData(), visual.createData()
+    Q = ClosedChain(chain).closure(chain.home)
+    pin.updateGeometryPlacements(chain.model, data, visual, gdata, Q)
+    folded = {link for link, _ in ex.folded}
+    compared = 0
+    for k, g in enumerate(visual.geometryObjects):
+        link = chain.model.frames[g.parentFrame].name
+        if link in folded:  # drawn with the body it is folded into
+            continue
+        gid = m.geom(f"{link}_visual_{int(g.name.rsplit('_', 1)[-1])}").id
+        np.testing.assert_allclose(d.geom_xpos[gid], gdata.oMg[k].translation, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(d.geom_xmat[gid].reshape(3, 3), gdata.oMg[k].rotation, rtol=0, atol=1e-9)
+        compared += 1
+    assert compared >= 25
