@@ -7,13 +7,16 @@ simulator's compiled loop call.
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Callable, NamedTuple
 
 import numpy as np
 
-__all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw"]
+from .errors import ArgumentError
+
+__all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw", "LAW_ARGUMENTS"]
 
 
 class Measurement(NamedTuple):
@@ -29,6 +32,10 @@ class Setpoint(NamedTuple):
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+
+
+#: The arguments of a law's ``step``, in order (see :class:`CompiledLaw`).
+LAW_ARGUMENTS = ("gains", "state", "t", "reset", "e", "ed", "qd_meas", "qd_des", "qdd_des", "M", "C", "G", "tau")
 
 
 class ModelPoint(IntEnum):
@@ -68,3 +75,31 @@ class CompiledLaw:
     step: Callable
     state_size: int = 0
     model_point: int = ModelPoint.NONE
+
+    def __post_init__(self) -> None:
+        # checked here, before numba types the law: a wrong signature would otherwise surface as a
+        # page-long TypingError ("Cannot bind args ... too many positional arguments") at the first sample
+        step = getattr(self.step, "py_func", self.step)  # a numba dispatcher keeps the Python function
+        name = getattr(step, "__name__", repr(step))
+        expected = f"({', '.join(LAW_ARGUMENTS)})"
+        if not callable(step):
+            raise ArgumentError(f"CompiledLaw step = {self.step!r} is not a function; expected step{expected}")
+        try:
+            params = list(inspect.signature(step).parameters.values())
+        except (TypeError, ValueError):
+            return  # a builtin or compiled function without a Python signature: numba checks it
+        positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+        required = [p for p in positional if p.default is p.empty]
+        extra = [p.name for p in params if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD, p.KEYWORD_ONLY)]
+        if extra or len(positional) < len(LAW_ARGUMENTS) or len(required) > len(LAW_ARGUMENTS):
+            given = ", ".join(p.name for p in params)
+            raise ArgumentError(
+                f"CompiledLaw step '{name}' takes ({given}); expected the {len(LAW_ARGUMENTS)} positional arguments "
+                f"{expected} (it writes tau and updates state in place)"
+            )
+        if isinstance(self.state_size, bool) or not isinstance(self.state_size, int) or self.state_size < 0:
+            raise ArgumentError(f"CompiledLaw '{name}': state_size = {self.state_size!r}; expected an integer >= 0")
+        if self.model_point not in tuple(ModelPoint):
+            raise ArgumentError(
+                f"CompiledLaw '{name}': model_point = {self.model_point!r}; expected one of {[m.name for m in ModelPoint]}"
+            )

@@ -60,3 +60,64 @@ def test_the_package_imports_its_parts_on_first_use():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.splitlines() == ["[]", "True", "True", "module 't3kr_pin' has no attribute 'T3RK'"]
+
+
+def _python_blocks(text: str) -> list[str]:
+    import re
+
+    return re.findall(r"```python\n(.*?)```", text, flags=re.S)
+
+
+def test_every_readme_code_block_runs_or_is_an_excerpt_of_an_example_that_runs(tmp_path):
+    # a block is run as it is, in a fresh interpreter; one that is an excerpt of examples/*.py (verbatim,
+    # so it cannot drift from the file) is covered by the example's own run below
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    examples = [p.read_text() for p in sorted((root / "examples").glob("*.py"))]
+    blocks = _python_blocks((root / "README.md").read_text())
+    assert len(blocks) >= 2
+    ran = 0
+    for block in blocks:
+        if any(block.strip() in text for text in examples):
+            continue
+        done = subprocess.run([sys.executable, "-c", block], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"README block failed:\n{block}\n{done.stderr[-2000:]}"
+        ran += 1
+    assert ran >= 1 and ran < len(blocks)  # the Use block runs; the custom controller is an excerpt
+
+
+def test_the_examples_run_as_they_are(tmp_path):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    for path in sorted((root / "examples").glob("*.py")):
+        done = subprocess.run([sys.executable, str(path)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{path.name}:\n{done.stderr[-2000:]}"
+        if path.name == "custom_controller.py":  # the user's law ran inside the compiled loop, and tracked
+            loop, rmse = done.stdout.split()[0], float(done.stdout.split("RMSE_x = ")[1].split()[0])
+            assert loop == "compiled" and 0 < rmse < 5.0, done.stdout
+
+
+def test_a_law_with_the_wrong_arguments_is_refused_in_one_line_before_numba():
+    from numba import njit
+
+    from t3kr_pin import ArgumentError
+    from t3kr_pin.control import CompiledLaw
+
+    @njit
+    def no_reset(g, state, t, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+        tau[:] = 0.0
+
+    with pytest.raises(ArgumentError) as info:
+        CompiledLaw(no_reset, state_size=0)
+    text = str(info.value)
+    assert "\n" not in text and "'no_reset' takes (g, state, t, e, ed" in text
+    assert "(gains, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau)" in text
+    def fine(gains, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
+        pass
+
+    with pytest.raises(ArgumentError, match=r"state_size = -1; expected an integer >= 0"):
+        CompiledLaw(fine, state_size=-1)
+    with pytest.raises(ArgumentError, match=r"expected the 13 positional arguments"):
+        CompiledLaw(lambda *args: None)
