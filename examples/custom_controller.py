@@ -43,8 +43,9 @@ class PID(LawController):
         return self._gains
 
 
-robot = T3KR.load()
-plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
-ref = joint_reference(robot.kinematics, plan.sample(4e-4), plan.events)
-result = simulate(ref, PID(kp=33000.0, ki=1.0e5, kd=220.0))
-print(result.loop, f"RMSE_x = {result.metrics().rmse_x_mm:.3f} mm")  # "compiled": the law ran in the compiled loop
+if __name__ == "__main__":
+    robot = T3KR.load()
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
+    ref = joint_reference(robot.kinematics, plan.sample(4e-4), plan.events)
+    result = simulate(ref, PID(kp=33000.0, ki=1.0e5, kd=220.0))
+    print(result.loop, f"RMSE_x = {result.metrics().rmse_x_mm:.3f} mm")  # "compiled": the law ran in the compiled loop

@@ -6,14 +6,12 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import pytest
-from numba import njit
 
 from t3kr_pin import PlantParams
-from t3kr_pin.control import PD, CompiledLaw, LawController, ModelPoint, make_controller
+from t3kr_pin.control import PD, make_controller
 from t3kr_pin.sim import simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
 
@@ -28,35 +26,18 @@ def ref(robot):
     return joint_reference(robot.kinematics, plan.sample(4e-4), plan.events).head(0.6)
 
 
-# ---- a controller a user writes in their own file ------------------------------------------------
-class PIDGains(NamedTuple):
-    kp: float
-    ki: float
-    kd: float
+# ---- a controller a user writes in their own file: the README's example -------------------------
+def _example():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "custom_controller.py"
+    spec = importlib.util.spec_from_file_location("custom_controller", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # its __main__ block (a whole cycle) does not run on import
+    return module
 
 
-@njit
-def pid_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
-    # state = [∫e (4), t_prev]; rectangle rule
-    if reset:
-        state[:4] = 0.0
-        state[4] = t
-    dt = t - state[4]
-    state[4] = t
-    for j in range(4):
-        state[j] += e[j] * dt
-        tau[j] = g.kp * e[j] + g.ki * state[j] + g.kd * ed[j]
-
-
-class PID(LawController):
-    name = "pid"
-    law = CompiledLaw(pid_step, state_size=5, model_point=ModelPoint.NONE)
-
-    def __init__(self, kp, ki, kd):
-        self._gains = PIDGains(float(kp), float(ki), float(kd))
-
-    def law_gains(self):
-        return self._gains
+PID = _example().PID
 
 
 def test_a_users_compiled_law_runs_in_the_compiled_loop(ref):
