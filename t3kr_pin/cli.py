@@ -182,7 +182,10 @@ def _cmd_budget(args: argparse.Namespace) -> int:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .experiments import load_scenario, run
+    from .output import check_directory
 
+    if args.out:
+        check_directory(args.out, args.force)  # before the run: a bad --out loses nothing
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model:
         sc = sc.replace(plant_model=args.model)
@@ -192,6 +195,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         of = f" of {planned[0].scenario}" if planned[0].scenario and planned[0].scenario != sc.name else ""
         what = f" / {planned[0].method} plan{of} ({planned[0].limits.get('set', '')} limits)"
     rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
+    written = _write_run(sc, rec, Path(args.out), args.force) if args.out else []
     m = rec.metrics
     print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant{what}: cycle {rec.cycle_time:.3f} s")
     if rec.failed:
@@ -199,6 +203,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if m is not None:
             print(f"  (diagnosis only: peak applied motor torque {m.torque_peak_motor:.2f} N m, "
                   f"saturated samples {m.saturations}, max |e_x| = {m.max_x_mm:.1f} mm)")
+        if written:
+            print(f"wrote {args.out}/: {', '.join(written)} (a failed run's, for diagnosis)")
         return 1
     print(f"  RMSE_x = {m.rmse_x_mm:.4f} mm, RMSE_q = {m.rmse_q_deg:.5f} deg, max |e_x| = {m.max_x_mm:.4f} mm")
     print(f"  motor torque RMS {m.torque_rms_motor:.2f} N m, peak {m.torque_peak_motor:.2f} N m, saturated samples {m.saturations}")
@@ -207,7 +213,39 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
     for w in rec.warnings:
         print(f"  warning: {w}")
+    if written:
+        print(f"wrote {args.out}/: {', '.join(written)}")
     return 0
+
+
+def _write_run(sc, rec, out: Path, force: bool) -> list[str]:
+    """A run's files in ``out``: timeseries.csv, metrics.json and its figures (errors, torques against the
+    limit, path and throws), staged and moved into place together."""
+    from . import plots
+    from .experiments.report import run_json, timeseries_csv
+    from .output import staged_directory
+    from .robot import T3KR
+    from t3kr_pin.trajectories import fly
+
+    robot = T3KR.load()
+    names = ["metrics.json"]
+    with staged_directory(out, force) as stage:
+        (stage / "metrics.json").write_text(json.dumps(run_json(rec), indent=1))
+        if rec.result is not None:  # a run stopped as diverged has no time series
+            r = rec.result
+            (stage / "timeseries.csv").write_text(timeseries_csv(r))
+            label = f"{sc.name} / {rec.controller}"
+            plots.cartesian_errors([rec], f"{label}: Cartesian tracking errors").savefig(stage / "errors.png", dpi=110)
+            plots.torques([rec], robot.params.motor_torque_limit, f"{label}: motor torques").savefig(stage / "torques.png", dpi=110)
+            flights = [fly(t.simulated_X, t.simulated_Xd, sc.target) for t in rec.throws]
+            fig = plots.trajectory_3d(
+                r.X, _carrying(rec.plan, r.t), flights, sc.target, robot.kinematics.workspace_box(),
+                title=f"{label}: the TCP's path and the objects' flights", picks=sc.picks,
+                releases=[t.simulated_X for t in rec.throws],
+            )
+            fig.savefig(stage / "path.png", dpi=110)
+            names = ["timeseries.csv", "metrics.json", "errors.png", "torques.png", "path.png"]
+    return names
 
 
 def _tracked_plan(sc, path):
@@ -586,6 +624,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
     p.add_argument("--plan", default=None, help="track this plan.json (from `t3kr plan`) instead of the scenario's S-curve")
+    p.add_argument("--out", default=None, help="also write the run's time series, metrics.json and figures into this directory")
+    p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("plan", help="plan the scenario's cycle: S-curve, toppra or CasADi; plan.json and a comparison figure")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")

@@ -92,3 +92,32 @@ def test_view_writes_a_static_page(tmp_path, capsys):
     assert main(["view", "scenario1", "--controller", "ffpd", "--html", str(page), "--no-progress"]) == 0
     text = page.read_text()
     assert len(text) > 1e5 and "<html" in text.lower()
+
+
+def test_simulate_out_writes_the_runs_series_metrics_and_figures(tmp_path, capsys):
+    import csv
+
+    import numpy as np
+
+    from t3kr_pin.experiments.report import TIMESERIES_COLUMNS
+
+    out = tmp_path / "run"
+    assert main(["simulate", "scenario1", "--controller", "erise+", "--out", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["errors.png", "metrics.json", "path.png", "timeseries.csv", "torques.png"]
+    assert f"wrote {out}/: timeseries.csv, metrics.json" in capsys.readouterr().out
+    rows = list(csv.reader(open(out / "timeseries.csv")))
+    assert tuple(rows[0]) == tuple(TIMESERIES_COLUMNS)
+    table = np.array([[float(x) for x in r[:-4]] for r in rows[1:]])
+    col = {name: k for k, name in enumerate(rows[0])}
+    metrics = json.loads((out / "metrics.json").read_text())
+    # eq. 13 recomputed from the written columns equals the run's own figure
+    ex = np.column_stack([table[:, col[f"X_d_{a}_m"]] - table[:, col[f"X_{a}_m"]] for a in "xyz"])
+    assert 1e3 * np.sqrt(np.mean(np.sum(ex**2, axis=1))) == pytest.approx(metrics["metrics"]["rmse_x_mm"], rel=1e-12)
+    assert abs(table[1, 0] - table[0, 0] - 4e-4) < 1e-15 and {r[-1] for r in rows[1:]} <= {"True", "False"}
+    assert [t["index"] for t in metrics["throws"]] == [0, 1, 2] and all(t["simulated_miss_mm"] > 0 for t in metrics["throws"])
+    assert metrics["controller"] == "erise+" and metrics["failed"] is False
+    for name in ("errors.png", "torques.png", "path.png"):
+        assert (out / name).stat().st_size > 20000
+    # earlier results are kept unless --force, and that is known before the run
+    assert main(["simulate", "scenario1", "--controller", "pd", "--out", str(out), "--no-progress"]) == 2
+    assert "holds earlier results" in capsys.readouterr().err

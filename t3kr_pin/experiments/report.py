@@ -11,7 +11,8 @@ import numpy as np
 from ..params import FailureCriteria, T3KRParams, describe
 from .reproduce import CONTROLLERS, Reproduction, table_rows
 
-__all__ = ["table3_text", "table3_csv", "reproduction_json", "budget_text", "ordering_text"]
+__all__ = ["table3_text", "table3_csv", "reproduction_json", "budget_text", "ordering_text", "run_json", "timeseries_csv",
+           "TIMESERIES_COLUMNS"]
 
 _NAMES = {"rise": "RISE", "ffpd": "FFPD", "erise+": "Proposed ERISE+"}
 _VARIANTS = {"exact": "exact plant (default)", "codourey": "Codourey plant (paper-faithful)"}
@@ -76,41 +77,67 @@ def _arr(x):
     return [float(v) for v in np.asarray(x).ravel()]
 
 
+def run_json(rec) -> dict:
+    """One run's record as JSON-ready data: what ran, whether it failed (and why, from when [s]), its
+    metrics (units in the names; a failed run's are diagnosis only), and per thrown object the planned
+    and simulated release state (base frame) and landing point [m], and the landing miss [mm]."""
+    return {
+        "scenario": rec.scenario,
+        "controller": rec.controller,
+        "plant_model": rec.plant_model,
+        "failed": rec.failed,
+        "failure": rec.failure,
+        "failure_time_s": rec.failure_time,
+        "warnings": list(rec.warnings),
+        "metrics": None if rec.metrics is None else dataclasses.asdict(rec.metrics),
+        "cycle_time_s": rec.cycle_time,
+        "wall_time_s": rec.wall_time,
+        "throws": [
+            {
+                "index": t.index,
+                "mass_kg": t.mass,
+                "release_time_s": t.time,
+                "planned": {"position_m": _arr(t.planned_X), "velocity_m_s": _arr(t.planned_Xd)},
+                "simulated": {"position_m": _arr(t.simulated_X), "velocity_m_s": _arr(t.simulated_Xd)},
+                "planned_landing_m": _arr(t.planned_landing),
+                "simulated_landing_m": _arr(t.simulated_landing),
+                "planned_miss_mm": 1e3 * t.planned_miss,
+                "simulated_miss_mm": 1e3 * t.simulated_miss,
+            }
+            for t in rec.throws
+        ],
+    }
+
+
+#: Columns of :func:`timeseries_csv`, with their units.
+TIMESERIES_COLUMNS = (
+    ["t_s"]
+    + [f"{name}{j}_{unit}" for name, unit in (("q", "rad"), ("q_d", "rad"), ("qd", "rad_s"), ("tau_cmd", "nm"), ("tau", "nm")) for j in range(1, 5)]
+    + [f"{name}_{axis}_{unit}" for name in ("X", "X_d") for axis, unit in (("x", "m"), ("y", "m"), ("z", "m"), ("psi", "rad"))]
+    + ["payload_kg"] + [f"saturated{j}" for j in range(1, 5)]
+)
+
+
+def timeseries_csv(result) -> str:
+    """A run's :class:`~t3kr_pin.sim.SimResult` as CSV text, one row per control sample: time [s]; true
+    joint angles, desired angles [rad], true rates [rad/s]; commanded and applied joint-side torques
+    [N·m]; true and desired TCP pose (x, y, z [m], ψ [rad], base frame); carried payload [kg]; whether
+    each joint was saturated (``True``/``False``). Column names carry the units (:data:`TIMESERIES_COLUMNS`)."""
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(TIMESERIES_COLUMNS)
+    r = result
+    numbers = np.column_stack([r.t, r.q, r.q_d, r.qd, r.tau_cmd, r.tau, r.X, r.X_d, r.payload])
+    for row, sat in zip(numbers, r.saturated):
+        w.writerow([repr(float(x)) for x in row] + [bool(s) for s in sat])
+    return buf.getvalue()
+
+
 def reproduction_json(rep: Reproduction, params: T3KRParams | None = None) -> dict:
     """Everything a reader needs to check the numbers of ``rep``: table, ordering, each run's metrics and throws,
     and the assumptions (robot ``params``, default :class:`T3KRParams`; plant; controllers)."""
     params = params or T3KRParams()
-    runs = []
-    for (v, s, c), rec in rep.records.items():
-        runs.append(
-            {
-                "variant": v,
-                "scenario": s,
-                "controller": c,
-                "failed": rec.failed,
-                "failure": rec.failure,
-                "failure_time_s": rec.failure_time,
-                "warnings": list(rec.warnings),
-                # a failed run's metrics are diagnosis only (never in the table)
-                "metrics": None if rec.metrics is None else dataclasses.asdict(rec.metrics),
-                "cycle_time_s": rec.cycle_time,
-                "wall_time_s": rec.wall_time,
-                "throws": [
-                    {
-                        "index": t.index,
-                        "mass_kg": t.mass,
-                        "release_time_s": t.time,
-                        "planned": {"position_m": _arr(t.planned_X), "velocity_m_s": _arr(t.planned_Xd)},
-                        "simulated": {"position_m": _arr(t.simulated_X), "velocity_m_s": _arr(t.simulated_Xd)},
-                        "planned_landing_m": _arr(t.planned_landing),
-                        "simulated_landing_m": _arr(t.simulated_landing),
-                        "planned_miss_mm": 1e3 * t.planned_miss,
-                        "simulated_miss_mm": 1e3 * t.simulated_miss,
-                    }
-                    for t in rec.throws
-                ],
-            }
-        )
+    runs = [{"variant": v, **run_json(rec)} for (v, s, c), rec in rep.records.items()]
     return {
         "table3": table_rows(rep),
         "ordering_erise_lt_ffpd_lt_rise": [
