@@ -78,7 +78,7 @@ def _arr(x):
 
 
 def run_json(rec) -> dict:
-    """One run's record as JSON-ready data: what ran, whether it failed (and why, from when [s]), its
+    """One run's record ``rec`` (a :class:`~t3kr_pin.experiments.run.RunRecord`) as JSON-ready data: what ran, whether it failed (and why, from when [s]), its
     metrics (units in the names; a failed run's are diagnosis only), and per thrown object the planned
     and simulated release state (base frame) and landing point [m], and the landing miss [mm]."""
     return {
@@ -119,7 +119,7 @@ TIMESERIES_COLUMNS = (
 
 
 def timeseries_csv(result) -> str:
-    """A run's :class:`~t3kr_pin.sim.SimResult` as CSV text, one row per control sample: time [s]; true
+    """``result`` (a run's :class:`~t3kr_pin.sim.SimResult`) as CSV text, one row per control sample: time [s]; true
     joint angles, desired angles [rad], true rates [rad/s]; commanded and applied joint-side torques
     [N·m]; true and desired TCP pose (x, y, z [m], ψ [rad], base frame); carried payload [kg]; whether
     each joint was saturated (``True``/``False``). Column names carry the units (:data:`TIMESERIES_COLUMNS`)."""
