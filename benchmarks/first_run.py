@@ -3,8 +3,8 @@
 Run: ``python benchmarks/first_run.py`` (about 1 min 30 s). It sets this source tree's numba
 cache aside (restored at the end, Ctrl-C included) and measures, in one go:
 
-1. the install-time step, ``_build/precompile.py``, on an empty cache (the editable install
-   runs it: this is what it adds to ``pip install -e .``);
+1. the set-up's step, ``t3kr precompile``, on an empty cache (``scripts/_setup.sh`` runs it after
+   ``pip install -e .``: this is what it adds to the install);
 2. ``t3kr reproduce`` three times after it: the first run of a fresh editable install, then warm runs;
 3. ``t3kr reproduce`` on an empty cache (what a regular, non-editable install's first run pays).
 
@@ -57,7 +57,7 @@ def main() -> None:
                 dest = saved / f.relative_to(ROOT)
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 shutil.move(f, dest)
-            compile_s = _wall([sys.executable, str(ROOT / "_build" / "precompile.py")], ROOT)
+            compile_s = _wall([sys.executable, "-m", "t3kr_pin.cli", "precompile"], tmp)
             runs = [_wall(reproduce + [str(tmp / f"warm{i}")], tmp) for i in range(3)]
             _clear()
             cold = _wall(reproduce + [str(tmp / "cold")], tmp)
@@ -69,7 +69,7 @@ def main() -> None:
                     dest.parent.mkdir(parents=True, exist_ok=True)
                     shutil.move(f, dest)
     warm = float(np.median(runs[1:]))
-    print(f"install-time precompile (_build/precompile.py, empty cache): {compile_s:.1f} s")
+    print(f"set-up precompile (t3kr precompile, empty cache): {compile_s:.1f} s")
     print(f"t3kr reproduce, first run after it: {runs[0]:.1f} s  ({runs[0] / warm:.2f}x the warm median)")
     print(f"t3kr reproduce, warm runs: {runs[1]:.1f} s, {runs[2]:.1f} s  (median {warm:.1f} s)")
     print(f"t3kr reproduce on an empty cache (no precompile): {cold:.1f} s  ({cold / warm:.2f}x)")

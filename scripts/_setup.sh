@@ -2,13 +2,16 @@
 #
 # Creates or reuses the project's virtual environment and installs the package with its
 # extras into it, only when something the install depends on has changed since the last
-# successful install: pyproject.toml, the build backend (_build/), the Python interpreter and
-# the checkout's path (an editable install points at it). The fingerprint of those is written
+# successful install: pyproject.toml, this set-up script, the Python interpreter and the
+# checkout's path (an editable install points at it). The fingerprint of those is written
 # into the venv only after the install succeeded, so an interrupted install is redone.
 #
 # Environment:
 #   T3KR_VENV    the venv's folder (default: .venv in the checkout)
 #   T3KR_PYTHON  the interpreter to build it with (default: python3.11, else python3 >= 3.11)
+#
+# After the install, `t3kr precompile` compiles numba's kernels once in the venv itself (not in
+# pip's isolated build environment, which would need every runtime dependency installed twice).
 
 set -euo pipefail
 
@@ -57,7 +60,7 @@ fingerprint() {
   {
     printf '%s\n' "$T3KR_ROOT"
     "$T3KR_VENV/bin/python" -c 'import sys; print(sys.version)'
-    cat "$T3KR_ROOT/pyproject.toml" "$T3KR_ROOT"/_build/*.py
+    cat "$T3KR_ROOT/pyproject.toml" "$T3KR_ROOT/scripts/_setup.sh"
   } | sha256sum | cut -d' ' -f1
 }
 
@@ -80,13 +83,17 @@ ensure_venv() {
   if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$(fingerprint)" ]; then
     return 0  # nothing the install depends on has changed
   fi
-  say "installing t3kr-pin[$extras] into $T3KR_VENV (first time ~2-3 min: the dependencies, then the kernels compile; log: $T3KR_VENV/install.log)"
+  say "installing t3kr-pin[$extras] into $T3KR_VENV (first time ~1-2 min, then the kernels compile; log: $T3KR_VENV/install.log)"
   local start=$SECONDS
   if ! { "$T3KR_VENV/bin/python" -m pip install -q --upgrade pip &&
     "$T3KR_VENV/bin/python" -m pip install -e "$T3KR_ROOT[$extras]"; } >"$T3KR_VENV/install.log" 2>&1; then
     tail -n 25 "$T3KR_VENV/install.log" >&2
     die "the install failed (the whole log: $T3KR_VENV/install.log)"
   fi
-  fingerprint >"$stamp"
   say "installed in $((SECONDS - start)) s"
+  # numba's kernels compiled once, in this environment (the cache goes beside the installed sources)
+  if ! "$T3KR_VENV/bin/t3kr" precompile; then
+    say "precompiling failed; the first t3kr command will compile what it needs (and say so)"
+  fi
+  fingerprint >"$stamp"
 }

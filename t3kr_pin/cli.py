@@ -501,6 +501,29 @@ def _with_gains(sc, gains_file):
     return sc.replace(gains=merged)
 
 
+def _cmd_precompile(args: argparse.Namespace) -> int:
+    """Compile every numba kernel once into numba's cache, beside the installed sources: the kernels of
+    ``t3kr reproduce`` (by running it without figures in a scratch directory) and the first samples of
+    the laws it does not run (PD, PD+, CT), so later commands load them instead of compiling."""
+    import contextlib
+    import io
+    import tempfile
+
+    from t3kr_pin.control import CONTROLLERS
+
+    from .experiments import load_scenario
+    from .experiments.run import warm_up
+
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):  # the table: not needed
+        code = _cmd_reproduce(argparse.Namespace(
+            out=str(Path(tmp) / "out"), quick=False, no_figures=True, workers=1, force=False, gains=None, no_progress=True,
+        ))
+        warm_up(load_scenario("scenario1"), [n for n in CONTROLLERS if n not in ("rise", "ffpd", "erise+")])
+    print(f"t3kr: every kernel is in numba's cache ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
+    return code
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
     """Check every file given, one line each: ``ok`` on stdout, or its first error on stderr (naming the
     file, as every error does); exit code 2 if any failed."""
@@ -672,6 +695,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("check", help="validate scenario files and plan their cycles, without simulating")
     p.add_argument("scenarios", nargs="+", help="scenario TOML files, or scenario1 / scenario2")
+    sub.add_parser("precompile", help="compile every numba kernel once into the cache (the set-up does it; ~25 s)")
     p = sub.add_parser("tune-delta", help="re-run the delta tuning of ERISE+ (paper step v)")
     p.add_argument("--workers", type=_workers, default=2)
     p = sub.add_parser("export-mjcf", help="write the robot (or any URDF + loop YAML) as MuJoCo MJCF")
@@ -725,6 +749,7 @@ def main(argv: list[str] | None = None) -> int:
         "montecarlo": _cmd_montecarlo,
         "tune": _cmd_tune_gains,
         "plan": _cmd_plan,
+        "precompile": _cmd_precompile,
     }
     args = None
     try:

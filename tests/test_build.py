@@ -1,12 +1,5 @@
-"""The build backend that compiles the numba kernels at (editable) install time (``_build/``).
-
-The precompile step imports the package from the source tree, before it is installed, and the
-kernels it caches must be the ones an installed run looks up: numba keys a cache entry by the
-source file, the bytecode and the argument types, and a NamedTuple type by its class, so the
-subpackages that ``pyproject.toml`` maps (``control/`` -> ``t3kr_pin.control``) must get the same
-module names. The test compiles one law that way, in a process that cannot see the installed
-package, and checks that an ordinary process then loads it from the cache instead of compiling it.
-"""
+"""The set-up's precompile step (``t3kr precompile``, run by ``scripts/_setup.sh`` after the install):
+what it compiles is what later commands load, so they compile nothing and say nothing."""
 
 import json
 import os
@@ -16,59 +9,38 @@ import tomllib
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "_build"))
 
-import backend  # noqa: E402
-import precompile  # noqa: E402
-
-
-def test_the_build_environment_gets_the_runtime_dependencies(monkeypatch):
-    with open(ROOT / "pyproject.toml", "rb") as f:
-        runtime = tomllib.load(f)["project"]["dependencies"]
-    # setuptools' own answer needs a setuptools new enough for this pyproject (the build environment's)
-    monkeypatch.setattr(backend._setuptools, "get_requires_for_build_editable", lambda config_settings=None: ["wheel"])
-    monkeypatch.delenv("T3KR_NO_PRECOMPILE", raising=False)
-    assert set(runtime) <= set(backend.get_requires_for_build_editable())
-    monkeypatch.setenv("T3KR_NO_PRECOMPILE", "1")
-    assert not set(runtime) & set(backend.get_requires_for_build_editable())
-
-
-def test_mapped_subpackages_load_from_their_directories():
-    for name, d in (("t3kr_pin.control", "control"), ("t3kr_pin.trajectories", "trajectories")):
-        spec = precompile._PackageDirFinder().find_spec(name)
-        assert Path(spec.origin) == ROOT / d / "__init__.py"
-        assert spec.submodule_search_locations == [str(ROOT / d)]
-    assert precompile._PackageDirFinder().find_spec("t3kr_pin.sim") is None  # the rest: the normal path
-
-
-_CALL_PD = """
+_STATS = """
 import json, numpy as np
 from t3kr_pin.control.pd import PDGains, pd_step
 z = np.zeros(4)
 pd_step(PDGains(np.ones(4), np.ones(4), 1.0), z, 0.0, False, z, z, z, z, z, np.zeros((4, 4)), np.zeros((4, 4)), z, np.empty(4))
-import t3kr_pin.control.pd as m
-print(json.dumps({"file": m.__file__, "hits": sum(pd_step.stats.cache_hits.values()), "misses": sum(pd_step.stats.cache_misses.values())}))
+print(json.dumps({"hits": sum(pd_step.stats.cache_hits.values()), "misses": sum(pd_step.stats.cache_misses.values())}))
 """
 
 
-def _run(code, env):
-    proc = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+def test_precompile_fills_the_cache_that_later_commands_load(tmp_path):
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), PYTHONWARNINGS="ignore")
+    cli = [sys.executable, "-m", "t3kr_pin.cli"]
+    first = subprocess.run(cli + ["precompile"], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stderr
+    lines = first.stderr.strip().splitlines()
+    assert lines[0].startswith("t3kr: compiling the simulation kernels and the release planner once, ~")  # said while it compiles
+    assert lines[-1].startswith("t3kr: every kernel is in numba's cache (")
+    # a law reproduce does not run (PD) is loaded, not compiled; and a later command announces nothing
+    stats = subprocess.run([sys.executable, "-c", _STATS], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert json.loads(stats.stdout.strip().splitlines()[-1]) == {"hits": 1, "misses": 0}, stats.stderr
+    later = subprocess.run(cli + ["simulate", "scenario1", "--controller", "pd+", "--no-progress"], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=300)
+    assert later.returncode == 0 and later.stderr == "", later.stderr
 
 
-def test_a_kernel_compiled_from_the_source_tree_is_loaded_by_an_installed_run(tmp_path):
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
-    # as in the build environment, before the package is installed: without the editable
-    # install's finder, the package from the source tree through precompile's finder
-    source = (
-        "import sys\n"
-        "sys.meta_path[:] = [f for f in sys.meta_path if not getattr(f, '__module__', type(f).__module__).startswith('__editable__')]\n"
-        "assert not any('editable' in repr(f) for f in sys.meta_path), sys.meta_path\n"
-        f"sys.path.insert(0, {str(ROOT / '_build')!r}); import precompile; precompile.import_from_source()\n" + _CALL_PD
-    )
-    built = _run(source, env)
-    assert built["misses"] == 1 and built["hits"] == 0  # compiled and written to the cache
-    installed = _run(_CALL_PD, env)
-    assert Path(installed["file"]) == Path(built["file"]) == ROOT / "control" / "pd.py"
-    assert installed["hits"] == 1 and installed["misses"] == 0  # loaded, not compiled again
+def test_the_build_is_plain_setuptools_and_ships_its_data():
+    with open(ROOT / "pyproject.toml", "rb") as f:
+        project = tomllib.load(f)
+    assert project["build-system"]["build-backend"] == "setuptools.build_meta"  # no second, isolated install of the runtime
+    packages = project["tool"]["setuptools"]["packages"]
+    # every directory of the package that holds files is a listed package (setuptools warned about scenarios/)
+    for d in (ROOT / "t3kr_pin").rglob("*"):
+        if d.is_dir() and d.name != "__pycache__" and any(p.suffix in (".py", ".toml") for p in d.iterdir()):
+            assert "t3kr_pin." + ".".join(d.relative_to(ROOT / "t3kr_pin").parts) in packages, d

@@ -456,9 +456,9 @@ plant_step.__doc__ = _plant_step.__doc__
 
 # ---- first-run compilation ---------------------------------------------------------------------
 #: Measured wall time [s] of compiling every kernel that `t3kr reproduce` uses, once, on the
-#: 2-core machine the README quotes (benchmarks/first_run.py prints it for yours). An editable
-#: install compiles them at install time (_build/backend.py); this is what a first command pays
-#: otherwise (a regular install, or after a source change).
+#: 2-core machine the README quotes (benchmarks/first_run.py prints it for yours). The set-up
+#: compiles them once after the install (`t3kr precompile`); this is what a first command pays
+#: otherwise (an install without that step, or after a source change).
 COMPILE_ESTIMATE_S = 16
 
 
