@@ -517,7 +517,7 @@ def _cmd_precompile(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):  # the table: not needed
         code = _cmd_reproduce(argparse.Namespace(
-            out=str(Path(tmp) / "out"), quick=False, no_figures=True, workers=1, force=False, gains=None, no_progress=True,
+            out=str(Path(tmp) / "out"), quick=False, no_figures=True, workers=None, force=False, gains=None, no_progress=True,
         ))
         warm_up(load_scenario("scenario1"), [n for n in CONTROLLERS if n not in ("rise", "ffpd", "erise+")])
     print(f"t3kr: every kernel is in numba's cache ({time.perf_counter() - start:.0f} s)", file=sys.stderr)
