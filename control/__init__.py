@@ -13,10 +13,10 @@ import inspect
 from t3kr_pin.dynamics import Dynamics
 from t3kr_pin.errors import GainError
 
-from .base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
-from .model_based import ComputedTorque, PDPlus
-from .pd import FFPD, PD
-from .rise import ERISEPlus, RISE
+from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
+from t3kr_pin.control.model_based import ComputedTorque, PDPlus
+from t3kr_pin.control.pd import FFPD, PD
+from t3kr_pin.control.rise import ERISEPlus, RISE
 
 __all__ = [
     "Controller",

@@ -9,8 +9,8 @@ from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from .base import CompiledLaw, ModelBasedController, ModelPoint, gain
-from .pd import PDGains
+from t3kr_pin.control.base import CompiledLaw, ModelBasedController, ModelPoint, gain
+from t3kr_pin.control.pd import PDGains
 
 __all__ = ["PDPlus", "ComputedTorque", "PDPlusGains", "pdplus_step", "ct_step"]
 

@@ -9,7 +9,7 @@ from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from .base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
+from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
 
 __all__ = ["PD", "FFPD", "PDGains", "pd_step", "ffpd_step"]
 

@@ -18,7 +18,7 @@ from numba import njit
 
 from t3kr_pin.dynamics import Dynamics
 
-from .base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
+from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
 
 __all__ = ["RISE", "ERISEPlus", "RiseGains", "rise_step", "erise_step", "RISE_STATE_SIZE"]
 

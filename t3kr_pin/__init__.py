@@ -7,7 +7,7 @@ loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and appl
 
 from importlib import import_module
 
-from .errors import (
+from t3kr_pin.errors import (
     ArgumentError,
     ExportError,
     GainError,

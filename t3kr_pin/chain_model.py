@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .errors import ModelFileError
+from t3kr_pin.errors import ModelFileError
 
 __all__ = ["IdleFreedom", "Loop", "ClosedChainModel", "LOOP_TYPES", "frame_id"]
 

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import T3KRError
+from t3kr_pin.errors import T3KRError
 
 __all__ = ["main"]
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from .params import PlantParams, describe
-    from .robot import T3KR
+    from t3kr_pin.params import PlantParams, describe
+    from t3kr_pin.robot import T3KR
 
     robot = T3KR.load()
     p = robot.params
@@ -52,9 +52,9 @@ def _carrying(plan, t) -> np.ndarray:
 
 
 def _figures(rep, out: Path, written: list) -> None:
-    from . import plots
+    from t3kr_pin import plots
     from t3kr_pin.trajectories import fly
-    from .robot import T3KR
+    from t3kr_pin.robot import T3KR
 
     robot = T3KR.load()
     limit = robot.params.motor_torque_limit
@@ -77,8 +77,8 @@ def _figures(rep, out: Path, written: list) -> None:
 
 def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
-    from .viz import Scene, start_viewer, stop_viewer
-    from .robot import T3KR
+    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
+    from t3kr_pin.robot import T3KR
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
@@ -95,10 +95,10 @@ def _animation(rep, path: Path) -> bool:
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
-    from .experiments import load_scenario, plan_scenario, run
-    from .output import check_file, staged_file
-    from .viz import Scene, start_viewer, stop_viewer
-    from .robot import T3KR
+    from t3kr_pin.experiments import load_scenario, plan_scenario, run
+    from t3kr_pin.output import check_file, staged_file
+    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
+    from t3kr_pin.robot import T3KR
 
     if args.html:
         check_file(args.html, args.force, "--html")  # before the work, not after it
@@ -130,13 +130,13 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .experiments.report import ordering_text, reproduction_json, table3_csv, table3_text
-    from .experiments.reproduce import reproduce
-    from .output import check_directory, staged_directory
+    from t3kr_pin.experiments.report import ordering_text, reproduction_json, table3_csv, table3_text
+    from t3kr_pin.experiments.reproduce import reproduce
+    from t3kr_pin.output import check_directory, staged_directory
 
     out = Path(args.out or ("out-quick" if args.quick else "out"))
     check_directory(out, args.force)  # before the runs: a bad --out loses nothing
-    from .experiments import PAPER_SCENARIOS, load_scenario
+    from t3kr_pin.experiments import PAPER_SCENARIOS, load_scenario
 
     variants = ("exact",) if args.quick else ("exact", "codourey")
     scenarios = [_with_gains(load_scenario(s), args.gains) for s in PAPER_SCENARIOS]
@@ -166,9 +166,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_budget(args: argparse.Namespace) -> int:
-    from .experiments.report import budget_text
-    from .experiments.reproduce import error_budget
-    from .output import check_directory, staged_directory
+    from t3kr_pin.experiments.report import budget_text
+    from t3kr_pin.experiments.reproduce import error_budget
+    from t3kr_pin.output import check_directory, staged_directory
 
     if args.out:
         check_directory(args.out, args.force)
@@ -181,8 +181,8 @@ def _cmd_budget(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .experiments import load_scenario, run
-    from .output import check_directory
+    from t3kr_pin.experiments import load_scenario, run
+    from t3kr_pin.output import check_directory
 
     if args.out:
         check_directory(args.out, args.force)  # before the run: a bad --out loses nothing
@@ -221,10 +221,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _write_run(sc, rec, out: Path, force: bool) -> list[str]:
     """A run's files in ``out``: timeseries.csv, metrics.json and its figures (errors, torques against the
     limit, path and throws), staged and moved into place together."""
-    from . import plots
-    from .experiments.report import run_json, timeseries_csv
-    from .output import staged_directory
-    from .robot import T3KR
+    from t3kr_pin import plots
+    from t3kr_pin.experiments.report import run_json, timeseries_csv
+    from t3kr_pin.output import staged_directory
+    from t3kr_pin.robot import T3KR
     from t3kr_pin.trajectories import fly
 
     robot = T3KR.load()
@@ -250,8 +250,8 @@ def _write_run(sc, rec, out: Path, force: bool) -> list[str]:
 
 def _tracked_plan(sc, path):
     """``(plan, reference)`` of a plan file, checked against the scenario it is tracked in."""
-    from .errors import ScenarioError
-    from .experiments.planning import load_plan
+    from t3kr_pin.errors import ScenarioError
+    from t3kr_pin.experiments.planning import load_plan
 
     plan, ref = load_plan(path)
     period = float(ref.t[1] - ref.t[0]) if len(ref.t) > 1 else float("nan")
@@ -281,7 +281,7 @@ def _tracked_plan(sc, path):
 
 def _plan_rows(sc, entries, params):
     """One summary row per plan: cycle time, peaks, landing miss of the sampled reference."""
-    from .trajectories import fly
+    from t3kr_pin.trajectories import fly
 
     rows = []
     for (method, limits), (plan, ref), record in entries:
@@ -302,12 +302,12 @@ def _plan_rows(sc, entries, params):
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from . import plots
-    from .experiments import load_scenario
-    from .errors import ScenarioError
-    from .experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_with, write_plan
-    from .output import check_directory, staged_directory
-    from .params import T3KRParams
+    from t3kr_pin import plots
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.errors import ScenarioError
+    from t3kr_pin.experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_with, write_plan
+    from t3kr_pin.output import check_directory, staged_directory
+    from t3kr_pin.params import T3KRParams
 
     sc = load_scenario(args.scenario)
     methods = METHODS if args.method == "all" else (args.method,)
@@ -353,7 +353,7 @@ def _driving_parameter(rows) -> str:
     Bins, not a correlation: a failure band inside the range (ERISE+ at 9 G fails for I_arm errors
     of +0.05..+0.2 and not on either side) would be invisible to a trend.
     """
-    from .studies.perturbations import PERTURBATIONS
+    from t3kr_pin.studies.perturbations import PERTURBATIONS
 
     names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
     f = np.array([r["failed"] == "true" for r in rows])
@@ -371,10 +371,10 @@ def _driving_parameter(rows) -> str:
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    from . import plots
-    from .experiments import load_scenario
-    from .experiments.run import warm_up
-    from .studies import MonteCarloStudy, dask_client, montecarlo, summarize
+    from t3kr_pin import plots
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.run import warm_up
+    from t3kr_pin.studies import MonteCarloStudy, dask_client, montecarlo, summarize
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     controllers = _controller_list(args.controllers, "--controllers")
@@ -390,7 +390,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     _write_csv(out / "summary.csv", summary)
     plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
     if any(r["failed"] == "true" for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
-        from .studies.perturbations import PERTURBATIONS
+        from t3kr_pin.studies.perturbations import PERTURBATIONS
 
         param = _driving_parameter(rows)
         unit = PERTURBATIONS.get(param, ("m" if param.startswith(("pick_", "target_")) else "kg",))[0]
@@ -410,10 +410,10 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune_gains(args: argparse.Namespace) -> int:
-    from .experiments import load_scenario, plan_scenario
-    from .experiments.run import warm_up
-    from .studies import dask_client, heldout_cases, heldout_rows, tune
-    from .studies.tuning import table2_gains
+    from t3kr_pin.experiments import load_scenario, plan_scenario
+    from t3kr_pin.experiments.run import warm_up
+    from t3kr_pin.studies import dask_client, heldout_cases, heldout_rows, tune
+    from t3kr_pin.studies.tuning import table2_gains
 
     sc = load_scenario(args.scenario)
     controllers = _controller_list(args.controller, "--controller")
@@ -456,7 +456,7 @@ def _controller_list(text: str, flag: str) -> tuple:
     """Controller names from a comma-separated option, each one known."""
     from t3kr_pin.control import CONTROLLERS
 
-    from .errors import ScenarioError
+    from t3kr_pin.errors import ScenarioError
 
     names = tuple(c.strip() for c in text.split(",") if c.strip())
     bad = [c for c in names if c not in CONTROLLERS]
@@ -469,7 +469,7 @@ def _study_dir(path: str, resume: bool, force: bool) -> Path:
     """A study's directory: continued as it is with --resume, else new (an earlier study removed only with --force)."""
     import shutil
 
-    from .output import check_directory
+    from t3kr_pin.output import check_directory
 
     out = Path(path)
     if not resume:
@@ -493,7 +493,7 @@ def _with_gains(sc, gains_file):
     """``sc`` with the ``[gains.NAME]`` tables of ``gains_file`` (e.g. a tuning's gains.toml) over its own."""
     if not gains_file:
         return sc
-    from .experiments.scenario import load_gains
+    from t3kr_pin.experiments.scenario import load_gains
 
     merged = {k: dict(v) for k, v in sc.gains.items()}
     for name, table in load_gains(gains_file).items():
@@ -511,8 +511,8 @@ def _cmd_precompile(args: argparse.Namespace) -> int:
 
     from t3kr_pin.control import CONTROLLERS
 
-    from .experiments import load_scenario
-    from .experiments.run import warm_up
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.run import warm_up
 
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp, contextlib.redirect_stdout(io.StringIO()):  # the table: not needed
@@ -527,7 +527,7 @@ def _cmd_precompile(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     """Check every file given, one line each: ``ok`` on stdout, or its first error on stderr (naming the
     file, as every error does); exit code 2 if any failed."""
-    from .experiments import load_scenario, plan_scenario
+    from t3kr_pin.experiments import load_scenario, plan_scenario
 
     failed = 0
     for source in args.scenarios:
@@ -544,8 +544,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from .experiments import load_scenario
-    from .experiments.tuning import tune_delta
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.tuning import tune_delta
 
     t = tune_delta([load_scenario("scenario1"), load_scenario("scenario2")], workers=args.workers)
     names = list(t.rows[0][1])
@@ -558,10 +558,10 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_mjcf(args: argparse.Namespace) -> int:
-    from .errors import ExportError
-    from .loader import load_closed_chain
-    from .mjcf import export_mjcf
-    from .robot import T3KR
+    from t3kr_pin.errors import ExportError
+    from t3kr_pin.loader import load_closed_chain
+    from t3kr_pin.mjcf import export_mjcf
+    from t3kr_pin.robot import T3KR
 
     if (args.urdf is None) != (args.yaml is None):
         raise ExportError("--urdf and --yaml go together (a closed chain needs both files)")
@@ -713,12 +713,12 @@ def _announce_compiling(command: str) -> None:
     """Say on stderr what ``command`` will compile on an empty numba cache, and for how long."""
     compiling = []  # (what, estimated seconds)
     if command not in ("model", "export-mjcf", "check", "plan"):
-        from .sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
+        from t3kr_pin.sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():
             compiling.append(("the simulation kernels", COMPILE_ESTIMATE_S))
     if command not in ("model", "export-mjcf"):  # every other command plans a cycle
-        from .trajectories import release_search
+        from t3kr_pin.trajectories import release_search
 
         if not release_search.compiled_cached():
             compiling.append(("the release planner", release_search.COMPILE_ESTIMATE_S))

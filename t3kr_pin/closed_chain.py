@@ -19,8 +19,8 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from .errors import LoopClosureError
-from .chain_model import ClosedChainModel
+from t3kr_pin.errors import LoopClosureError
+from t3kr_pin.chain_model import ClosedChainModel
 
 __all__ = ["ClosedChain"]
 

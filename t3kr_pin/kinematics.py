@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import kinematics_kernels as kk
-from .errors import ArgumentError, WorkspaceError
-from .params import T3KRParams
+from t3kr_pin import kinematics_kernels as kk
+from t3kr_pin.errors import ArgumentError, WorkspaceError
+from t3kr_pin.params import T3KRParams
 
 __all__ = ["T3KRKinematics"]
 

@@ -20,7 +20,7 @@ from numba import njit
 
 from t3kr_pin.linalg4 import FASTMATH as _FM
 
-from .linalg4 import inv4, solve4
+from t3kr_pin.linalg4 import inv4, solve4
 
 __all__ = [
     "Geometry", "KinWork", "kin_work", "fk", "ik", "velocity", "tree_seed", "fk_from", "velocity_at", "FK_TOL", "FK_MAX_ITER",

@@ -27,11 +27,11 @@ import numpy as np
 import pinocchio as pin
 import yaml as _yaml
 
-from .chain_model import LOOP_TYPES as _LOOP_TYPES
-from .chain_model import ClosedChainModel, IdleFreedom, Loop, frame_id
-from .closed_chain import ClosedChain
-from .errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
-from .urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
+from t3kr_pin.chain_model import LOOP_TYPES as _LOOP_TYPES
+from t3kr_pin.chain_model import ClosedChainModel, IdleFreedom, Loop, frame_id
+from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
+from t3kr_pin.urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 

@@ -39,10 +39,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .chain_model import ClosedChainModel, frame_id
-from .closed_chain import ClosedChain
-from .errors import ExportError
-from .output import replace_atomically
+from t3kr_pin.chain_model import ClosedChainModel, frame_id
+from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.errors import ExportError
+from t3kr_pin.output import replace_atomically
 
 __all__ = ["MjcfExport", "export_mjcf", "INTEGRATORS"]
 

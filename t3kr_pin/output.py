@@ -15,7 +15,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from .errors import T3KRError
+from t3kr_pin.errors import T3KRError
 
 __all__ = [
     "OutputError", "check_directory", "check_file", "staged_directory", "staged_file", "sigint_deferred",

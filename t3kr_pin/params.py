@@ -22,7 +22,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import ParameterError
+from t3kr_pin.errors import ParameterError
 
 __all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "describe"]
 

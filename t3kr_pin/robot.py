@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from . import kinematics_kernels as kk
-from .closed_chain import ClosedChain
-from .dynamics import BACKENDS, MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
-from .errors import ModelFileError, ParameterError, WorkspaceError
-from .kinematics import T3KRKinematics
-from .loader import ClosedChainModel, build_closed_chain, load_closed_chain
-from .params import T3KRParams
-from .urdf_gen import urdf_text, yaml_text
+from t3kr_pin import kinematics_kernels as kk
+from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.dynamics import BACKENDS, MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
+from t3kr_pin.errors import ModelFileError, ParameterError, WorkspaceError
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.loader import ClosedChainModel, build_closed_chain, load_closed_chain
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.urdf_gen import urdf_text, yaml_text
 
 __all__ = ["T3KR"]
 

@@ -14,7 +14,7 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from .errors import ArgumentError
+from t3kr_pin.errors import ArgumentError
 
 __all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw", "LAW_ARGUMENTS"]
 

@@ -28,7 +28,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .errors import ModelFileError
+from t3kr_pin.errors import ModelFileError
 
 __all__ = [
     "decode",

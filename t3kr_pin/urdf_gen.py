@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .kinematics import T3KRKinematics
-from .params import T3KRParams
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.params import T3KRParams
 
 __all__ = ["urdf_text", "yaml_text", "write_files"]
 

@@ -12,8 +12,8 @@ import warnings
 
 import numpy as np
 
-from .errors import ModelFileWarning
-from .urdf_checks import native_stderr, urdfdom_reasons
+from t3kr_pin.errors import ModelFileWarning
+from t3kr_pin.urdf_checks import native_stderr, urdfdom_reasons
 
 __all__ = ["Scene", "start_viewer", "stop_viewer"]
 
@@ -32,7 +32,7 @@ def start_viewer():
 
     import meshcat
 
-    from .output import sigint_deferred
+    from t3kr_pin.output import sigint_deferred
 
     # the server is started with Ctrl-C held back: it never sees it (stop_viewer ends the server),
     # so it prints no KeyboardInterrupt traceback; this process gets it once the server is up

@@ -14,9 +14,9 @@ import numpy as np
 from t3kr_pin.errors import TrajectoryError, WorkspaceError
 from t3kr_pin.kinematics import T3KRKinematics
 
-from .limits import Limits
-from .release import Release, plan_release
-from .scurve import plan_segment
+from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.release import Release, plan_release
+from t3kr_pin.trajectories.scurve import plan_segment
 
 __all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
 

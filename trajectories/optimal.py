@@ -46,10 +46,10 @@ from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
-from .cycle import PickAndThrowPlan, _Hold
-from .limits import Limits
-from .release import Release
-from .topp import (
+from t3kr_pin.trajectories.cycle import PickAndThrowPlan, _Hold
+from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.release import Release
+from t3kr_pin.trajectories.topp import (
     TimedPiece,
     TimeOptimalPlan,
     _assemble,

@@ -29,12 +29,12 @@ import numpy as np
 
 from t3kr_pin.errors import TrajectoryError
 
-from .limits import Limits
+from t3kr_pin.trajectories.limits import Limits
 from ruckig import Result, RuckigError
 
-from .minimum_time import OK
-from .release_search import mark_compiled, problem_vector, release_state, search
-from .scurve import _OTG, _SegmentOracle, plan_segment
+from t3kr_pin.trajectories.minimum_time import OK
+from t3kr_pin.trajectories.release_search import mark_compiled, problem_vector, release_state, search
+from t3kr_pin.trajectories.scurve import _OTG, _SegmentOracle, plan_segment
 
 #: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
 _BOX_TOL = 1e-9

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .minimum_time import OK, segment_time
+from t3kr_pin.trajectories.minimum_time import OK, segment_time
 
 __all__ = ["COMPILE_ESTIMATE_S", "compiled_cached", "mark_compiled", "problem_vector", "release_state", "search"]
 

@@ -14,7 +14,7 @@ from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from t3kr_pin.errors import PlanningError, TrajectoryError
 
-from .limits import Limits
+from t3kr_pin.trajectories.limits import Limits
 
 __all__ = ["Segment", "plan_segment"]
 

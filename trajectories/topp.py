@@ -35,9 +35,9 @@ from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
-from .cycle import Event, PickAndThrowPlan, _Hold, sample_count
-from .limits import Limits
-from .reference import JointReference
+from t3kr_pin.trajectories.cycle import Event, PickAndThrowPlan, _Hold, sample_count
+from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.reference import JointReference
 
 __all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
 

@@ -4,9 +4,9 @@ Models are selected by name through :data:`MODELS` and, for ``"exact"``, an impl
 through :data:`BACKENDS`; use :meth:`t3kr_pin.T3KR.dynamics` to build one for the T3KR.
 """
 
-from .base import Dynamics
-from .closed_form import ClosedFormDynamics, CodoureyDynamics, CompiledModel
-from .exact import ExactDynamics
+from t3kr_pin.dynamics.base import Dynamics
+from t3kr_pin.dynamics.closed_form import ClosedFormDynamics, CodoureyDynamics, CompiledModel
+from t3kr_pin.dynamics.exact import ExactDynamics
 
 __all__ = ["Dynamics", "ExactDynamics", "ClosedFormDynamics", "CodoureyDynamics", "CompiledModel", "MODELS", "BACKENDS"]
 

@@ -26,12 +26,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import ParameterError, WorkspaceError
-from ..kinematics import T3KRKinematics
-from ..kinematics_kernels import Geometry
-from ..params import T3KRParams
-from . import kernels as dk
-from .base import Dynamics
+from t3kr_pin.errors import ParameterError, WorkspaceError
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.kinematics_kernels import Geometry
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.dynamics import kernels as dk
+from t3kr_pin.dynamics.base import Dynamics
 
 __all__ = ["ClosedFormDynamics", "CodoureyDynamics", "CompiledModel"]
 

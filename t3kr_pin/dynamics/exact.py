@@ -16,10 +16,10 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..closed_chain import ClosedChain
-from ..errors import ParameterError
-from ..chain_model import ClosedChainModel, frame_id
-from .base import Dynamics
+from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.errors import ParameterError
+from t3kr_pin.chain_model import ClosedChainModel, frame_id
+from t3kr_pin.dynamics.base import Dynamics
 
 __all__ = ["ExactDynamics"]
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from .closed_form import ClosedFormDynamics
+from t3kr_pin.dynamics.closed_form import ClosedFormDynamics
 
 __all__ = ["loop_form", "tcp_inverse_dynamics"]
 

@@ -1,7 +1,7 @@
 """Layer 3: experiments built on the simulator's pure run function (scenarios, runs, reproduction, tuning)."""
 
-from .run import RunRecord, Throw, build_controller, plan_scenario, run, run_many
-from .scenario import PAPER_SCENARIOS, Scenario, load_scenario
+from t3kr_pin.experiments.run import RunRecord, Throw, build_controller, plan_scenario, run, run_many
+from t3kr_pin.experiments.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 
 __all__ = [
     "Scenario",

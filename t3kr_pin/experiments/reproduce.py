@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .run import run_many
-from .scenario import PAPER_SCENARIOS, Scenario, load_scenario
+from t3kr_pin.experiments.run import run_many
+from t3kr_pin.experiments.scenario import PAPER_SCENARIOS, Scenario, load_scenario
 
 __all__ = ["PAPER_TABLE3", "PAPER_IMPROVEMENT", "CONTROLLERS", "Reproduction", "reproduce", "table_rows", "error_budget", "BUDGET_EFFECTS"]
 

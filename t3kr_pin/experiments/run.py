@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SimulationError, T3KRError
-from ..params import T3KRParams
-from ..robot import T3KR
-from ..sim import Metrics, SimResult, simulate
-from ..sim.kernels import kernels_cached, mark_kernels_cached
-from .scenario import Scenario
+from t3kr_pin.errors import SimulationError, T3KRError
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.robot import T3KR
+from t3kr_pin.sim import Metrics, SimResult, simulate
+from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
+from t3kr_pin.experiments.scenario import Scenario
 
 __all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up", "pool_map"]
 
@@ -221,7 +221,7 @@ def pool_map(fn, tasks, workers: int):
     ``KeyboardInterrupt``, drops the pending tasks, terminates the workers and does not wait
     for the pool.
     """
-    from ..output import sigint_deferred  # noqa: PLC0415
+    from t3kr_pin.output import sigint_deferred  # noqa: PLC0415
 
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
     try:

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from ..errors import ScenarioError, T3KRError
-from ..params import PlantParams
+from t3kr_pin.errors import ScenarioError, T3KRError
+from t3kr_pin.params import PlantParams
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS"]
 
@@ -80,7 +80,7 @@ def load_scenario(source: str | Path) -> Scenario:
     """
     from pydantic import ValidationError  # noqa: PLC0415
 
-    from .schema import ScenarioFile, format_error  # noqa: PLC0415
+    from t3kr_pin.experiments.schema import ScenarioFile, format_error  # noqa: PLC0415
 
     text, where = _read(source)
     try:
@@ -98,7 +98,7 @@ def load_scenario(source: str | Path) -> Scenario:
     except T3KRError as err:
         raise ScenarioError(f"{where}: [plant]: {err}") from None
     _check_gains(f.gains, where)
-    from ..studies.perturbations import Perturbations  # noqa: PLC0415
+    from t3kr_pin.studies.perturbations import Perturbations  # noqa: PLC0415
 
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
     return Scenario(
@@ -127,7 +127,7 @@ def load_scenario(source: str | Path) -> Scenario:
 @functools.lru_cache(maxsize=1)
 def _gain_check_model():
     """A dynamics model to build model-based controllers with, only to check their gains."""
-    from ..robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.robot import T3KR  # noqa: PLC0415
 
     return T3KR.load().dynamics("codourey")
 
@@ -154,7 +154,7 @@ def load_gains(source: str | Path) -> dict:
     """
     from pydantic import ValidationError  # noqa: PLC0415
 
-    from .schema import ScenarioFile, format_error  # noqa: PLC0415
+    from t3kr_pin.experiments.schema import ScenarioFile, format_error  # noqa: PLC0415
 
     text, where = _read(source, "gains file")
     try:

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, ValidationError, create_model, model_validator
 
-from ..params import PlantParams
+from t3kr_pin.params import PlantParams
 
 __all__ = ["ScenarioFile", "format_error"]
 

@@ -5,8 +5,8 @@ imports neither :mod:`t3kr_pin.control` nor :mod:`t3kr_pin.trajectories`. Its co
 kernels are in :mod:`t3kr_pin.sim.kernels`.
 """
 
-from .loop import simulate
-from .plant import Plant
-from .result import Metrics, SimResult
+from t3kr_pin.sim.loop import simulate
+from t3kr_pin.sim.plant import Plant
+from t3kr_pin.sim.result import Metrics, SimResult
 
 __all__ = ["simulate", "Plant", "SimResult", "Metrics"]

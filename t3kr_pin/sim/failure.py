@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..params import FailureCriteria
+from t3kr_pin.params import FailureCriteria
 
 __all__ = ["assess"]
 

@@ -29,11 +29,11 @@ from numba import njit
 from t3kr_pin.linalg4 import FASTMATH as _FM
 from numba.core.registry import CPUDispatcher
 
-from ..dynamics.kernels import MassModel, mass_bias, model_work, terms
-from ..kinematics_kernels import Geometry, fk
-from ..linalg4 import solve4
-from ..errors import ParameterError
-from ..signals import ModelPoint
+from t3kr_pin.dynamics.kernels import MassModel, mass_bias, model_work, terms
+from t3kr_pin.kinematics_kernels import Geometry, fk
+from t3kr_pin.linalg4 import solve4
+from t3kr_pin.errors import ParameterError
+from t3kr_pin.signals import ModelPoint
 
 __all__ = [
     "Friction",

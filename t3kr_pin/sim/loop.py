@@ -13,13 +13,13 @@ import copy
 
 import numpy as np
 
-from ..errors import ArgumentError, SimulationError, T3KRError
-from ..params import FailureCriteria, PlantParams, T3KRParams
-from ..signals import Measurement, ModelPoint, Setpoint
-from . import kernels as sk
-from .failure import assess
-from .plant import Plant
-from .result import SimResult
+from t3kr_pin.errors import ArgumentError, SimulationError, T3KRError
+from t3kr_pin.params import FailureCriteria, PlantParams, T3KRParams
+from t3kr_pin.signals import Measurement, ModelPoint, Setpoint
+from t3kr_pin.sim import kernels as sk
+from t3kr_pin.sim.failure import assess
+from t3kr_pin.sim.plant import Plant
+from t3kr_pin.sim.result import SimResult
 
 __all__ = ["simulate"]
 

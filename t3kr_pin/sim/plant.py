@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dynamics import MODELS, Dynamics
-from ..errors import ParameterError, WorkspaceError
-from ..kinematics import T3KRKinematics
-from ..params import PlantParams, T3KRParams
-from . import kernels as sk
+from t3kr_pin.dynamics import MODELS, Dynamics
+from t3kr_pin.errors import ParameterError, WorkspaceError
+from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.params import PlantParams, T3KRParams
+from t3kr_pin.sim import kernels as sk
 
 __all__ = ["Plant"]
 
@@ -43,7 +43,7 @@ class Plant:
             self.dynamics = model
             self.model_name = type(model).__name__
         elif isinstance(model, str) and model in MODELS:
-            from ..robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
+            from t3kr_pin.robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
 
             self.dynamics = T3KR.from_params(params).dynamics(model, backend=backend)
             self.model_name = model if model != "exact" else f"exact ({backend})"

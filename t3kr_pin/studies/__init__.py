@@ -6,10 +6,10 @@
 held-out ones; :mod:`~t3kr_pin.studies.cluster` gives the Dask client they run on.
 """
 
-from .cluster import dask_client
-from .montecarlo import MonteCarloStudy, montecarlo, run_case, summarize
-from .perturbations import DEFAULTS, PERTURBATIONS, Case, Perturbations, draw_case
-from .tuning import TuningResult, gain_space, heldout_cases, heldout_rows, training_cases, tune
+from t3kr_pin.studies.cluster import dask_client
+from t3kr_pin.studies.montecarlo import MonteCarloStudy, montecarlo, run_case, summarize
+from t3kr_pin.studies.perturbations import DEFAULTS, PERTURBATIONS, Case, Perturbations, draw_case
+from t3kr_pin.studies.tuning import TuningResult, gain_space, heldout_cases, heldout_rows, training_cases, tune
 
 __all__ = [
     "dask_client",

@@ -23,7 +23,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         finally:
             client.close()
         return
-    from ..output import sigint_ignored_by_children
+    from t3kr_pin.output import sigint_ignored_by_children
 
     with sigint_ignored_by_children():  # the workers never see a Ctrl-C: the client handles it
         cluster = LocalCluster(

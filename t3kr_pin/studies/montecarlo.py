@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ScenarioError, T3KRError
-from ..output import replace_atomically
-from ..experiments.run import plan_scenario, run
-from .perturbations import Perturbations, draw_case
+from t3kr_pin.errors import ScenarioError, T3KRError
+from t3kr_pin.output import replace_atomically
+from t3kr_pin.experiments.run import plan_scenario, run
+from t3kr_pin.studies.perturbations import Perturbations, draw_case
 
 __all__ = ["MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
 
@@ -130,7 +130,7 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
     Raises:
         ScenarioError: ``resume`` on a directory without the same study, or a new study on one with results.
     """
-    from ..robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.robot import T3KR  # noqa: PLC0415
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

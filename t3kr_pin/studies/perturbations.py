@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ScenarioError
-from ..params import T3KRParams
+from t3kr_pin.errors import ScenarioError
+from t3kr_pin.params import T3KRParams
 
 __all__ = ["PERTURBATIONS", "DEFAULTS", "Perturbations", "Case", "draw_case"]
 

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .montecarlo import run_case
-from .perturbations import Perturbations, draw_case
+from t3kr_pin.studies.montecarlo import run_case
+from t3kr_pin.studies.perturbations import Perturbations, draw_case
 
 __all__ = ["SAMPLERS", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
@@ -88,7 +88,7 @@ def heldout_cases(scenario, n: int, seed: int):
 
 
 def _cases(scenario, n: int, seed: int):
-    from ..robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.robot import T3KR  # noqa: PLC0415
 
     box = T3KR.load().kinematics.workspace_box()
     p = Perturbations.parse(scenario.montecarlo, scenario.name)
@@ -133,7 +133,7 @@ def _sampler(name: str, seed: int):
     if name == "cmaes":
         # CMA-ES in the log of each gain (the space is log-uniform); restarts with a larger population
         return optuna.samplers.CmaEsSampler(seed=seed, restart_strategy=None, warn_independent_sampling=False)
-    from ..errors import ArgumentError  # noqa: PLC0415
+    from t3kr_pin.errors import ArgumentError  # noqa: PLC0415
 
     raise ArgumentError(f"tune: sampler = {name!r}; expected one of {list(SAMPLERS)}")
 
@@ -160,7 +160,7 @@ def tune(
     from optuna.storages import JournalStorage  # noqa: PLC0415
     from optuna.storages.journal import JournalFileBackend  # noqa: PLC0415
 
-    from ..experiments.run import plan_scenario  # noqa: PLC0415
+    from t3kr_pin.experiments.run import plan_scenario  # noqa: PLC0415
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out = Path(out)
