@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import inspect
 
-from t3kr_pin.dynamics import Dynamics
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import GainError
 
 from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain

@@ -5,7 +5,7 @@ A controller maps ``(t, measurement, setpoint)`` to the joint-side torque ``τ``
 ``e = q_d − q`` and ``ė = q̇_d − q̇`` with the *measured* ``q`` and estimated ``q̇``.
 
 A controller's law is written once, as a :class:`~t3kr_pin.signals.CompiledLaw`:
-:class:`LawController` evaluates its model through the :class:`~t3kr_pin.dynamics.Dynamics`
+:class:`LawController` evaluates its model through the :class:`~t3kr_pin.interfaces.Dynamics`
 interface and calls the law; the simulator's compiled loop calls the same law.
 """
 
@@ -15,7 +15,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from t3kr_pin.dynamics import Dynamics
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import GainError
 from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint
 
@@ -140,7 +140,7 @@ class ModelBasedController(LawController):
     """A controller with a dynamics model (exact or Codourey, possibly with a parameter error).
 
     Args:
-        model: Its :class:`~t3kr_pin.dynamics.Dynamics`.
+        model: Its :class:`~t3kr_pin.interfaces.Dynamics`.
     """
 
     model_based = True

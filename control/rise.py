@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.dynamics import Dynamics
+from t3kr_pin.interfaces import Dynamics
 
 from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
 

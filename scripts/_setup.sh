@@ -91,6 +91,10 @@ ensure_venv() {
     die "the install failed (the whole log: $T3KR_VENV/install.log)"
   fi
   say "installed in $((SECONDS - start)) s"
+  # a reinstall may follow a change of the package's layout: numba unpickles a stale cache index
+  # (whose types name moved modules) before it checks it, and fails; so the tree's cache starts afresh
+  find "$T3KR_ROOT/t3kr_pin" "$T3KR_ROOT/control" "$T3KR_ROOT/trajectories" -path '*/__pycache__/*' \
+    \( -name '*.nbi' -o -name '*.nbc' -o -name 't3kr-*.ok' \) -delete 2>/dev/null || true
   # numba's kernels compiled once, in this environment (the cache goes beside the installed sources)
   if ! "$T3KR_VENV/bin/t3kr" precompile; then
     say "precompiling failed; the first t3kr command will compile what it needs (and say so)"

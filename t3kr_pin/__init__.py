@@ -1,8 +1,10 @@
 """t3kr-pin: model, simulate and control the T3KR parallel robot with Pinocchio.
 
-Layer 0 (this package's top level): parameters, errors, the generic closed-chain loader,
-loop closure, kinematics and dynamics. Simulation (:mod:`t3kr_pin.sim`) and applications
-(:mod:`t3kr_pin.experiments`, :mod:`t3kr_pin.cli`) live in subpackages imported on demand.
+Layer 0: :mod:`t3kr_pin.chain` (any closed chain: loader, closure, dynamics, MJCF export),
+:mod:`t3kr_pin.t3kr` (the robot: parameters' URDF, closed-form kinematics and dynamics, the
+Codourey model), the interfaces, parameters and errors. Simulation (:mod:`t3kr_pin.sim`) and
+applications (:mod:`t3kr_pin.experiments`, :mod:`t3kr_pin.cli`) live in subpackages imported on
+demand. The public names below keep working from ``t3kr_pin`` whichever module holds them.
 """
 
 from importlib import import_module
@@ -27,24 +29,24 @@ from t3kr_pin.errors import (
 # The rest is imported on first use (PEP 562): ``import t3kr_pin`` costs no Pinocchio or numba
 # import, so the command line starts inside its own Ctrl-C handler and ``t3kr --help`` is quick.
 _LAZY = {
-    "ClosedChain": ".closed_chain",
-    "MODELS": ".dynamics",
-    "ClosedFormDynamics": ".dynamics",
-    "CodoureyDynamics": ".dynamics",
-    "Dynamics": ".dynamics",
-    "ExactDynamics": ".dynamics",
-    "T3KRKinematics": ".kinematics",
-    "ClosedChainModel": ".loader",
-    "Loop": ".loader",
-    "build_closed_chain": ".loader",
-    "load_closed_chain": ".loader",
-    "MjcfExport": ".mjcf",
-    "export_mjcf": ".mjcf",
+    "ClosedChain": ".chain.closure",
+    "MODELS": ".t3kr.models",
+    "ClosedFormDynamics": ".t3kr.closed_form",
+    "CodoureyDynamics": ".t3kr.closed_form",
+    "Dynamics": ".interfaces",
+    "ExactDynamics": ".chain.dynamics",
+    "T3KRKinematics": ".t3kr.kinematics",
+    "ClosedChainModel": ".chain.model",
+    "Loop": ".chain.model",
+    "build_closed_chain": ".chain.loader",
+    "load_closed_chain": ".chain.loader",
+    "MjcfExport": ".chain.mjcf",
+    "export_mjcf": ".chain.mjcf",
     "FailureCriteria": ".params",
     "PlantParams": ".params",
     "T3KRParams": ".params",
     "describe": ".params",
-    "T3KR": ".robot",
+    "T3KR": ".t3kr.robot",
 }
 
 

@@ -19,7 +19,7 @@ __all__ = ["main"]
 
 def _cmd_model(args: argparse.Namespace) -> int:
     from t3kr_pin.params import PlantParams, describe
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.t3kr.robot import T3KR
 
     robot = T3KR.load()
     p = robot.params
@@ -54,7 +54,7 @@ def _carrying(plan, t) -> np.ndarray:
 def _figures(rep, out: Path, written: list) -> None:
     from t3kr_pin import plots
     from t3kr_pin.trajectories import fly
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.t3kr.robot import T3KR
 
     robot = T3KR.load()
     limit = robot.params.motor_torque_limit
@@ -78,7 +78,7 @@ def _figures(rep, out: Path, written: list) -> None:
 def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
     from t3kr_pin.viz import Scene, start_viewer, stop_viewer
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.t3kr.robot import T3KR
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
@@ -98,7 +98,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario, plan_scenario, run
     from t3kr_pin.output import check_file, staged_file
     from t3kr_pin.viz import Scene, start_viewer, stop_viewer
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.t3kr.robot import T3KR
 
     if args.html:
         check_file(args.html, args.force, "--html")  # before the work, not after it
@@ -224,7 +224,7 @@ def _write_run(sc, rec, out: Path, force: bool) -> list[str]:
     from t3kr_pin import plots
     from t3kr_pin.experiments.report import run_json, timeseries_csv
     from t3kr_pin.output import staged_directory
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.t3kr.robot import T3KR
     from t3kr_pin.trajectories import fly
 
     robot = T3KR.load()
@@ -559,9 +559,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 def _cmd_export_mjcf(args: argparse.Namespace) -> int:
     from t3kr_pin.errors import ExportError
-    from t3kr_pin.loader import load_closed_chain
-    from t3kr_pin.mjcf import export_mjcf
-    from t3kr_pin.robot import T3KR
+    from t3kr_pin.chain.loader import load_closed_chain
+    from t3kr_pin.chain.mjcf import export_mjcf
+    from t3kr_pin.t3kr.robot import T3KR
 
     if (args.urdf is None) != (args.yaml is None):
         raise ExportError("--urdf and --yaml go together (a closed chain needs both files)")

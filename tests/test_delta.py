@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from t3kr_pin import ExactDynamics, IdleFreedomWarning
-from t3kr_pin.loader import build_closed_chain
+from t3kr_pin.chain.loader import build_closed_chain
 
 from .robots import DELTA, delta
 

@@ -11,9 +11,9 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from t3kr_pin import ExactDynamics, LoopClosureError
-from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.chain.closure import ClosedChain
 from t3kr_pin.errors import ModelFileWarning
-from t3kr_pin.loader import build_closed_chain
+from t3kr_pin.chain.loader import build_closed_chain
 
 from .robots import _fixed, _inertial, _revolute
 

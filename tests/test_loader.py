@@ -8,7 +8,7 @@ import pytest
 
 from t3kr_pin import T3KR, ExactDynamics, LoopClosureError, ModelFileError, load_closed_chain
 from t3kr_pin.errors import ModelFileWarning
-from t3kr_pin.urdf_gen import urdf_text, yaml_text
+from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf" / "t3kr.urdf"
@@ -168,7 +168,7 @@ def test_home_pose_where_loops_cannot_close(files):
     with pytest.warns(ModelFileWarning, match=r"cannot be closed at the home motor values .* taken as the home") as said:
         chain = load_closed_chain(u, y)
     assert len([w for w in said if issubclass(w.category, ModelFileWarning)]) == 1
-    from t3kr_pin.closed_chain import ClosedChain
+    from t3kr_pin.chain.closure import ClosedChain
 
     assert np.abs(ClosedChain(chain).residual(chain.home_tree)).max() < 1e-12
     assert chain.home[2] < 1.4 and np.allclose(chain.home_tree[chain.idx_q], chain.home)
@@ -183,7 +183,7 @@ def test_files_that_do_not_match_the_parameters_are_refused(tmp_path):
     import dataclasses
 
     from t3kr_pin import T3KRParams
-    from t3kr_pin.urdf_gen import write_files
+    from t3kr_pin.t3kr.urdf_gen import write_files
 
     u, y = write_files(tmp_path, dataclasses.replace(T3KRParams(), base_radius=0.27))
     with pytest.raises(ModelFileError, match=r"does not match the geometry of the given T3KRParams: .* residual of"):

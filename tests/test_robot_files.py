@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, given, settings
 
 from t3kr_pin import ModelFileError, T3KRError, load_closed_chain
 from t3kr_pin.errors import ModelFileWarning
-from t3kr_pin.loader import build_closed_chain
-from t3kr_pin.urdf_checks import native_stderr, urdfdom_reasons
+from t3kr_pin.chain.loader import build_closed_chain
+from t3kr_pin.chain.urdf_checks import native_stderr, urdfdom_reasons
 
 from .robots import five_bar
 
@@ -140,7 +140,7 @@ def test_what_urdfdom_alone_finds_becomes_the_projects_error(monkeypatch, capfd)
     assert capfd.readouterr().err == ""
     assert "Unable to parse component [nan] to a double (while parsing a vector value)" in urdfdom_reasons(captured[0])
     # with the project's number check switched off, urdfdom's reasons are the error's
-    monkeypatch.setattr("t3kr_pin.loader.check_numbers", lambda root, name: [])
+    monkeypatch.setattr("t3kr_pin.chain.loader.check_numbers", lambda root, name: [])
     with pytest.raises(ModelFileError, match=r"URDF file 'x.urdf' could not be read by urdfdom: Unable to parse component \[nan\]"
                        r".*Malformed parent origin element for joint \[elbow_left\]") as info:
         build_closed_chain(bad, yaml, urdf_name="x.urdf")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from t3kr_pin.dynamics.symbolic import loop_form, tcp_inverse_dynamics
+from t3kr_pin.t3kr.symbolic import loop_form, tcp_inverse_dynamics
 
 
 def _random_states(kin, rng, n):

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from t3kr_pin.errors import TrajectoryError, WorkspaceError
-from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.release import Release, plan_release

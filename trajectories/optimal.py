@@ -10,7 +10,7 @@ IPOPT from the casadi wheel.
 ``j`` per interval, integrated exactly (``p⁺ = p + v h + a h²/2 + j h³/6``, …), so the
 trajectory is a C² piecewise cubic and the kinematics have no discretisation error. The
 joint torques come from the exact closed-form dynamics written in CasADi
-(:func:`t3kr_pin.dynamics.symbolic.tcp_inverse_dynamics`, with each phase's payload) and
+(:func:`t3kr_pin.t3kr.symbolic.tcp_inverse_dynamics`, with each phase's payload) and
 are bounded at every node and interval midpoint, as are the joint speeds and accelerations
 and the reachability of the pose; the same limits as toppra's: motor torque ``N τ_max`` times
 ``torque_margin``, motor speed / N, :attr:`~t3kr_pin.params.T3KRParams.joint_acceleration_limit`.
@@ -40,10 +40,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from t3kr_pin.dynamics.closed_form import ClosedFormDynamics
-from t3kr_pin.dynamics.symbolic import loop_form
+from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
+from t3kr_pin.t3kr.symbolic import loop_form
 from t3kr_pin.errors import PlanningError, TrajectoryError
-from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
 
 from t3kr_pin.trajectories.cycle import PickAndThrowPlan, _Hold

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from t3kr_pin.errors import WorkspaceError
-from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 
 __all__ = ["JointReference", "joint_reference"]
 
@@ -54,7 +54,7 @@ def joint_reference(kinematics: T3KRKinematics, samples, events=()) -> JointRefe
     closed-form ``kinematics``; ``events`` (picks, releases) are passed through.
 
     ``q_d = IK(X)``, ``q̇_d = J⁻¹ Ẋ``, ``q̈_d = J⁻¹ (Ẍ − J̇ q̇_d)``, in one compiled pass
-    (:meth:`~t3kr_pin.kinematics.T3KRKinematics.joint_path`).
+    (:meth:`~t3kr_pin.t3kr.kinematics.T3KRKinematics.joint_path`).
 
     Raises:
         WorkspaceError: a sample is unreachable or ``cond(J)`` exceeds the limit (names its time).

@@ -28,7 +28,7 @@ import numpy as np
 
 from t3kr_pin.errors import ScenarioError
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.robot import T3KR
+from t3kr_pin.t3kr.robot import T3KR
 from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.experiments.scenario import Scenario
 

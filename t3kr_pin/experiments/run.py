@@ -17,7 +17,7 @@ import numpy as np
 
 from t3kr_pin.errors import SimulationError, T3KRError
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.robot import T3KR
+from t3kr_pin.t3kr.robot import T3KR
 from t3kr_pin.sim import Metrics, SimResult, simulate
 from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
 from t3kr_pin.experiments.scenario import Scenario

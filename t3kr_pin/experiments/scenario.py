@@ -127,7 +127,7 @@ def load_scenario(source: str | Path) -> Scenario:
 @functools.lru_cache(maxsize=1)
 def _gain_check_model():
     """A dynamics model to build model-based controllers with, only to check their gains."""
-    from t3kr_pin.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
 
     return T3KR.load().dynamics("codourey")
 

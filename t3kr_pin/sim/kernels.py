@@ -26,12 +26,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.linalg4 import FASTMATH as _FM
+from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 from numba.core.registry import CPUDispatcher
 
-from t3kr_pin.dynamics.kernels import MassModel, mass_bias, model_work, terms
-from t3kr_pin.kinematics_kernels import Geometry, fk
-from t3kr_pin.linalg4 import solve4
+from t3kr_pin.t3kr.dynamics_kernels import MassModel, mass_bias, model_work, terms
+from t3kr_pin.t3kr.kinematics_kernels import Geometry, fk
+from t3kr_pin.t3kr.linalg4 import solve4
 from t3kr_pin.errors import ParameterError
 from t3kr_pin.signals import ModelPoint
 
@@ -102,7 +102,7 @@ class PlantContext(NamedTuple):
         M, h, f: (4, 4), (4,), (4,) scratch.
         ok: (1,) 1.0 while ``X``/``q_prev`` hold a solved pose.
 
-    The plant's dynamics scratch (a :class:`~t3kr_pin.dynamics.kernels.ModelWork`, whose
+    The plant's dynamics scratch (a :class:`~t3kr_pin.t3kr.dynamics_kernels.ModelWork`, whose
     ``kin.J`` is the Jacobian at ``q_prev`` after a solve) travels beside it as its own argument.
     """
 
@@ -377,7 +377,7 @@ def _closed_loop(
     return Status.OK, n - 1
 
 
-_KERNEL_SOURCES = ("linalg4.py", "kinematics_kernels.py", "dynamics/kernels.py", "sim/kernels.py")
+_KERNEL_SOURCES = ("t3kr/linalg4.py", "t3kr/kinematics_kernels.py", "t3kr/dynamics_kernels.py", "sim/kernels.py")
 _specialised: dict = {}
 
 
@@ -405,7 +405,7 @@ _SOURCES = _sources_digest()
 def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates: bool = True):
     """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time.
 
-    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.linalg4.FASTMATH`).
+    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.t3kr.linalg4.FASTMATH`).
     """
     h = hashlib.sha1(_SOURCES + fingerprint)
     key = f"{name}_{h.hexdigest()[:16]}"

@@ -51,7 +51,7 @@ def simulate(
         params: The true robot (default :class:`T3KRParams`).
         plant: Perturbations and timing (default :class:`PlantParams`); the reference's
             sampling period must equal ``plant.control_period`` [s].
-        model: Plant model: a name of :data:`t3kr_pin.dynamics.MODELS` or a Dynamics instance.
+        model: Plant model: a name of :data:`t3kr_pin.t3kr.models.MODELS` or a Dynamics instance.
         backend: Backend of the ``"exact"`` plant: ``"closed_form"`` or ``"pinocchio"``.
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from t3kr_pin.dynamics import MODELS, Dynamics
+from t3kr_pin.t3kr.models import MODELS
+
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import ParameterError, WorkspaceError
-from t3kr_pin.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.params import PlantParams, T3KRParams
 from t3kr_pin.sim import kernels as sk
 
@@ -19,12 +21,12 @@ class Plant:
     Args:
         params: Robot parameters (the *true* robot).
         perturbations: Friction values and the integration step (``control_period / substeps``).
-        model: A model name of :data:`t3kr_pin.dynamics.MODELS` (``"exact"``: the closed chain's
-            rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.dynamics.Dynamics`.
+        model: A model name of :data:`t3kr_pin.t3kr.models.MODELS` (``"exact"``: the closed chain's
+            rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.interfaces.Dynamics`.
         backend: For ``"exact"``: ``"closed_form"`` (compiled; equal to Pinocchio to 1e-12,
             tested) or ``"pinocchio"`` (integrated in Python, slower; the cross-check).
 
-    A model with a compiled form (:meth:`~t3kr_pin.dynamics.ClosedFormDynamics.compiled_form`)
+    A model with a compiled form (:meth:`~t3kr_pin.t3kr.closed_form.ClosedFormDynamics.compiled_form`)
     is integrated by the compiled kernels of :mod:`t3kr_pin.sim.kernels`; any other by the
     same RK4 source run in Python. Friction on each joint (joint side):
     ``τ_f = τ_c·tanh(q̇/v_s) + b·q̇``. Saturation: the commanded joint torque ``τ`` becomes
@@ -43,7 +45,7 @@ class Plant:
             self.dynamics = model
             self.model_name = type(model).__name__
         elif isinstance(model, str) and model in MODELS:
-            from t3kr_pin.robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
+            from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
 
             self.dynamics = T3KR.from_params(params).dynamics(model, backend=backend)
             self.model_name = model if model != "exact" else f"exact ({backend})"

@@ -130,7 +130,7 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
     Raises:
         ScenarioError: ``resume`` on a directory without the same study, or a new study on one with results.
     """
-    from t3kr_pin.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

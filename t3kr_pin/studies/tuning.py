@@ -88,7 +88,7 @@ def heldout_cases(scenario, n: int, seed: int):
 
 
 def _cases(scenario, n: int, seed: int):
-    from t3kr_pin.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
 
     box = T3KR.load().kinematics.workspace_box()
     p = Perturbations.parse(scenario.montecarlo, scenario.name)

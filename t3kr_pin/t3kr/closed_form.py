@@ -27,11 +27,11 @@ from typing import NamedTuple
 import numpy as np
 
 from t3kr_pin.errors import ParameterError, WorkspaceError
-from t3kr_pin.kinematics import T3KRKinematics
-from t3kr_pin.kinematics_kernels import Geometry
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics_kernels import Geometry
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.dynamics import kernels as dk
-from t3kr_pin.dynamics.base import Dynamics
+from t3kr_pin.t3kr import dynamics_kernels as dk
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["ClosedFormDynamics", "CodoureyDynamics", "CompiledModel"]
 
@@ -42,8 +42,8 @@ class CompiledModel(NamedTuple):
     """What the compiled kernels need to evaluate a closed-form model.
 
     Attributes:
-        geometry: :class:`~t3kr_pin.kinematics_kernels.Geometry` of the robot.
-        mass: :class:`~t3kr_pin.dynamics.kernels.MassModel` constants (payload excluded).
+        geometry: :class:`~t3kr_pin.t3kr.kinematics_kernels.Geometry` of the robot.
+        mass: :class:`~t3kr_pin.t3kr.dynamics_kernels.MassModel` constants (payload excluded).
         payload: The carried payload [kg].
     """
 

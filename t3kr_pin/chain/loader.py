@@ -27,11 +27,11 @@ import numpy as np
 import pinocchio as pin
 import yaml as _yaml
 
-from t3kr_pin.chain_model import LOOP_TYPES as _LOOP_TYPES
-from t3kr_pin.chain_model import ClosedChainModel, IdleFreedom, Loop, frame_id
-from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.chain.model import LOOP_TYPES as _LOOP_TYPES
+from t3kr_pin.chain.model import ClosedChainModel, IdleFreedom, Loop, frame_id
+from t3kr_pin.chain.closure import ClosedChain
 from t3kr_pin.errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
-from t3kr_pin.urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
+from t3kr_pin.chain.urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 
@@ -59,7 +59,7 @@ def load_closed_chain(
             the dynamics (``idx_q``, ``idx_v``, ``home``), before the motors.
         move_home: Where the loops cannot be closed at the home motor values (the YAML's ``home``,
             else 0), take as home the closed configuration nearest to them with every coordinate free
-            (:meth:`~t3kr_pin.closed_chain.ClosedChain.nearest_closure`, as the collection's toolbox
+            (:meth:`~t3kr_pin.chain.closure.ClosedChain.nearest_closure`, as the collection's toolbox
             does), with a :class:`ModelFileWarning` giving the motor values it moved to and how far.
             ``False`` refuses such a chain instead (:class:`LoopClosureError`).
 
@@ -74,7 +74,7 @@ def load_closed_chain(
 
     Warns:
         IdleFreedomWarning: the mobility exceeds the number of actuators; the warning names the
-            joints of each idle freedom and what it does (see :class:`~t3kr_pin.chain_model.IdleFreedom`).
+            joints of each idle freedom and what it does (see :class:`~t3kr_pin.chain.model.IdleFreedom`).
         ModelFileWarning: ``joint_name`` lists joints the URDF does not have (ignored, as the
             collection's loader ignores them); the home was moved (``move_home``); an axis was
             normalised.
@@ -380,7 +380,7 @@ def _caller_stacklevel() -> int:
     import sys
 
     frame, level = sys._getframe(2), 2
-    package = str(Path(__file__).parent)
+    package = str(Path(__file__).parents[1])  # t3kr_pin (control/ and trajectories/ call no loader)
     while frame is not None and frame.f_code.co_filename.startswith(package):
         frame, level = frame.f_back, level + 1
     return level

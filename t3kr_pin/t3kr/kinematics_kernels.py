@@ -1,12 +1,12 @@
 """Compiled single-configuration kinematics of the T3KR (the simulator's hot path).
 
-The formulas are those of :mod:`t3kr_pin.kinematics` (which documents frames and
+The formulas are those of :mod:`t3kr_pin.t3kr.kinematics` (which documents frames and
 conventions) for one configuration, written as scalar loops that allocate nothing: every
 kernel writes into arrays the caller owns, and a warm start is always an argument. The
 tests hold them against the NumPy batch versions and against Pinocchio.
 
 The geometry travels as a :class:`Geometry` (built by
-:attr:`t3kr_pin.kinematics.T3KRKinematics.geometry`), the scratch space as a
+:attr:`t3kr_pin.t3kr.kinematics.T3KRKinematics.geometry`), the scratch space as a
 :class:`KinWork` (:func:`kin_work`).
 """
 
@@ -18,9 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.linalg4 import FASTMATH as _FM
+from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 
-from t3kr_pin.linalg4 import inv4, solve4
+from t3kr_pin.t3kr.linalg4 import inv4, solve4
 
 __all__ = [
     "Geometry", "KinWork", "kin_work", "fk", "ik", "velocity", "tree_seed", "fk_from", "velocity_at", "FK_TOL", "FK_MAX_ITER",
@@ -224,7 +224,7 @@ def joint_path(X, Xd, Xdd, geo, margin, q, qd, qdd, cond_bound):
 
     Row ``i`` of ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i``, and of its derivative
     ``A_X Ẍ = diag(b) q̈ + r`` gives ``q̈_i`` (``r`` from :func:`velocity`), as in
-    :meth:`t3kr_pin.kinematics.T3KRKinematics.joint_motion`. ``cond_bound[k] = ‖J‖_F ‖J⁻¹‖_F``
+    :meth:`t3kr_pin.t3kr.kinematics.T3KRKinematics.joint_motion`. ``cond_bound[k] = ‖J‖_F ‖J⁻¹‖_F``
     bounds ``cond₂(J)`` from above, with ``J⁻¹ = diag(1/b) A_X`` formed without a solve.
     Writes ``q``, ``qd``, ``qdd`` (n, 4) and ``cond_bound`` (n,); returns -1, or the first
     sample whose pose is unreachable or whose ``A_X`` is singular.

@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from t3kr_pin.errors import LoopClosureError
-from t3kr_pin.chain_model import ClosedChainModel
+from t3kr_pin.chain.model import ClosedChainModel
 
 __all__ = ["ClosedChain"]
 

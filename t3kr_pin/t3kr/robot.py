@@ -8,14 +8,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin import kinematics_kernels as kk
-from t3kr_pin.closed_chain import ClosedChain
-from t3kr_pin.dynamics import BACKENDS, MODELS, ClosedFormDynamics, CodoureyDynamics, Dynamics, ExactDynamics
+from t3kr_pin.t3kr import kinematics_kernels as kk
+from t3kr_pin.chain.closure import ClosedChain
+from t3kr_pin.t3kr.models import BACKENDS, MODELS
+from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics
+from t3kr_pin.interfaces import Dynamics
+from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.errors import ModelFileError, ParameterError, WorkspaceError
-from t3kr_pin.kinematics import T3KRKinematics
-from t3kr_pin.loader import ClosedChainModel, build_closed_chain, load_closed_chain
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.chain.loader import ClosedChainModel, build_closed_chain, load_closed_chain
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.urdf_gen import urdf_text, yaml_text
+from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 
 __all__ = ["T3KR"]
 
@@ -24,12 +27,12 @@ class T3KR:
     """The T3KR parallel robot.
 
     Build it with :meth:`load`. Poses are ``X = (x, y, z, ψ)`` of the TCP in the base frame
-    [m, m, m, rad]; actuated angles ``q`` [rad] (see :mod:`t3kr_pin.kinematics`).
+    [m, m, m, rad]; actuated angles ``q`` [rad] (see :mod:`t3kr_pin.t3kr.kinematics`).
 
     Attributes:
         params: The parameter set (geometry used by the closed-form kinematics).
-        kinematics: Closed-form :class:`~t3kr_pin.kinematics.T3KRKinematics`.
-        chain: The loaded :class:`~t3kr_pin.loader.ClosedChainModel`.
+        kinematics: Closed-form :class:`~t3kr_pin.t3kr.kinematics.T3KRKinematics`.
+        chain: The loaded :class:`~t3kr_pin.chain.loader.ClosedChainModel`.
     """
 
     def __init__(self, chain: ClosedChainModel, params: T3KRParams):
@@ -198,11 +201,11 @@ class T3KR:
         """A joint-space dynamics model of this robot.
 
         Args:
-            name: A name of :data:`t3kr_pin.dynamics.MODELS`: ``"exact"`` (the closed chain's
+            name: A name of :data:`t3kr_pin.t3kr.models.MODELS`: ``"exact"`` (the closed chain's
                 rigid-body dynamics) or ``"codourey"`` (paper, eqs. 1–4, closed form only).
             payload: Mass [kg] carried at the TCP.
             arm_inertia_error: Relative error on I_arm in the model (0.25 = +25 %).
-            backend: How ``"exact"`` is computed (:data:`t3kr_pin.dynamics.BACKENDS`):
+            backend: How ``"exact"`` is computed (:data:`t3kr_pin.t3kr.models.BACKENDS`):
                 ``"pinocchio"`` (the URDF tree projected through the loop-closure Jacobian)
                 or ``"closed_form"`` (equivalent point-mass forearms, equal to it to rounding
                 and several times faster; the simulator's default).

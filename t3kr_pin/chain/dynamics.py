@@ -1,7 +1,7 @@
 """Exact rigid-body dynamics of a closed chain, by Pinocchio on the spanning tree.
 
 The tree's equations ``M_t Q̈ + h_t = B τ + Kᵀ λ`` are projected onto the actuated
-coordinates with ``Q̇ = S q̇`` and ``Q̈ = S q̈ + c`` (:mod:`t3kr_pin.closed_chain`);
+coordinates with ``Q̇ = S q̇`` and ``Q̈ = S q̈ + c`` (:mod:`t3kr_pin.chain.closure`);
 ``Sᵀ Kᵀ = 0`` removes the loop forces:
 
     M(q) = Sᵀ M_t S,     C q̇ + G = Sᵀ (M_t c + h_t),     G = Sᵀ g_t,
@@ -16,16 +16,16 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin.closed_chain import ClosedChain
+from t3kr_pin.chain.closure import ClosedChain
 from t3kr_pin.errors import ParameterError
-from t3kr_pin.chain_model import ClosedChainModel, frame_id
-from t3kr_pin.dynamics.base import Dynamics
+from t3kr_pin.chain.model import ClosedChainModel, frame_id
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["ExactDynamics"]
 
 
 class ExactDynamics(Dynamics):
-    """Exact joint-space dynamics of a :class:`~t3kr_pin.loader.ClosedChainModel`.
+    """Exact joint-space dynamics of a :class:`~t3kr_pin.chain.loader.ClosedChainModel`.
 
     Args:
         chain: The loaded closed chain (works unchanged for a serial robot without loops).

@@ -18,9 +18,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.linalg4 import FASTMATH as _FM
+from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 
-from t3kr_pin.kinematics_kernels import KinWork, fk, kin_work, velocity
+from t3kr_pin.t3kr.kinematics_kernels import KinWork, fk, kin_work, velocity
 
 __all__ = ["MassModel", "ModelWork", "model_work", "mass_bias", "terms", "inverse_dynamics_batch", "evaluate"]
 

@@ -1,14 +1,10 @@
-"""Joint-space dynamics models behind one interface (:class:`Dynamics`).
+"""The T3KR's dynamics models by name: the one registry of model names (the robot, the plant, the
+CLI and scenarios read it) and of the exact model's implementations.
 
-Models are selected by name through :data:`MODELS` and, for ``"exact"``, an implementation
-through :data:`BACKENDS`; use :meth:`t3kr_pin.T3KR.dynamics` to build one for the T3KR.
+Build one with :meth:`t3kr_pin.T3KR.dynamics`.
 """
 
-from t3kr_pin.dynamics.base import Dynamics
-from t3kr_pin.dynamics.closed_form import ClosedFormDynamics, CodoureyDynamics, CompiledModel
-from t3kr_pin.dynamics.exact import ExactDynamics
-
-__all__ = ["Dynamics", "ExactDynamics", "ClosedFormDynamics", "CodoureyDynamics", "CompiledModel", "MODELS", "BACKENDS"]
+__all__ = ["MODELS", "BACKENDS"]
 
 #: The one registry of model names (the robot, the plant, the CLI and scenarios read it), each with its meaning.
 MODELS = {

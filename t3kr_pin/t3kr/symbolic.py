@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from t3kr_pin.dynamics.closed_form import ClosedFormDynamics
+from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 
 __all__ = ["loop_form", "tcp_inverse_dynamics"]
 
@@ -104,7 +104,7 @@ def loop_form(model: ClosedFormDynamics) -> ca.Function:
     (4,) [N, N·m] the residual ``Φ_Xᵀ λ − Q_X`` (zero when ``λ`` balances the platform);
     ``tau`` (4,) [N·m] the joint torques ``Q_q − Φ_qᵀ λ``; ``serial`` (4,) ``−w_i·b′_i / (L l)``,
     the sine of the elbow's angle to the serial singularity (signed: positive on the
-    elbow-out branch that :meth:`~t3kr_pin.kinematics.T3KRKinematics.inverse_kinematics`
+    elbow-out branch that :meth:`~t3kr_pin.t3kr.kinematics.T3KRKinematics.inverse_kinematics`
     takes); ``lam_exact`` (4,) the multipliers that balance the platform for these inputs.
     """
     geo, mm = model.kin.geometry, model.mass_model

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from t3kr_pin import kinematics_kernels as kk
+from t3kr_pin.t3kr import kinematics_kernels as kk
 from t3kr_pin.errors import ArgumentError, WorkspaceError
 from t3kr_pin.params import T3KRParams
 
@@ -37,7 +37,7 @@ class T3KRKinematics:
         params: Geometry (SI units).
     """
 
-    #: :class:`~t3kr_pin.kinematics_kernels.Geometry` of this parameter set, read by the
+    #: :class:`~t3kr_pin.t3kr.kinematics_kernels.Geometry` of this parameter set, read by the
     #: compiled kernels (set in ``__init__``).
     geometry: kk.Geometry
 
@@ -316,11 +316,11 @@ class T3KRKinematics:
             X0: Starting guess [m, rad]; ``None`` starts from the home pose, which selects
                 the assembly mode with the nacelle below the base. Newton stops one step
                 after the residual on ``|C_i − B_i|² − l²`` falls below
-                :data:`~t3kr_pin.kinematics_kernels.FK_TOL` [m²].
+                :data:`~t3kr_pin.t3kr.kinematics_kernels.FK_TOL` [m²].
 
         Raises:
             WorkspaceError: Newton did not converge within
-                :data:`~t3kr_pin.kinematics_kernels.FK_MAX_ITER` steps (no assembly near the
+                :data:`~t3kr_pin.t3kr.kinematics_kernels.FK_MAX_ITER` steps (no assembly near the
                 guess, or a parallel singularity).
         """
         q = self._array(q, "q", "forward_kinematics", batch_ok=False)
