@@ -78,9 +78,8 @@ def _generic_chains(robot) -> None:
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from tests.robots import delta, five_bar  # noqa: PLC0415  (test robots of our own)
-
-    from t3kr_pin import ExactDynamics, IdleFreedomWarning, build_closed_chain  # noqa: PLC0415
+    from t3kr_pin import ExactDynamics, IdleFreedomWarning, build_closed_chain
+    from tests.robots import delta, five_bar
 
     print("generic chains, mass_and_bias (closure from home included), median ms per call:")
     with warnings.catch_warnings():

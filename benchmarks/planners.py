@@ -14,11 +14,11 @@ import time
 
 import numpy as np
 from _machine import machine
-from t3kr_pin.trajectories import sampled_release_misses
 
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.planning import plan_record, plan_with
 from t3kr_pin.experiments.run import run
+from t3kr_pin.trajectories import sampled_release_misses
 
 PLANS = [("scurve", "same-jerk"), ("toppra", "same"), ("casadi", "same"), ("casadi", "same-jerk"), ("toppra", "torque"), ("casadi", "torque")]
 CONTROLLERS = ("erise+", "ffpd")

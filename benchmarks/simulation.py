@@ -16,11 +16,11 @@ from _machine import machine, median_s
 from numba import njit
 
 from t3kr_pin import T3KR
-from t3kr_pin.t3kr import kinematics_kernels as kk
-from t3kr_pin.t3kr import dynamics_kernels as dk
 from t3kr_pin.experiments import build_controller, load_scenario, plan_scenario
 from t3kr_pin.sim import kernels as sk
 from t3kr_pin.sim import simulate
+from t3kr_pin.t3kr import dynamics_kernels as dk
+from t3kr_pin.t3kr import kinematics_kernels as kk
 
 
 # ---- per-kernel costs, measured inside compiled code (no Python call overhead) -----------------

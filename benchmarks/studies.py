@@ -73,10 +73,10 @@ def main() -> None:
 
 def _release_search_ratio(jit, p) -> None:
     """The compiled release search against the same search on ruckig, on the same releases (best of 3 each)."""
-    from t3kr_pin import T3KR, T3KRParams  # noqa: PLC0415
-    from t3kr_pin.trajectories import release as rel  # noqa: PLC0415
-    from t3kr_pin.trajectories.cycle import release_boxes  # noqa: PLC0415
-    from t3kr_pin.trajectories.release_search import problem_vector, search  # noqa: PLC0415
+    from t3kr_pin import T3KR, T3KRParams
+    from t3kr_pin.trajectories import release as rel
+    from t3kr_pin.trajectories.cycle import release_boxes
+    from t3kr_pin.trajectories.release_search import problem_vector, search
 
     compiled, ruckig = [], []
     for k in range(4):

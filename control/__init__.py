@@ -10,13 +10,12 @@ from __future__ import annotations
 
 import inspect
 
-from t3kr_pin.interfaces import Dynamics
-from t3kr_pin.errors import GainError
-
 from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
 from t3kr_pin.control.model_based import ComputedTorque, PDPlus
 from t3kr_pin.control.pd import FFPD, PD
-from t3kr_pin.control.rise import ERISEPlus, RISE
+from t3kr_pin.control.rise import RISE, ERISEPlus
+from t3kr_pin.errors import GainError
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = [
     "Controller",

@@ -15,9 +15,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import GainError
-from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint
+from t3kr_pin.interfaces import Dynamics
+from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint, is_compiled
 
 __all__ = ["Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "gain"]
 
@@ -99,8 +99,6 @@ class LawController(Controller):
         raise NotImplementedError
 
     def compiled_law(self):
-        from t3kr_pin.sim.kernels import is_compiled  # noqa: PLC0415  (numba is imported with the kernels)
-
         return (self.law, self.law_gains()) if is_compiled(self.law.step) else None
 
     def _evaluate(self, t, measurement: Measurement, setpoint: Setpoint, reset: bool) -> np.ndarray:

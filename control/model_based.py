@@ -7,10 +7,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.interfaces import Dynamics
-
 from t3kr_pin.control.base import CompiledLaw, ModelBasedController, ModelPoint, gain
 from t3kr_pin.control.pd import PDGains
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["PDPlus", "ComputedTorque", "PDPlusGains", "pdplus_step", "ct_step"]
 

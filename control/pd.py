@@ -7,9 +7,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.interfaces import Dynamics
-
 from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["PD", "FFPD", "PDGains", "pd_step", "ffpd_step"]
 

@@ -16,9 +16,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.interfaces import Dynamics
-
 from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
+from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["RISE", "ERISEPlus", "RiseGains", "rise_step", "erise_step", "RISE_STATE_SIZE"]
 

@@ -53,8 +53,8 @@ def _carrying(plan, t) -> np.ndarray:
 
 def _figures(rep, out: Path, written: list) -> None:
     from t3kr_pin import plots
-    from t3kr_pin.trajectories import fly
     from t3kr_pin.t3kr.robot import T3KR
+    from t3kr_pin.trajectories import fly
 
     robot = T3KR.load()
     limit = robot.params.motor_torque_limit
@@ -77,8 +77,8 @@ def _figures(rep, out: Path, written: list) -> None:
 
 def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
-    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
     from t3kr_pin.t3kr.robot import T3KR
+    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
 
     name, sc = next(iter(rep.scenarios.items()))
     rec = rep.records[rep.variants[0], name, "erise+"]
@@ -97,8 +97,8 @@ def _animation(rep, path: Path) -> bool:
 def _cmd_view(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario, plan_scenario, run
     from t3kr_pin.output import check_file, staged_file
-    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
     from t3kr_pin.t3kr.robot import T3KR
+    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
 
     if args.html:
         check_file(args.html, args.force, "--html")  # before the work, not after it
@@ -303,8 +303,8 @@ def _plan_rows(sc, entries, params):
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from t3kr_pin import plots
-    from t3kr_pin.experiments import load_scenario
     from t3kr_pin.errors import ScenarioError
+    from t3kr_pin.experiments import load_scenario
     from t3kr_pin.experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_with, write_plan
     from t3kr_pin.output import check_directory, staged_directory
     from t3kr_pin.params import T3KRParams
@@ -353,7 +353,7 @@ def _driving_parameter(rows) -> str:
     Bins, not a correlation: a failure band inside the range (ERISE+ at 9 G fails for I_arm errors
     of +0.05..+0.2 and not on either side) would be invisible to a trend.
     """
-    from t3kr_pin.studies.perturbations import PERTURBATIONS
+    from t3kr_pin.experiments.perturbations import PERTURBATIONS
 
     names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
     f = np.array([r["failed"] == "true" for r in rows])
@@ -390,7 +390,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     _write_csv(out / "summary.csv", summary)
     plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
     if any(r["failed"] == "true" for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
-        from t3kr_pin.studies.perturbations import PERTURBATIONS
+        from t3kr_pin.experiments.perturbations import PERTURBATIONS
 
         param = _driving_parameter(rows)
         unit = PERTURBATIONS.get(param, ("m" if param.startswith(("pick_", "target_")) else "kg",))[0]
@@ -455,7 +455,6 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
 def _controller_list(text: str, flag: str) -> tuple:
     """Controller names from a comma-separated option, each one known."""
     from t3kr_pin.control import CONTROLLERS
-
     from t3kr_pin.errors import ScenarioError
 
     names = tuple(c.strip() for c in text.split(",") if c.strip())
@@ -510,7 +509,6 @@ def _cmd_precompile(args: argparse.Namespace) -> int:
     import tempfile
 
     from t3kr_pin.control import CONTROLLERS
-
     from t3kr_pin.experiments import load_scenario
     from t3kr_pin.experiments.run import warm_up
 
@@ -558,9 +556,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_mjcf(args: argparse.Namespace) -> int:
-    from t3kr_pin.errors import ExportError
     from t3kr_pin.chain.loader import load_closed_chain
     from t3kr_pin.chain.mjcf import export_mjcf
+    from t3kr_pin.errors import ExportError
     from t3kr_pin.t3kr.robot import T3KR
 
     if (args.urdf is None) != (args.yaml is None):

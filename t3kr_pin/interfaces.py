@@ -49,7 +49,7 @@ class Dynamics(ABC):
         """Gravity torque ``G(q)`` [N·m] (the torque that holds the robot still)."""
 
     @abstractmethod
-    def with_payload(self, payload: float) -> "Dynamics":
+    def with_payload(self, payload: float) -> Dynamics:
         """The same model carrying ``payload`` [kg] at the TCP."""
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

@@ -145,8 +145,8 @@ def sigint_ignored_by_children() -> Iterator[None]:
     within this block is lost in this process too (POSIX discards an ignored signal), so keep it
     short. Outside the main thread nothing changes.
     """
-    import signal  # noqa: PLC0415
-    import threading  # noqa: PLC0415
+    import signal
+    import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -167,8 +167,8 @@ def sigint_deferred() -> Iterator[None]:
     ends, so no Ctrl-C is lost. Outside the main thread, or where POSIX signal masks do not exist,
     nothing is blocked.
     """
-    import signal  # noqa: PLC0415
-    import threading  # noqa: PLC0415
+    import signal
+    import threading
 
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
         yield

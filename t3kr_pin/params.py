@@ -278,7 +278,7 @@ class PlantParams:
                     f"PlantParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected {expected}"
                 )
 
-    def nominal(self) -> "PlantParams":
+    def nominal(self) -> PlantParams:
         """The same timing with every perturbation switched off."""
         return dataclasses.replace(
             self, coulomb_friction=0.0, viscous_friction=0.0, noise_std=0.0, arm_inertia_error=0.0

@@ -8,15 +8,16 @@ simulator's compiled loop call.
 from __future__ import annotations
 
 import inspect
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import Callable, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from t3kr_pin.errors import ArgumentError
 
-__all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw", "LAW_ARGUMENTS"]
+__all__ = ["Measurement", "Setpoint", "ModelPoint", "CompiledLaw", "LAW_ARGUMENTS", "is_compiled"]
 
 
 class Measurement(NamedTuple):
@@ -32,6 +33,13 @@ class Setpoint(NamedTuple):
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+
+
+def is_compiled(fn) -> bool:
+    """Whether ``fn`` is a numba-compiled (``@njit``) function, which the simulator's compiled loop can call."""
+    from numba.core.registry import CPUDispatcher  # here: importing the signals loads no numba
+
+    return isinstance(fn, CPUDispatcher)
 
 
 #: The arguments of a law's ``step``, in order (see :class:`CompiledLaw`).

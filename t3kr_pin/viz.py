@@ -12,8 +12,8 @@ import warnings
 
 import numpy as np
 
-from t3kr_pin.errors import ModelFileWarning
 from t3kr_pin.chain.urdf_checks import native_stderr, urdfdom_reasons
+from t3kr_pin.errors import ModelFileWarning
 
 __all__ = ["Scene", "start_viewer", "stop_viewer"]
 

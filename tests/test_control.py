@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from t3kr_pin import GainError
 from t3kr_pin.control import CONTROLLERS, FFPD, RISE, ERISEPlus, PDPlus, make_controller
 from t3kr_pin.control.base import Measurement, Setpoint
-from t3kr_pin import GainError
 
 from .conftest import workspace_samples
 

@@ -260,7 +260,7 @@ def test_the_first_planning_command_announces_the_planner_compile_once(tmp_path)
     runs = [subprocess.run([sys.executable, "-m", "t3kr_pin.cli", "check", "scenario1"], capture_output=True, text=True,
                            env=env, timeout=600) for _ in range(2)]
     assert [r.returncode for r in runs] == [0, 0]
-    from t3kr_pin.trajectories.release_search import COMPILE_ESTIMATE_S  # noqa: PLC0415
+    from t3kr_pin.trajectories.release_search import COMPILE_ESTIMATE_S
 
     assert runs[0].stderr.strip() == (
         f"t3kr: compiling the release planner once, ~{COMPILE_ESTIMATE_S} s (numba caches it for later runs)"

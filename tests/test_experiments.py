@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from t3kr_pin.control import ERISEPlus
 from t3kr_pin import ScenarioError
+from t3kr_pin.control import ERISEPlus
 from t3kr_pin.experiments import load_scenario, plan_scenario, run
 from t3kr_pin.experiments.tuning import tune_delta
 

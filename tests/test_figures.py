@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from t3kr_pin import plots

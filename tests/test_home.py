@@ -12,8 +12,8 @@ from scipy.optimize import minimize_scalar
 
 from t3kr_pin import ExactDynamics, LoopClosureError
 from t3kr_pin.chain.closure import ClosedChain
-from t3kr_pin.errors import ModelFileWarning
 from t3kr_pin.chain.loader import build_closed_chain
+from t3kr_pin.errors import ModelFileWarning
 
 from .robots import _fixed, _inertial, _revolute
 

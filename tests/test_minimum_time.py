@@ -6,8 +6,8 @@ from ruckig import InputParameter, Ruckig, Trajectory
 
 import t3kr_pin.trajectories.release as rel
 from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
-from t3kr_pin.trajectories.minimum_time import OK, segment_time
 from t3kr_pin.trajectories.cycle import release_boxes
+from t3kr_pin.trajectories.minimum_time import OK, segment_time
 from t3kr_pin.trajectories.release import RESTART_EDGES, SIMPLEX_EDGE, start_points, trajectory_extrema
 from t3kr_pin.trajectories.release_search import problem_vector, search
 from t3kr_pin.trajectories.scurve import plan_segment

@@ -8,13 +8,13 @@ of the sampled reference with an adaptive integrator, and track the plans with t
 
 import numpy as np
 import pytest
-from t3kr_pin.trajectories import fly, time_optimal_cycle
-from t3kr_pin.trajectories.optimal import minimum_time_cycle
 
 from t3kr_pin import TrajectoryError
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.params import PlantParams
+from t3kr_pin.trajectories import fly, time_optimal_cycle
+from t3kr_pin.trajectories.optimal import minimum_time_cycle
 
 T = PlantParams().control_period
 N_INTERVALS = 12

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from t3kr_pin import ExactDynamics, IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
-
 from t3kr_pin.chain.loader import build_closed_chain
 
 from .conftest import workspace_samples

@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 from t3kr_pin import ModelFileError, T3KRError, load_closed_chain
-from t3kr_pin.errors import ModelFileWarning
 from t3kr_pin.chain.loader import build_closed_chain
 from t3kr_pin.chain.urdf_checks import native_stderr, urdfdom_reasons
+from t3kr_pin.errors import ModelFileWarning
 
 from .robots import five_bar
 

@@ -6,8 +6,8 @@ import pickle
 import numpy as np
 import pytest
 
-from t3kr_pin.control import ComputedTorque, PDPlus, make_controller
 from t3kr_pin import ParameterError, PlantParams, SimulationError, T3KRParams
+from t3kr_pin.control import ComputedTorque, PDPlus, make_controller
 from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
 

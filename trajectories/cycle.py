@@ -13,7 +13,6 @@ import numpy as np
 
 from t3kr_pin.errors import TrajectoryError, WorkspaceError
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.release import Release, plan_release
 from t3kr_pin.trajectories.scurve import plan_segment

@@ -38,7 +38,7 @@ class Limits:
                 raise TrajectoryError(f"Limits.{name} = {v!r}; expected a finite positive number")
 
     @classmethod
-    def at(cls, acceleration_g: float, velocity: float = 3.0, ramp_time: float = 0.02) -> "Limits":
+    def at(cls, acceleration_g: float, velocity: float = 3.0, ramp_time: float = 0.02) -> Limits:
         """Limits keeping ``‖Ẍ‖ ≤ acceleration_g·G``; per-axis velocity cap [m/s]; jerk reaching the cap in ``ramp_time`` [s].
 
         Assumed values (the paper gives none): 3 m/s per axis, 20 ms jerk ramp.

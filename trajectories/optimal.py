@@ -40,12 +40,11 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
-from t3kr_pin.t3kr.symbolic import loop_form
 from t3kr_pin.errors import PlanningError, TrajectoryError
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
-
+from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.symbolic import loop_form
 from t3kr_pin.trajectories.cycle import PickAndThrowPlan, _Hold
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.release import Release
@@ -289,7 +288,7 @@ def minimum_time_cycle(
 
     opti = ca.Opti()
     durations, states, jerks, flights, cost_jerk = [], [], [], [], 0
-    for kind, payload, start, end, piece in phases:
+    for _kind, payload, start, end, piece in phases:
         T = opti.variable()
         P, V, A = opti.variable(3, n + 1), opti.variable(3, n + 1), opti.variable(3, n + 1)
         Js = opti.variable(3, n)

@@ -42,7 +42,7 @@ class JointReference:
     def __len__(self) -> int:
         return self.t.size
 
-    def head(self, duration: float) -> "JointReference":
+    def head(self, duration: float) -> JointReference:
         """The first ``duration`` [s] of the reference (events after it dropped)."""
         n = int(np.searchsorted(self.t, duration + 1e-12, side="right"))
         cut = {k: getattr(self, k)[:n] for k in ("t", "q", "qd", "qdd", "X", "Xd", "Xdd", "payload")}

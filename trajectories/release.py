@@ -22,16 +22,13 @@ pantor/ruckig#215).
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
-
-from t3kr_pin.errors import TrajectoryError
-
-from t3kr_pin.trajectories.limits import Limits
 from ruckig import Result, RuckigError
 
+from t3kr_pin.errors import TrajectoryError
+from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.minimum_time import OK
 from t3kr_pin.trajectories.release_search import mark_compiled, problem_vector, release_state, search
 from t3kr_pin.trajectories.scurve import _OTG, _SegmentOracle, plan_segment

@@ -249,7 +249,7 @@ COMPILE_ESTIMATE_S = 11
 
 
 def _marker() -> Path:
-    import numba  # noqa: PLC0415
+    import numba
 
     here = Path(__file__).resolve().parent
     digest = hashlib.sha1(b"".join((here / f).read_bytes() for f in ("minimum_time.py", "release_search.py")))

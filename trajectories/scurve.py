@@ -13,7 +13,6 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from t3kr_pin.errors import PlanningError, TrajectoryError
-
 from t3kr_pin.trajectories.limits import Limits
 
 __all__ = ["Segment", "plan_segment"]

@@ -30,11 +30,10 @@ import toppra as ta
 import toppra.algorithm as algo
 import toppra.constraint as constraint
 
-from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import PlanningError, TrajectoryError
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import T3KRParams
-
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.trajectories.cycle import Event, PickAndThrowPlan, _Hold, sample_count
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.reference import JointReference

@@ -14,13 +14,13 @@ positions (and, for ``6d`` loops, orientations) in ``LOCAL_WORLD_ALIGNED`` axes.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin.errors import LoopClosureError
 from t3kr_pin.chain.model import ClosedChainModel
+from t3kr_pin.errors import LoopClosureError
 
 __all__ = ["ClosedChain"]
 

@@ -11,14 +11,14 @@ coordinates with ``Q̇ = S q̇`` and ``Q̈ = S q̈ + c`` (:mod:`t3kr_pin.chain.c
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
 from t3kr_pin.chain.closure import ClosedChain
-from t3kr_pin.errors import ParameterError
 from t3kr_pin.chain.model import ClosedChainModel, frame_id
+from t3kr_pin.errors import ParameterError
 from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["ExactDynamics"]
@@ -84,7 +84,7 @@ class ExactDynamics(Dynamics):
             raise TypeError("this ExactDynamics was built without a recipe and cannot be pickled")
         return self._recipe
 
-    def with_payload(self, payload: float) -> "ExactDynamics":
+    def with_payload(self, payload: float) -> ExactDynamics:
         if self._recipe is not None:
             fn, args = self._recipe
             return fn(*args[:-2], float(payload), args[-1])

@@ -19,19 +19,18 @@ from __future__ import annotations
 
 import dataclasses
 import warnings
-from pathlib import Path
-
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import yaml as _yaml
 
+from t3kr_pin.chain.closure import ClosedChain
 from t3kr_pin.chain.model import LOOP_TYPES as _LOOP_TYPES
 from t3kr_pin.chain.model import ClosedChainModel, IdleFreedom, Loop, frame_id
-from t3kr_pin.chain.closure import ClosedChain
-from t3kr_pin.errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
 from t3kr_pin.chain.urdf_checks import check_inertials, check_numbers, check_structure, decode, native_stderr, urdfdom_reasons
+from t3kr_pin.errors import IdleFreedomWarning, LoopClosureError, ModelFileError, ModelFileWarning
 
 __all__ = ["Loop", "ClosedChainModel", "load_closed_chain", "build_closed_chain"]
 

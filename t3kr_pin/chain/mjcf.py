@@ -39,8 +39,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin.chain.model import ClosedChainModel, frame_id
 from t3kr_pin.chain.closure import ClosedChain
+from t3kr_pin.chain.model import ClosedChainModel, frame_id
 from t3kr_pin.errors import ExportError
 from t3kr_pin.output import replace_atomically
 

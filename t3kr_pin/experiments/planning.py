@@ -27,10 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from t3kr_pin.errors import ScenarioError
-from t3kr_pin.params import T3KRParams
-from t3kr_pin.t3kr.robot import T3KR
 from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.experiments.scenario import Scenario
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.t3kr.robot import T3KR
 
 __all__ = ["LIMIT_SETS", "METHODS", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 

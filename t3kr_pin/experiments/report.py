@@ -8,8 +8,8 @@ import io
 
 import numpy as np
 
-from t3kr_pin.params import FailureCriteria, T3KRParams, describe
 from t3kr_pin.experiments.reproduce import CONTROLLERS, Reproduction, table_rows
+from t3kr_pin.params import FailureCriteria, T3KRParams, describe
 
 __all__ = ["table3_text", "table3_csv", "reproduction_json", "budget_text", "ordering_text", "run_json", "timeseries_csv",
            "TIMESERIES_COLUMNS"]

@@ -16,11 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from t3kr_pin.errors import SimulationError, T3KRError
+from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.t3kr.robot import T3KR
 from t3kr_pin.sim import Metrics, SimResult, simulate
 from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
-from t3kr_pin.experiments.scenario import Scenario
+from t3kr_pin.t3kr.robot import T3KR
 
 __all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up", "pool_map"]
 
@@ -88,7 +88,7 @@ class RunRecord:
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
     """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""
-    from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle  # noqa: PLC0415
+    from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
 
     robot = T3KR.from_params(params or T3KRParams())
     spec = CycleSpec(
@@ -111,7 +111,7 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
 
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
     """Controller ``name`` as ``scenario`` sets it up (model, its I_arm error, gain side, overrides) for the robot ``params``."""
-    from t3kr_pin.control import CONTROLLERS, make_controller  # noqa: PLC0415
+    from t3kr_pin.control import CONTROLLERS, make_controller
 
     params = params or T3KRParams()
     robot = T3KR.from_params(params)
@@ -144,7 +144,7 @@ def run(
         keep_result: Keep the full :class:`SimResult` time series in the record.
         progress: Show a progress bar.
     """
-    from t3kr_pin.trajectories import fly  # noqa: PLC0415
+    from t3kr_pin.trajectories import fly
 
     params = params or T3KRParams()
     t0 = time.perf_counter()
@@ -221,7 +221,7 @@ def pool_map(fn, tasks, workers: int):
     ``KeyboardInterrupt``, drops the pending tasks, terminates the workers and does not wait
     for the pool.
     """
-    from t3kr_pin.output import sigint_deferred  # noqa: PLC0415
+    from t3kr_pin.output import sigint_deferred
 
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
     try:
@@ -255,7 +255,7 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
     if workers > 1 and not kernels_cached():
         # compile the shared plant and model kernels once, here, through one model-based law;
         # the workers then load them from the cache and compile only their own laws, in parallel
-        from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+        from t3kr_pin.control import CONTROLLERS
 
         names = [name for _, name in jobs]
         first = next((n for n in names if getattr(CONTROLLERS.get(n), "model_based", False)), names[0])
@@ -281,7 +281,7 @@ def run_many(jobs, params: T3KRParams | None = None, workers: int | None = None,
                 bar = None
     if bar is not None:
         bar.close()
-    for rec, (sc, _, _, planned, _) in zip(out, tasks):
+    for rec, (_, _, _, planned, _) in zip(out, tasks):
         rec.plan = planned[0]
     mark_kernels_cached()  # every law of these jobs is compiled now
     return out

@@ -10,6 +10,7 @@ from importlib import resources
 from pathlib import Path
 
 from t3kr_pin.errors import ScenarioError, T3KRError
+from t3kr_pin.experiments.perturbations import Perturbations
 from t3kr_pin.params import PlantParams
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS"]
@@ -31,7 +32,7 @@ class Scenario:
         inform_payload: Whether controllers are told the payload.
         gains: Per-controller gain overrides ``{name: {gain: value}}``.
         montecarlo: The ``[montecarlo]`` table of a study's perturbations (validated; see
-            :mod:`t3kr_pin.studies.perturbations`), ``{}`` for the defaults.
+            :mod:`t3kr_pin.experiments.perturbations`), ``{}`` for the defaults.
         source: How errors name the file it came from (``"scenario file 'x.toml'"``; ``""`` for one
             built in code).
     """
@@ -56,7 +57,7 @@ class Scenario:
     montecarlo: dict = field(default_factory=dict)
     source: str = field(default="", compare=False)
 
-    def replace(self, **changes) -> "Scenario":
+    def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (``plant`` fields may be given as ``plant={...}``)."""
         plant = changes.pop("plant", None)
         out = dataclasses.replace(self, **changes)
@@ -78,9 +79,9 @@ def load_scenario(source: str | Path) -> Scenario:
         ScenarioError: missing or unreadable file, malformed TOML, or an offending key (one line
             naming the file, the key, its value and what was expected).
     """
-    from pydantic import ValidationError  # noqa: PLC0415
+    from pydantic import ValidationError
 
-    from t3kr_pin.experiments.schema import ScenarioFile, format_error  # noqa: PLC0415
+    from t3kr_pin.experiments.schema import ScenarioFile, format_error
 
     text, where = _read(source)
     try:
@@ -98,8 +99,6 @@ def load_scenario(source: str | Path) -> Scenario:
     except T3KRError as err:
         raise ScenarioError(f"{where}: [plant]: {err}") from None
     _check_gains(f.gains, where)
-    from t3kr_pin.studies.perturbations import Perturbations  # noqa: PLC0415
-
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
     return Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
@@ -127,14 +126,14 @@ def load_scenario(source: str | Path) -> Scenario:
 @functools.lru_cache(maxsize=1)
 def _gain_check_model():
     """A dynamics model to build model-based controllers with, only to check their gains."""
-    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR
 
     return T3KR.load().dynamics("codourey")
 
 
 def _check_gains(gains: dict, where: str) -> None:
     """Build every controller of ``gains`` once: unknown names and bad values fail here, before any run."""
-    from t3kr_pin.control import CONTROLLERS, make_controller  # noqa: PLC0415  (layer 3 may import layer 1)
+    from t3kr_pin.control import CONTROLLERS, make_controller
 
     for name, table in gains.items():
         if name not in CONTROLLERS:
@@ -152,9 +151,9 @@ def load_gains(source: str | Path) -> dict:
     Raises:
         ScenarioError: unreadable file, malformed TOML, other keys, or a bad gain (checked as in a scenario).
     """
-    from pydantic import ValidationError  # noqa: PLC0415
+    from pydantic import ValidationError
 
-    from t3kr_pin.experiments.schema import ScenarioFile, format_error  # noqa: PLC0415
+    from t3kr_pin.experiments.schema import ScenarioFile, format_error
 
     text, where = _read(source, "gains file")
     try:

@@ -40,7 +40,7 @@ class Motion(BaseModel):
     dwell: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.05  # [s] a gripper closes in well under 10 s
 
     @model_validator(mode="after")
-    def _one_mass_per_pick(self) -> "Motion":
+    def _one_mass_per_pick(self) -> Motion:
         if len(self.masses) != len(self.picks):
             raise ValueError(f"motion.masses has {len(self.masses)} entries for {len(self.picks)} picks; expected one mass per pick")
         return self
@@ -83,7 +83,7 @@ class ScenarioFile(BaseModel):
     plant: Plant = Plant()  # type: ignore[valid-type]
     controllers: Controllers = Controllers()
     gains: dict[str, dict[str, GainValue]] = {}
-    montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.studies.perturbations
+    montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.experiments.perturbations
 
 
 _SECTION_KEYS = {

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from t3kr_pin.params import T3KRParams
 from t3kr_pin.experiments.run import plan_scenario, pool_map, run
 from t3kr_pin.experiments.scenario import Scenario
+from t3kr_pin.params import T3KRParams
 
 __all__ = ["DeltaTuning", "tune_delta", "delta_grid", "RULE"]
 

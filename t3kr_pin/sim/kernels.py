@@ -26,14 +26,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
-from numba.core.registry import CPUDispatcher
-
+from t3kr_pin.errors import ParameterError
+from t3kr_pin.signals import ModelPoint, is_compiled
 from t3kr_pin.t3kr.dynamics_kernels import MassModel, mass_bias, model_work, terms
 from t3kr_pin.t3kr.kinematics_kernels import Geometry, fk
+from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 from t3kr_pin.t3kr.linalg4 import solve4
-from t3kr_pin.errors import ParameterError
-from t3kr_pin.signals import ModelPoint
 
 __all__ = [
     "Friction",
@@ -433,11 +431,6 @@ def law_fingerprint(step) -> bytes:
     return h.digest()
 
 
-def is_compiled(fn) -> bool:
-    """Whether ``fn`` is a numba-compiled (``@njit``) function that the compiled loop can call."""
-    return isinstance(fn, CPUDispatcher)
-
-
 def closed_loop_for(step, model_point: int):
     """The compiled loop specialised for the law ``step`` (an ``@njit`` function) and its model point."""
     if model_point not in (ModelPoint.NONE, ModelPoint.MEASURED, ModelPoint.DESIRED):
@@ -463,7 +456,7 @@ COMPILE_ESTIMATE_S = 16
 
 
 def _marker() -> Path:
-    import numba  # noqa: PLC0415
+    import numba
 
     return Path(rk4.stats.cache_path) / f"t3kr-kernels-{_SOURCES.hex()[:16]}-numba{numba.__version__}.ok"
 

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from t3kr_pin.t3kr.models import MODELS
-
-from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.errors import ParameterError, WorkspaceError
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import PlantParams, T3KRParams
 from t3kr_pin.sim import kernels as sk
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.models import MODELS
 
 __all__ = ["Plant"]
 
@@ -45,7 +44,7 @@ class Plant:
             self.dynamics = model
             self.model_name = type(model).__name__
         elif isinstance(model, str) and model in MODELS:
-            from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415  (the robot assembles the model from its files)
+            from t3kr_pin.t3kr.robot import T3KR
 
             self.dynamics = T3KR.from_params(params).dynamics(model, backend=backend)
             self.model_name = model if model != "exact" else f"exact ({backend})"

@@ -1,6 +1,6 @@
 """Monte Carlo: the controllers on many perturbed cases, failure rates and error distributions.
 
-Each case is drawn from ``(seed, case index)`` only (:func:`~t3kr_pin.studies.perturbations.draw_case`)
+Each case is drawn from ``(seed, case index)`` only (:func:`~t3kr_pin.experiments.perturbations.draw_case`)
 and runs every controller; the rows are appended to ``runs.csv`` as the cases finish, so an
 interrupted study keeps what it finished and :func:`montecarlo` with ``resume=True`` completes it.
 At the end the table is rewritten in (case, controller) order, so the same seed gives the same
@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from t3kr_pin.errors import ScenarioError, T3KRError
-from t3kr_pin.output import replace_atomically
+from t3kr_pin.experiments.perturbations import Perturbations, draw_case
 from t3kr_pin.experiments.run import plan_scenario, run
-from t3kr_pin.studies.perturbations import Perturbations, draw_case
+from t3kr_pin.output import replace_atomically
 
 __all__ = ["MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
 
@@ -130,7 +130,7 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
     Raises:
         ScenarioError: ``resume`` on a directory without the same study, or a new study on one with results.
     """
-    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -158,7 +158,7 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
     planned = plan_scenario(study.scenario) if any(not c.replan for c in todo) else None
     bar = None
     if progress:
-        from tqdm.auto import tqdm  # noqa: PLC0415
+        from tqdm.auto import tqdm
 
         bar = tqdm(total=len(cases), initial=len(cases) - len(todo), desc="cases", unit="case")
     failed = 0
@@ -184,7 +184,7 @@ def _results(todo, controllers, planned, client):
         for case in todo:
             yield run_case(case, controllers, planned)
         return
-    from dask.distributed import as_completed  # noqa: PLC0415
+    from dask.distributed import as_completed
 
     shared = client.scatter([planned], broadcast=True)[0] if planned is not None else None  # one copy per worker
     futures = [client.submit(_task, (case, controllers, shared), pure=False) for case in todo]

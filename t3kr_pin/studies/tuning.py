@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from t3kr_pin.experiments.perturbations import Perturbations, draw_case
 from t3kr_pin.studies.montecarlo import run_case
-from t3kr_pin.studies.perturbations import Perturbations, draw_case
 
 __all__ = ["SAMPLERS", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
@@ -44,7 +44,7 @@ _DELTA_RANGE = (1e9, 1e14)
 
 def gain_space(controller: str) -> dict[str, tuple[float, float]]:
     """``gain -> (low, high)`` searched log-uniformly for ``controller``: ÷10 .. ×10 its Table 2 value."""
-    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+    from t3kr_pin.control import CONTROLLERS
 
     cls = CONTROLLERS[controller]
     out = {}
@@ -60,7 +60,7 @@ def gain_space(controller: str) -> dict[str, tuple[float, float]]:
 
 def table2_gains(controller: str) -> dict[str, float]:
     """``controller``'s default gains (Table 2; ERISE+'s δ from the paper's procedure), as :func:`gain_space` names them."""
-    from t3kr_pin.control import CONTROLLERS  # noqa: PLC0415
+    from t3kr_pin.control import CONTROLLERS
 
     cls = CONTROLLERS[controller]
     out = {}
@@ -88,7 +88,7 @@ def heldout_cases(scenario, n: int, seed: int):
 
 
 def _cases(scenario, n: int, seed: int):
-    from t3kr_pin.t3kr.robot import T3KR  # noqa: PLC0415
+    from t3kr_pin.t3kr.robot import T3KR
 
     box = T3KR.load().kinematics.workspace_box()
     p = Perturbations.parse(scenario.montecarlo, scenario.name)
@@ -126,14 +126,14 @@ SAMPLERS = ("tpe", "cmaes")
 
 
 def _sampler(name: str, seed: int):
-    import optuna  # noqa: PLC0415
+    import optuna
 
     if name == "tpe":
         return optuna.samplers.TPESampler(seed=seed, multivariate=True)
     if name == "cmaes":
         # CMA-ES in the log of each gain (the space is log-uniform); restarts with a larger population
         return optuna.samplers.CmaEsSampler(seed=seed, restart_strategy=None, warn_independent_sampling=False)
-    from t3kr_pin.errors import ArgumentError  # noqa: PLC0415
+    from t3kr_pin.errors import ArgumentError
 
     raise ArgumentError(f"tune: sampler = {name!r}; expected one of {list(SAMPLERS)}")
 
@@ -156,11 +156,11 @@ def tune(
         progress: A progress bar of trials.
         sampler: ``"tpe"`` (default) or ``"cmaes"`` (see :data:`SAMPLERS`); the study's name includes it.
     """
-    import optuna  # noqa: PLC0415
-    from optuna.storages import JournalStorage  # noqa: PLC0415
-    from optuna.storages.journal import JournalFileBackend  # noqa: PLC0415
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
 
-    from t3kr_pin.experiments.run import plan_scenario  # noqa: PLC0415
+    from t3kr_pin.experiments.run import plan_scenario
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out = Path(out)
@@ -181,7 +181,7 @@ def tune(
         study.enqueue_trial(defaults)
     bar = None
     if progress:
-        from tqdm.auto import tqdm  # noqa: PLC0415
+        from tqdm.auto import tqdm
 
         bar = tqdm(total=trials, initial=len(finished), desc=f"tune {controller}", unit="trial")
     for _ in range(max(0, trials - len(finished))):

@@ -27,11 +27,11 @@ from typing import NamedTuple
 import numpy as np
 
 from t3kr_pin.errors import ParameterError, WorkspaceError
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.t3kr.kinematics_kernels import Geometry
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr import dynamics_kernels as dk
-from t3kr_pin.interfaces import Dynamics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.kinematics_kernels import Geometry
 
 __all__ = ["ClosedFormDynamics", "CodoureyDynamics", "CompiledModel"]
 
@@ -110,7 +110,7 @@ class ClosedFormDynamics(Dynamics):
     def __reduce__(self):
         return (type(self), self._args(self.payload))
 
-    def with_payload(self, payload: float) -> "ClosedFormDynamics":
+    def with_payload(self, payload: float) -> ClosedFormDynamics:
         return type(self)(*self._args(float(payload)))
 
     def _singular(self, q):

@@ -18,12 +18,11 @@ All functions accept batches: ``X`` of shape ``(..., 4)`` and ``q`` of shape ``(
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from t3kr_pin.t3kr import kinematics_kernels as kk
 from t3kr_pin.errors import ArgumentError, WorkspaceError
 from t3kr_pin.params import T3KRParams
+from t3kr_pin.t3kr import kinematics_kernels as kk
 
 __all__ = ["T3KRKinematics"]
 
@@ -386,7 +385,7 @@ class T3KRKinematics:
         Evaluated on a grid of ``points_per_axis`` values per coordinate, bounds included: the
         worst pose is a corner of the box (the grid of 5 finds the same value as that of 13).
         """
-        import itertools  # noqa: PLC0415
+        import itertools
 
         lo, hi = self.workspace_box()
         axes = [np.linspace(lo[i], hi[i], points_per_axis) for i in range(4)]

@@ -11,8 +11,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
-
 __all__ = ["solve4", "inv4", "FASTMATH"]
 
 #: Kernels that allocate nothing are compiled with ``_nrt=False`` (no reference counting):

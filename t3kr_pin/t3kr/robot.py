@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin.t3kr import kinematics_kernels as kk
 from t3kr_pin.chain.closure import ClosedChain
-from t3kr_pin.t3kr.models import BACKENDS, MODELS
-from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics
-from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.chain.dynamics import ExactDynamics
-from t3kr_pin.errors import ModelFileError, ParameterError, WorkspaceError
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.chain.loader import ClosedChainModel, build_closed_chain, load_closed_chain
+from t3kr_pin.errors import ModelFileError, ParameterError, WorkspaceError
+from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import T3KRParams
+from t3kr_pin.t3kr import kinematics_kernels as kk
+from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
+from t3kr_pin.t3kr.models import BACKENDS, MODELS
 from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 
 __all__ = ["T3KR"]
@@ -68,7 +68,7 @@ class T3KR:
 
     # ---- construction ------------------------------------------------------------------
     @classmethod
-    def load(cls, urdf: str | Path | None = None, yaml: str | Path | None = None, params: T3KRParams | None = None) -> "T3KR":
+    def load(cls, urdf: str | Path | None = None, yaml: str | Path | None = None, params: T3KRParams | None = None) -> T3KR:
         """Load the robot.
 
         Args:
@@ -89,7 +89,7 @@ class T3KR:
         return cls(load_closed_chain(urdf, yaml), params)
 
     @classmethod
-    def from_params(cls, params: T3KRParams) -> "T3KR":
+    def from_params(cls, params: T3KRParams) -> T3KR:
         """The robot generated from ``params`` (e.g. a variant with another gear ratio)."""
         return _from_params(params)
 
@@ -184,7 +184,7 @@ class T3KR:
         Both models without payload or inertia error, on a grid of ``points_per_axis`` values per
         pose coordinate, bounds included.
         """
-        import itertools  # noqa: PLC0415
+        import itertools
 
         exact, cod = self.dynamics("exact"), self.dynamics("codourey")
         lo, hi = self.kinematics.workspace_box()

@@ -31,8 +31,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.params import T3KRParams
+from t3kr_pin.t3kr.kinematics import T3KRKinematics
 
 __all__ = ["urdf_text", "yaml_text", "write_files"]
 

@@ -82,7 +82,7 @@ class Perturbations:
     dists: tuple
 
     @classmethod
-    def parse(cls, table: dict | None, where: str = "scenario") -> "Perturbations":
+    def parse(cls, table: dict | None, where: str = "scenario") -> Perturbations:
         """From a ``[montecarlo]`` table (``None``: all defaults).
 
         Raises:
