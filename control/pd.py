@@ -79,7 +79,3 @@ class FFPD(ModelBasedController):
 
     def law_gains(self) -> PDGains:
         return PDGains(self._g_kp, self._g_kd, self.scale)
-
-    def feedforward(self, setpoint) -> np.ndarray:
-        """The model's inverse dynamics on the desired trajectory [N·m]."""
-        return self.model.inverse_dynamics(setpoint.q, setpoint.qd, setpoint.qdd)

@@ -142,11 +142,3 @@ class ERISEPlus(ModelBasedController):
     def gains(self):
         g = self._gains
         return {"lambda1": g.lambda1, "lambda2": g.lambda2, "ks": g.ks1 - 1, "beta": g.beta, "delta": np.array([g.delta])}
-
-    def compensation(self, measurement, setpoint) -> np.ndarray:
-        """The model-based term ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` [N·m]."""
-        e = np.asarray(setpoint.q, dtype=float) - measurement.q
-        ed = np.asarray(setpoint.qd, dtype=float) - measurement.qd
-        M, C, G = self.model.terms(measurement.q, measurement.qd)
-        l1 = self._gains.lambda1
-        return M @ (setpoint.qdd + l1 * ed) + C @ (setpoint.qd + l1 * e) + G

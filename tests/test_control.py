@@ -39,12 +39,17 @@ def test_rise_gives_zero_torque_at_t0(robot):
 def test_erise_plus_at_t0_is_its_compensation_term(robot):
     # Γ_ERISE+(t0) = compensation: the RISE part vanishes by construction; the model part cannot
     run = random_run(robot, 2, seed=41)
-    c = ERISEPlus(robot.dynamics("codourey"), delta=1e6)
+    model = robot.dynamics("codourey")
+    c = ERISEPlus(model, lambda1=150.0, delta=1e6)
     t0, m0, s0 = run[0]
     c.reset(t0, m0, s0)
+    # the paper's compensation, M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q), from the model's terms
+    M, C, G = model.terms(m0.q, m0.qd)
+    e, ed = s0.q - m0.q, s0.qd - m0.qd
+    expected = M @ (s0.qdd + 150.0 * ed) + C @ (s0.qd + 150.0 * e) + G
     # equal to rounding: the model's forward kinematics is warm-started, so a second call may
     # land on a pose that differs in the last bits
-    np.testing.assert_allclose(c(t0, m0, s0), c.compensation(m0, s0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(c(t0, m0, s0), expected, rtol=1e-12, atol=1e-12)
 
 
 def test_erise_plus_without_robust_terms_is_pd_plus(robot):
@@ -78,9 +83,9 @@ def test_ffpd_feedforward_is_inverse_dynamics_on_the_desired_trajectory(robot):
     ff = FFPD(robot.dynamics("exact", backend="closed_form"))
     pin_model = robot.dynamics("exact")  # independent implementation (Pinocchio)
     for t, m, s in random_run(robot, 5, seed=43):
-        np.testing.assert_allclose(ff.feedforward(s), pin_model.inverse_dynamics(s.q, s.qd, s.qdd), rtol=1e-11)
-        # and the feedback is PD on the errors
-        np.testing.assert_allclose(ff(t, m, s) - ff.feedforward(s), 2863.0 * (s.q - m.q) + 22.0 * (s.qd - m.qd), atol=1e-9)
+        # FFPD = Pinocchio's inverse dynamics on the desired trajectory + PD on the errors
+        feedforward = pin_model.inverse_dynamics(s.q, s.qd, s.qdd)
+        np.testing.assert_allclose(ff(t, m, s) - feedforward, 2863.0 * (s.q - m.q) + 22.0 * (s.qd - m.qd), atol=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -193,7 +193,8 @@ def test_simulate_is_pure_and_its_result_pickles(robot, ref42):
 @pytest.mark.parametrize("name", ["pd", "ffpd", "pd+", "ct", "rise", "erise+"])
 @pytest.mark.parametrize("inform", [False, True])
 def test_compiled_loop_equals_the_python_loop(robot, ref42, name, inform):
-    # the compiled loop re-implements each controller's law: the Python classes are the reference.
+    # the compiled loop and the controller objects call the same law; the Python loop (each object
+    # called per sample) is the reference for the compiled one.
     # Full perturbations (noise, friction, payload, I_arm error), across a pick and a release.
     ref = ref42.head(0.8)
     c = controller(robot, name)
