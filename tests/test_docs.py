@@ -69,13 +69,14 @@ def _python_blocks(text: str) -> list[str]:
 
 
 def test_every_readme_code_block_runs_or_is_an_excerpt_of_an_example_that_runs(tmp_path):
-    # a block is run as it is, in a fresh interpreter; one that is an excerpt of examples/*.py (verbatim,
+    # the README's and the documentation pages' Python blocks: a block is run as it is, in a fresh interpreter; one that is an excerpt of examples/*.py (verbatim,
     # so it cannot drift from the file) is covered by the example's own run below
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
     examples = [p.read_text() for p in sorted((root / "examples").glob("*.py"))]
-    blocks = _python_blocks((root / "README.md").read_text())
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    blocks = list(dict.fromkeys(b for page in pages for b in _python_blocks(page.read_text())))  # each once
     assert len(blocks) >= 2
     ran = 0
     for block in blocks:

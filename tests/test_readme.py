@@ -15,7 +15,7 @@ def _tool():
 
 def test_readme_numbers_are_the_commands_numbers():
     tool = _tool()
-    text = (ROOT / "README.md").read_text()
+    text = "\n".join(page.read_text() for page in tool.PAGES)  # the README and the documentation pages
     quoted_values, quoted_blocks = tool.marked(text)
     values, blocks = tool.compute(workers=2)
     assert set(quoted_values) == set(values) and set(quoted_blocks) == set(blocks)

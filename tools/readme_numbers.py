@@ -1,12 +1,12 @@
-"""The numbers README.md quotes, computed by the same functions the commands use.
+"""The numbers the README and the documentation pages quote, computed by the same functions the commands use.
 
 Run: ``python tools/readme_numbers.py`` prints every value and table;
-``python tools/readme_numbers.py --write`` puts them into README.md.
+``python tools/readme_numbers.py --write`` puts them into README.md and docs/*.md.
 
-In README.md a value sits between ``<!--v:name-->`` and ``<!--/v-->`` (inline) and a table
+In those files a value sits between ``<!--v:name-->`` and ``<!--/v-->`` (inline) and a table
 between ``<!--b:name-->`` and ``<!--/b-->`` (its own lines); markdown shows neither comment.
-``tests/test_readme.py`` fails when README.md and this script disagree. Timings are not here:
-they depend on the machine, and the README states the machine beside them.
+``tests/test_readme.py`` fails when the pages and this script disagree. Timings are not here:
+they depend on the machine, and the pages state the machine beside them.
 """
 
 from __future__ import annotations
@@ -18,7 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+#: Every page that may quote a computed number: the README and the documentation site's pages.
+PAGES = (README, *sorted((ROOT / "docs").glob("*.md")))
 _VALUE = re.compile(r"<!--v:([a-z0-9-]+)-->(.*?)<!--/v-->")
 _BLOCK = re.compile(r"<!--b:([a-z0-9-]+)-->\n(.*?)\n<!--/b-->", re.DOTALL)
 _NAMES = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
@@ -160,8 +163,11 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     values, blocks = compute()
     if args.write:
-        README.write_text(fill(README.read_text(), values, blocks))
-        print(f"updated {README}")
+        for page in PAGES:
+            text = page.read_text()
+            if fill(text, values, blocks) != text:
+                page.write_text(fill(text, values, blocks))
+                print(f"updated {page}")
         return 0
     for k, v in values.items():
         print(f"{k}: {v}")

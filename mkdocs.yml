@@ -1,0 +1,36 @@
+site_name: t3kr-pin
+site_description: Model, simulate and control the T3KR parallel robot in pick-and-throw
+strict: true
+docs_dir: docs
+site_dir: site
+theme:
+  name: mkdocs
+nav:
+  - Home: index.md
+  - Commands: commands.md
+  - Reproducing the paper: results.md
+  - Studies: studies.md
+  - Assumptions and the model: assumptions.md
+  - Trajectories and planners: trajectories.md
+  - Using the library: use.md
+  - Viewer and notebooks: viewer.md
+  - Layout and layers: layout.md
+  - Speed: speed.md
+  - MuJoCo: mujoco.md
+  - API reference: api.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            # the docstrings give units and frames in words, not type annotations, and document
+            # related parameters together ("q, qd, tau: ..."), which griffe would flag
+            docstring_options:
+              warn_missing_types: false
+              warn_unknown_params: false
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
