@@ -30,7 +30,7 @@ _DIRS = ("t3kr_pin", "control", "trajectories")
 def _cache_files() -> list[Path]:
     out = []
     for d in _DIRS:
-        for pattern in ("*.nbi", "*.nbc", "t3kr-kernels-*.ok"):
+        for pattern in ("*.nbi", "*.nbc", "t3kr-*.ok"):
             out += (ROOT / d).rglob(pattern)
     return out
 

@@ -44,3 +44,26 @@ def test_the_build_is_plain_setuptools_and_ships_its_data():
     for d in (ROOT / "t3kr_pin").rglob("*"):
         if d.is_dir() and d.name != "__pycache__" and any(p.suffix in (".py", ".toml") for p in d.iterdir()):
             assert "t3kr_pin." + ".".join(d.relative_to(ROOT / "t3kr_pin").parts) in packages, d
+
+
+def test_a_compile_marker_names_its_sources_and_numba(tmp_path):
+    import numba
+
+    from t3kr_pin.jit import CompileMarker, sources_digest
+
+    src = tmp_path / "kernel.py"
+    src.write_text("x = 1\n")
+    marker = CompileMarker("kernels", sources_digest([src]), lambda: str(tmp_path), 5)
+    assert not marker.cached()
+    marker.mark()
+    assert marker.cached() and marker.path().name.endswith(f"-numba{numba.__version__}.ok")
+    src.write_text("x = 2\n")  # another source: another marker, not yet there
+    assert not CompileMarker("kernels", sources_digest([src]), lambda: str(tmp_path), 5).cached()
+    # a read-only cache is not an error
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        CompileMarker("kernels", sources_digest([src]), lambda: str(ro), 5).mark()
+    finally:
+        ro.chmod(0o700)

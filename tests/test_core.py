@@ -46,7 +46,10 @@ def test_a_users_compiled_law_runs_in_the_compiled_loop(ref):
     assert fast.loop == "compiled"
     # independent reference: the library's own PD law with the same gains (ki = 0)
     pd = simulate(ref, PD(kp=28630.0, kd=220.0), plant=NOMINAL)
-    np.testing.assert_array_equal(fast.tau_cmd, pd.tau_cmd)
+    # equal but for the last bits: a law linked from numba's cache is not inlined into the loop, so
+    # whether kp e + kd ė is fused (FMA) can differ between the two laws; the closed loop carries a
+    # last-bit difference to ~3e-11 relative over the cycle (measured), far below any tracking figure
+    np.testing.assert_allclose(fast.tau_cmd, pd.tau_cmd, rtol=1e-8, atol=1e-8)
     slow = simulate(ref, pid, plant=NOMINAL, compiled=False)
     assert slow.loop == "python" and slow.loop_reason == "compiled=False"
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)

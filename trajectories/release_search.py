@@ -11,13 +11,13 @@ caller then runs the ruckig search instead.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
+from t3kr_pin.jit import CompileMarker, sources_digest
 from t3kr_pin.trajectories.minimum_time import OK, segment_time
 
 __all__ = ["COMPILE_ESTIMATE_S", "compiled_cached", "mark_compiled", "problem_vector", "release_state", "search"]
@@ -244,33 +244,24 @@ def search(pr, starts, scales, restarts):
 # ---- first-run compilation ---------------------------------------------------------------------
 #: Measured wall time [s] of compiling what a first plan compiles (numba, empty cache, the 2-core
 #: machine the README quotes): the release search and its oracle (10.3 s) and the joint reference
-#: pass, ``kinematics_kernels.joint_path`` (1.2 s). The editable install does it at install time.
+#: pass, ``kinematics_kernels.joint_path`` (1.2 s). The set-up's ``t3kr precompile`` does it once.
 COMPILE_ESTIMATE_S = 11
 
 
-def _marker() -> Path:
-    import numba
-
-    here = Path(__file__).resolve().parent
-    digest = hashlib.sha1(b"".join((here / f).read_bytes() for f in ("minimum_time.py", "release_search.py")))
-    return Path(search.stats.cache_path) / f"t3kr-planner-{digest.hexdigest()[:16]}-numba{numba.__version__}.ok"
+_HERE = Path(__file__).resolve().parent
+#: Whether this source's search is in numba's cache (:class:`~t3kr_pin.jit.CompileMarker`).
+COMPILED = CompileMarker(
+    "planner", sources_digest([_HERE / "minimum_time.py", _HERE / "release_search.py"]), lambda: search.stats.cache_path,
+    COMPILE_ESTIMATE_S,
+)
 
 
 def compiled_cached() -> bool:
     """Whether the release search of this source and numba version is in numba's on-disk cache."""
-    return _marker().exists()
-
-
-_marked = False  # whether this process has recorded it
+    return COMPILED.cached()
 
 
 def mark_compiled() -> None:
     """Record that the search is cached (called after a search ran; once per process); silent if the
     cache is read-only."""
-    global _marked
-    if not _marked:
-        _marked = True
-        try:
-            _marker().touch()
-        except OSError:
-            pass
+    COMPILED.mark()

@@ -27,10 +27,11 @@ import numpy as np
 from numba import njit
 
 from t3kr_pin.errors import ParameterError
+from t3kr_pin.jit import FASTMATH as _FM
+from t3kr_pin.jit import CompileMarker, sources_digest
 from t3kr_pin.signals import ModelPoint, is_compiled
 from t3kr_pin.t3kr.dynamics_kernels import MassModel, mass_bias, model_work, terms
 from t3kr_pin.t3kr.kinematics_kernels import Geometry, fk
-from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 from t3kr_pin.t3kr.linalg4 import solve4
 
 __all__ = [
@@ -389,21 +390,13 @@ def _code_digest(code: types.CodeType, h) -> None:
             h.update(repr(c).encode())
 
 
-def _sources_digest() -> bytes:
-    root = Path(__file__).resolve().parents[1]
-    h = hashlib.sha1()
-    for rel in _KERNEL_SOURCES:
-        h.update((root / rel).read_bytes())
-    return h.digest()
-
-
-_SOURCES = _sources_digest()
+_SOURCES = sources_digest([Path(__file__).resolve().parents[1] / rel for rel in _KERNEL_SOURCES])
 
 
 def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates: bool = True):
     """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time.
 
-    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.t3kr.linalg4.FASTMATH`).
+    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.jit.FASTMATH`).
     """
     h = hashlib.sha1(_SOURCES + fingerprint)
     key = f"{name}_{h.hexdigest()[:16]}"
@@ -453,25 +446,18 @@ plant_step.__doc__ = _plant_step.__doc__
 #: compiles them once after the install (`t3kr precompile`); this is what a first command pays
 #: otherwise (an install without that step, or after a source change).
 COMPILE_ESTIMATE_S = 16
-
-
-def _marker() -> Path:
-    import numba
-
-    return Path(rk4.stats.cache_path) / f"t3kr-kernels-{_SOURCES.hex()[:16]}-numba{numba.__version__}.ok"
+#: Whether this source's kernels are in numba's cache (:class:`~t3kr_pin.jit.CompileMarker`).
+COMPILED = CompileMarker("kernels", _SOURCES, lambda: rk4.stats.cache_path, COMPILE_ESTIMATE_S)
 
 
 def kernels_cached() -> bool:
     """Whether the compiled kernels of this source and numba version are in numba's on-disk cache."""
-    return _marker().exists()
+    return COMPILED.cached()
 
 
 def mark_kernels_cached() -> None:
     """Record that the kernels are cached (called after a run compiled them); silent if the cache is read-only."""
-    try:
-        _marker().touch()
-    except OSError:
-        pass
+    COMPILED.mark()
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FM)

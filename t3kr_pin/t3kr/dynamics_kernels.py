@@ -18,8 +18,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from t3kr_pin.jit import FASTMATH as _FM
 from t3kr_pin.t3kr.kinematics_kernels import KinWork, fk, kin_work, velocity
-from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
 
 __all__ = ["MassModel", "ModelWork", "model_work", "mass_bias", "terms", "inverse_dynamics_batch", "evaluate"]
 

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.t3kr.linalg4 import FASTMATH as _FM
+from t3kr_pin.jit import FASTMATH as _FM
 from t3kr_pin.t3kr.linalg4 import inv4, solve4
 
 __all__ = [

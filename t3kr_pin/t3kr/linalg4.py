@@ -11,16 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["solve4", "inv4", "FASTMATH"]
+from t3kr_pin.jit import FASTMATH
 
-#: Kernels that allocate nothing are compiled with ``_nrt=False`` (no reference counting):
-#: with it, every array inside a NamedTuple argument is incref'd and decref'd around each
-#: call that LLVM cannot prune (measured: 460 ns against 6 ns for the plant's pose check).
-#:
-#: LLVM floating-point flags of every compiled kernel: fused multiply-add, reassociation,
-#: reciprocals and signed zeros may be used; NaN and infinity keep their IEEE meaning, so
-#: non-finite values are still detected (a diverging run is still reported as such).
-FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
+__all__ = ["solve4", "inv4"]
+
 
 
 @njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False, no_cpython_wrapper=True)
