@@ -57,7 +57,7 @@ def main() -> None:
                 except SimulationError as err:
                     print(f"   CT {wn:.0f} rad/s on {name}: failed ({err})")
                     continue
-                misses = [fly(x["X"][:3], x["Xd"][:3], spec.target).miss * 1e3 for x in res.releases]
+                misses = [fly(x.X[:3], x.Xd[:3], spec.target).miss * 1e3 for x in res.releases]
                 print(f"   CT {wn:.0f} rad/s on {name}: objects land {', '.join(f'{m:.3f}' for m in misses)} mm from Pf, "
                       f"{res.metrics().saturations} saturated samples")
         for k, rel in enumerate(plan.releases):

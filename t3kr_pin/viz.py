@@ -144,11 +144,11 @@ class Scene:
         out = []
         for th, pick_time, pick in zip(throws, picks[0], picks[1]):
             p = np.tile(np.asarray(pick, dtype=float), (t.size, 1))
-            carried = (t >= pick_time) & (t < th["time"])
+            carried = (t >= pick_time) & (t < th.time)
             p[carried] = X[carried, :3] - np.array([0.0, 0.0, 0.03])
-            tf = t - th["time"]
+            tf = t - th.time
             flying = tf >= 0
-            v, p0 = np.asarray(th["Xd"], dtype=float)[:3], np.asarray(th["X"], dtype=float)[:3] - np.array([0.0, 0.0, 0.03])
+            v, p0 = np.asarray(th.Xd, dtype=float)[:3], np.asarray(th.X, dtype=float)[:3] - np.array([0.0, 0.0, 0.03])
             ballistic = p0 + np.outer(tf, v) + 0.5 * np.outer(tf**2, _G)
             landed = ballistic[:, 2] < target[2]
             if np.any(flying & landed):

@@ -97,15 +97,15 @@ def test_closely_tracked_run_lands_on_the_target(robot, scenario, planned):
     assert res.metrics().saturations == 0
     assert len(res.releases) == 3
     target = np.asarray(scenario.target)
-    misses = [fly(r["X"][:3], r["Xd"][:3], target).miss for r in res.releases]
+    misses = [fly(r.X[:3], r.Xd[:3], target).miss for r in res.releases]
     assert max(misses) < MISS_BOUND, misses
     for r, e in zip(res.releases, (e for e in ref.events if e.kind == "release")):
-        assert r["time"] == pytest.approx(e.time, abs=1e-12)
+        assert r.time == pytest.approx(e.time, abs=1e-12)
 
 
 def test_massless_objects_are_still_thrown(robot, scenario):
     # releases come from the reference's events, not from a drop of the payload (there is none here)
     _, ref = plan_scenario(scenario.replace(masses=(0.0, 0.0, 0.0)))
     res = simulate(ref, make_controller("ct", robot.dynamics("exact", backend="closed_form")), plant=NOMINAL)
-    assert [r["time"] for r in res.releases] == pytest.approx([e.time for e in ref.events if e.kind == "release"], abs=1e-12)
-    assert [r["mass"] for r in res.releases] == [0.0, 0.0, 0.0]
+    assert [r.time for r in res.releases] == pytest.approx([e.time for e in ref.events if e.kind == "release"], abs=1e-12)
+    assert [r.mass for r in res.releases] == [0.0, 0.0, 0.0]

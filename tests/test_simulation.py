@@ -138,7 +138,7 @@ def test_payload_acts_on_the_plant(robot, plan42, ref42):
     # and in a run the plant carries what the plan schedules, with a torque that shows it
     res = simulate(ref42, controller(robot, "ffpd"), plant=NOMINAL)
     np.testing.assert_array_equal(res.payload, ref42.payload)
-    assert [round(r["mass"], 3) for r in res.releases] == [0.05, 0.1, 0.15]
+    assert [round(r.mass, 3) for r in res.releases] == [0.05, 0.1, 0.15]
 
 
 def test_saturation_is_counted_and_applied_exactly_when_saturated(robot, ref42):

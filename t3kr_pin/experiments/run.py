@@ -174,10 +174,10 @@ def run(
     # a failed run throws nothing worth reporting (its objects may not even come down)
     for rel, sim_rel, ev in [] if res.failed else zip(plan.releases, res.releases, released):
         fp = fly(rel.point, rel.velocity, target, gravity=params.gravity)
-        fs = fly(sim_rel["X"][:3], sim_rel["Xd"][:3], target, gravity=params.gravity)
+        fs = fly(sim_rel.X[:3], sim_rel.Xd[:3], target, gravity=params.gravity)
         throws.append(
             Throw(
-                ev.index, ev.mass, ev.time, rel.point, rel.velocity, sim_rel["X"][:3], sim_rel["Xd"][:3],
+                ev.index, ev.mass, ev.time, rel.point, rel.velocity, sim_rel.X[:3], sim_rel.Xd[:3],
                 fp.landing_point, fs.landing_point, fp.miss, fs.miss,
             )
         )

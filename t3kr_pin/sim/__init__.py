@@ -7,6 +7,6 @@ kernels are in :mod:`t3kr_pin.sim.kernels`.
 
 from t3kr_pin.sim.loop import simulate
 from t3kr_pin.sim.plant import Plant
-from t3kr_pin.sim.result import Metrics, SimResult
+from t3kr_pin.sim.result import Metrics, SimRelease, SimResult
 
-__all__ = ["simulate", "Plant", "SimResult", "Metrics"]
+__all__ = ["simulate", "Plant", "SimResult", "SimRelease", "Metrics"]

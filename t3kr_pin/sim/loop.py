@@ -19,7 +19,7 @@ from t3kr_pin.signals import Measurement, ModelPoint, Setpoint
 from t3kr_pin.sim import kernels as sk
 from t3kr_pin.sim.failure import assess
 from t3kr_pin.sim.plant import Plant
-from t3kr_pin.sim.result import SimResult
+from t3kr_pin.sim.result import SimRelease, SimResult
 
 __all__ = ["simulate"]
 
@@ -117,14 +117,11 @@ def simulate(
         raise _failure(status, k, t, rec, qref, max_error, _name(ctrl))
     if release_samples is None:  # a reference without events: releases are where the payload drops
         release_samples = [(k, float(pay[k - 1])) for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0]
-    releases = [{"time": float(t[k]), "k": k, "mass": m} for k, m in release_samples]
     kin = robot.kinematics
     # true TCP velocity Ẋ = J(q) q̇, for all samples at once
     J = kin.jacobian(rec.q, rec.X)
     Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
-    for i, r in enumerate(releases):
-        k = r.pop("k")
-        r.update(index=i, X=rec.X[k].copy(), Xd=Xd_all[k].copy())
+    releases = [SimRelease(i, float(t[k]), m, rec.X[k].copy(), Xd_all[k].copy()) for i, (k, m) in enumerate(release_samples)]
     failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, Xref[:, :3] - rec.X[:, :3], robot.limit, criteria)
     return SimResult(
         t=t,

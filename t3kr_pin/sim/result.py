@@ -6,7 +6,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["SimResult", "Metrics"]
+__all__ = ["SimResult", "SimRelease", "Metrics"]
+
+
+@dataclass(frozen=True)
+class SimRelease:
+    """The plant's true TCP state at one release of a run.
+
+    Attributes:
+        index: The object's number (0-based), in release order.
+        time: Release instant [s] (a control sample).
+        mass: Mass of the object released [kg].
+        X: True TCP pose at release (x, y, z [m], ψ [rad]), base frame.
+        Xd: True TCP velocity at release [m/s, rad/s], base frame.
+    """
+
+    index: int
+    time: float
+    mass: float
+    X: np.ndarray
+    Xd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -43,7 +62,7 @@ class SimResult:
     ``q_d`` the reference; ``X, X_d`` true and desired TCP poses [m, rad] in the base frame;
     ``tau_cmd``, ``tau`` commanded and applied joint-side torques [N·m]; ``payload`` the
     plant's carried mass [kg]; ``saturated`` the (n, 4) mask of saturated joints;
-    ``releases`` the true TCP state at each release event (``index``, ``time``, ``X``, ``Xd``);
+    ``releases`` the true TCP state at each release event (one :class:`SimRelease` each);
     ``Xd`` the true TCP velocity [m/s, rad/s]; ``gear_ratio`` the drive's N (motor torque =
     ``tau / gear_ratio``); ``controller`` and ``plant_model`` name what ran; ``loop`` is
     ``"compiled"`` or ``"python"``, the loop that ran, and ``loop_reason`` why. ``failure`` is
@@ -69,7 +88,7 @@ class SimResult:
     gear_ratio: float
     controller: str = ""
     plant_model: str = ""
-    releases: list = field(default_factory=list)
+    releases: list[SimRelease] = field(default_factory=list)
     loop: str = ""
     loop_reason: str = ""
     failure: str = ""
