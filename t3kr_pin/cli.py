@@ -356,7 +356,7 @@ def _driving_parameter(rows) -> str:
     from t3kr_pin.experiments.perturbations import PERTURBATIONS
 
     names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
-    f = np.array([r["failed"] == "true" for r in rows])
+    f = np.array([bool(r["failed"]) for r in rows])
     best, spread = "noise_std", -1.0
     for k in names:
         x = np.array([float(r[k]) for r in rows])
@@ -389,7 +389,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     summary = summarize(rows, controllers)
     _write_csv(out / "summary.csv", summary)
     plots.study_distributions(rows, controllers, f"{sc.name}: {args.runs} perturbed cases").savefig(out / "rmse_distributions.png", dpi=110)
-    if any(r["failed"] == "true" for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
+    if any(r["failed"] for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
         from t3kr_pin.experiments.perturbations import PERTURBATIONS
 
         param = _driving_parameter(rows)

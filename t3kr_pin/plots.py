@@ -138,7 +138,7 @@ def study_distributions(rows, controllers, title="Monte Carlo: tracking error pe
     data, labels = [], []
     for c in controllers:
         mine = [r for r in rows if r["controller"] == c]
-        ok = [float(r["rmse_x_mm"]) for r in mine if r["failed"] not in (True, "true")]
+        ok = [float(r["rmse_x_mm"]) for r in mine if not r["failed"]]
         data.append(ok if ok else [np.nan])
         labels.append(f"{_LABELS.get(c, c)}\n{len(mine) - len(ok)} failed of {len(mine)}")
     ax.boxplot(data, whis=(5, 95), showfliers=True)
@@ -161,7 +161,7 @@ def failure_rate_against(rows, controllers, parameter: str, bins: int = 6, unit:
     for c in controllers:
         mine = [r for r in rows if r["controller"] == c]
         xs = np.array([float(r[parameter]) for r in mine])
-        f = np.array([r["failed"] in (True, "true") for r in mine])
+        f = np.array([bool(r["failed"]) for r in mine])
         idx = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, len(edges) - 2)
         rate = [100 * f[idx == b].mean() if np.any(idx == b) else np.nan for b in range(len(edges) - 1)]
         ax.plot(0.5 * (edges[1:] + edges[:-1]), rate, "o-", color=_COLORS.get(c), label=_LABELS.get(c, c))

@@ -69,6 +69,18 @@ def reference_study(tmp_path_factory, scenario):
     return study, out, rows
 
 
+def test_the_rows_a_study_returns_are_typed_as_they_were_written(reference_study):
+    # the rows come back from runs.csv: booleans as booleans, counts as int, figures as float, blanks as None
+    _, out, rows = reference_study
+    r = rows[0]
+    assert type(r["failed"]) is bool and type(r["run"]) is int and type(r["controller"]) is str
+    assert all(type(x["rmse_x_mm"]) is float for x in rows if not x["failed"])
+    text = list(csv.DictReader(open(out / "runs.csv")))
+    assert {t["failed"] for t in text} <= {"true", "false"}
+    for typed, raw in zip(rows, text):  # the same numbers, to the last digit
+        assert typed["rmse_x_mm"] == (None if raw["rmse_x_mm"] == "" else float(raw["rmse_x_mm"]))
+
+
 def _numbers(path):
     rows = list(csv.DictReader(open(path / "runs.csv")))
     return [[float(v) if v not in ("", "true", "false") and k not in ("controller", "failure", "warnings") else v
@@ -124,7 +136,7 @@ def test_the_summary_counts_failures_apart_and_the_ordering_on_complete_cases(re
     assert s["rise"]["ordering_win_rate"] == pytest.approx(wins)
     # a failed row is counted, and takes no part in the statistics
     failed = [dict(r) for r in rows]
-    failed[0].update(failed="true", failure="commanded torque above 3x", rmse_x_mm="")
+    failed[0].update(failed=True, failure="commanded torque above 3x", rmse_x_mm=None)
     s2 = {r["controller"]: r for r in summarize(failed, CONTROLLERS)}
     assert s2[failed[0]["controller"]]["failures"] == 1 and s2[failed[0]["controller"]]["failure_rate"] == pytest.approx(0.2)
 
@@ -221,7 +233,7 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
 def test_the_failure_plot_starts_at_zero_and_names_the_unit():
     from t3kr_pin import plots
 
-    rows = [{"controller": "erise+", "noise_std": f"{1e-6 * (1 + k)}", "failed": "true" if k % 3 == 0 else "false"} for k in range(12)]
+    rows = [{"controller": "erise+", "noise_std": f"{1e-6 * (1 + k)}", "failed": k % 3 == 0} for k in range(12)]
     fig = plots.failure_rate_against(rows, ["erise+"], "noise_std", bins=3, unit="rad")
     ax = fig.axes[0]
     assert ax.get_ylim()[0] == 0 and ax.get_xlabel() == "noise_std [rad]"

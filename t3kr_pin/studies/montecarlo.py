@@ -106,9 +106,28 @@ def _cell(v) -> str:
     return str(v)
 
 
+_TEXT_COLUMNS = ("controller", "failure", "warnings")
+
+
+def _typed(column: str, text: str):
+    """A ``runs.csv`` cell as the value it was written from: text columns as text, ``""`` as None,
+    ``true``/``false`` as booleans, whole numbers as int, the rest as float."""
+    if column in _TEXT_COLUMNS:
+        return text
+    if text == "":
+        return None
+    if text in ("true", "false"):
+        return text == "true"
+    try:
+        return int(text)
+    except ValueError:
+        return float(text)
+
+
 def _read_rows(path: Path) -> list[dict]:
+    """The rows of ``runs.csv`` at ``path``, typed (:func:`_typed`)."""
     with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+        return [{k: _typed(k, v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
 def _task(args):
@@ -214,7 +233,7 @@ def summarize(rows: list[dict], controllers) -> list[dict]:
     RMSE_q over the runs that count, and the win rate of the paper's ordering ERISE+ < FFPD < RISE
     (share of the cases where the three all ran and the ordering held)."""
     def failed(r):
-        return r["failed"] in (True, "true")
+        return bool(r["failed"])
 
     out = []
     by_case: dict = {}

@@ -72,7 +72,7 @@ def table2_gains(controller: str) -> dict[str, float]:
 
 def score(row: dict) -> float:
     """A case's score [mm] (see the module docstring)."""
-    if row["failed"] in (True, "true"):
+    if row["failed"]:
         return FAILURE_PENALTY_MM
     return float(row["rmse_x_mm"]) * (1.0 + 10.0 * float(row["saturated_fraction"]))
 
@@ -188,7 +188,7 @@ def tune(
         trial = study.ask(space)
         rows = evaluate(cases, controller, trial.params, planned, client)
         value = float(np.mean([score(r) for r in rows]))
-        trial.set_user_attr("failures", int(sum(r["failed"] in (True, "true") for r in rows)))
+        trial.set_user_attr("failures", int(sum(bool(r["failed"]) for r in rows)))
         study.tell(trial, value)
         if bar is not None:
             bar.update()
@@ -204,7 +204,7 @@ def heldout_rows(controller: str, gains: dict, label: str, cases, planned, clien
     """One row of ``heldout.csv``: ``controller`` with ``gains`` (``label``: 'table2' or 'tuned') on ``cases``
     (``planned``: the unperturbed cycle, or a Dask future of it; ``client``: as in :func:`evaluate`)."""
     rows = evaluate(cases, controller, gains, planned, client)
-    ok = [r for r in rows if r["failed"] not in (True, "true")]
+    ok = [r for r in rows if not r["failed"]]
     ex = np.array([float(r["rmse_x_mm"]) for r in ok])
     eq = np.array([float(r["rmse_q_deg"]) for r in ok])
 
