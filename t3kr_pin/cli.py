@@ -37,44 +37,6 @@ def _cmd_model(args: argparse.Namespace) -> int:
     return 0
 
 
-def _save(fig, path: Path, written: list) -> None:
-    fig.savefig(path, dpi=110)
-    written.append(path)
-
-
-def _carrying(plan, t) -> np.ndarray:
-    """Samples ``t`` [s] between each pick and its release (a 0 g object is carried too)."""
-    picks = {e.index: e.time for e in plan.events if e.kind == "pick"}
-    mask = np.zeros(t.size, dtype=bool)
-    for e in (e for e in plan.events if e.kind == "release"):
-        mask |= (t >= picks[e.index] - 1e-9) & (t < e.time - 1e-9)
-    return mask
-
-
-def _figures(rep, out: Path, written: list) -> None:
-    from t3kr_pin import plots
-    from t3kr_pin.t3kr.robot import T3KR
-    from t3kr_pin.trajectories import fly
-
-    robot = T3KR.load()
-    limit = robot.params.motor_torque_limit
-    v = rep.variants[0]
-    for k, (name, sc) in enumerate(rep.scenarios.items()):
-        recs = [rep.records[v, name, c] for c in ("rise", "ffpd", "erise+")]
-        if k == 0:
-            plan = recs[0].plan
-            ref = plan.sample(sc.plant.control_period)
-            flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
-            fig = plots.trajectory_3d(
-                ref.X, _carrying(plan, ref.t), flights, sc.target, robot.kinematics.workspace_box(),
-                picks=plan.spec.picks, releases=[r.point for r in plan.releases],
-            )
-            _save(fig, out / "fig2_trajectory.png", written)
-        fe, ft = (3, 4) if k == 0 else (5, 6)
-        _save(plots.cartesian_errors(recs, f"{sc.description}: Cartesian tracking errors (Fig. {fe})"), out / f"fig{fe}_errors_{name}.png", written)
-        _save(plots.torques(recs, limit, f"{sc.description}: motor torques (Fig. {ft})"), out / f"fig{ft}_torques_{name}.png", written)
-
-
 def _animation(rep, path: Path) -> bool:
     """Static HTML of scenario 1 under ERISE+ (robot, paths, thrown objects), no server needed to view it."""
     from t3kr_pin.t3kr.robot import T3KR
@@ -152,9 +114,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         (stage / "table3.csv").write_text(table3_csv(rep))
         (stage / "table3.json").write_text(json.dumps(reproduction_json(rep), indent=1))
         if not args.no_figures:
-            written: list = []
-            _figures(rep, stage, written)
-            names += [p.name for p in written]
+            from t3kr_pin.figures import reproduction_figures
+
+            for name, fig in reproduction_figures(rep).items():
+                fig.savefig(stage / name, dpi=110)
+                names.append(name)
             if _animation(rep, stage / "animation.html"):
                 names.append("animation.html")
     failed = [f"{v}/{s}/{c}" for (v, s, c), r in rep.records.items() if r.failed]
@@ -195,7 +159,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         of = f" of {planned[0].scenario}" if planned[0].scenario and planned[0].scenario != sc.name else ""
         what = f" / {planned[0].method} plan{of} ({planned[0].limits.get('set', '')} limits)"
     rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
-    written = _write_run(sc, rec, Path(args.out), args.force) if args.out else []
+    written = _write_run(sc, rec, args.out, args.force) if args.out else []
     m = rec.metrics
     print(f"{sc.name} / {rec.controller} / {rec.plant_model} plant{what}: cycle {rec.cycle_time:.3f} s")
     if rec.failed:
@@ -218,33 +182,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_run(sc, rec, out: Path, force: bool) -> list[str]:
-    """A run's files in ``out``: timeseries.csv, metrics.json and its figures (errors, torques against the
-    limit, path and throws), staged and moved into place together."""
-    from t3kr_pin import plots
+def _write_run(sc, rec, out, force: bool) -> list[str]:
+    """A run's files in ``out``: metrics.json, and (unless it was stopped as diverged) timeseries.csv and
+    its figures, staged and moved into place together; returns their names."""
     from t3kr_pin.experiments.report import run_json, timeseries_csv
+    from t3kr_pin.figures import run_figures
     from t3kr_pin.output import staged_directory
-    from t3kr_pin.t3kr.robot import T3KR
-    from t3kr_pin.trajectories import fly
 
-    robot = T3KR.load()
     names = ["metrics.json"]
     with staged_directory(out, force) as stage:
         (stage / "metrics.json").write_text(json.dumps(run_json(rec), indent=1))
-        if rec.result is not None:  # a run stopped as diverged has no time series
-            r = rec.result
-            (stage / "timeseries.csv").write_text(timeseries_csv(r))
-            label = f"{sc.name} / {rec.controller}"
-            plots.cartesian_errors([rec], f"{label}: Cartesian tracking errors").savefig(stage / "errors.png", dpi=110)
-            plots.torques([rec], robot.params.motor_torque_limit, f"{label}: motor torques").savefig(stage / "torques.png", dpi=110)
-            flights = [fly(t.simulated_X, t.simulated_Xd, sc.target) for t in rec.throws]
-            fig = plots.trajectory_3d(
-                r.X, _carrying(rec.plan, r.t), flights, sc.target, robot.kinematics.workspace_box(),
-                title=f"{label}: the TCP's path and the objects' flights", picks=sc.picks,
-                releases=[t.simulated_X for t in rec.throws],
-            )
-            fig.savefig(stage / "path.png", dpi=110)
-            names = ["timeseries.csv", "metrics.json", "errors.png", "torques.png", "path.png"]
+        if rec.result is not None:
+            (stage / "timeseries.csv").write_text(timeseries_csv(rec.result))
+            names = ["timeseries.csv", "metrics.json"]
+        for name, fig in run_figures(sc, rec).items():
+            fig.savefig(stage / name, dpi=110)
+            names.append(name)
     return names
 
 
@@ -279,33 +232,11 @@ def _tracked_plan(sc, path):
     return plan, ref
 
 
-def _plan_rows(sc, entries, params):
-    """One summary row per plan: cycle time, peaks, landing miss of the sampled reference."""
-    from t3kr_pin.trajectories import fly
-
-    rows = []
-    for (method, limits), (plan, ref), record in entries:
-        T = sc.plant.control_period
-        misses = []
-        for e in (e for e in ref.events if e.kind == "release"):
-            k = int(round(e.time / T))
-            misses.append(fly(ref.X[k, :3], ref.Xd[k, :3], np.asarray(sc.target)).miss)
-        rows.append({
-            "method": method, "limits": limits, "cycle_time_s": plan.duration,
-            "peak_tcp_speed_m_s": float(np.linalg.norm(ref.Xd[:, :3], axis=1).max()),
-            "peak_tcp_acceleration_m_s2": float(np.linalg.norm(ref.Xdd[:, :3], axis=1).max()),
-            "peak_motor_torque_nm": float(np.abs(record["tau_motor_nm"]).max()),
-            "max_landing_miss_mm": 1e3 * max(misses),
-            "note": getattr(plan, "fell_back", "") or "",
-        })
-    return rows
-
-
 def _cmd_plan(args: argparse.Namespace) -> int:
     from t3kr_pin import plots
     from t3kr_pin.errors import ScenarioError
     from t3kr_pin.experiments import load_scenario
-    from t3kr_pin.experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_with, write_plan
+    from t3kr_pin.experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_summary_rows, plan_with, write_plan
     from t3kr_pin.output import check_directory, staged_directory
     from t3kr_pin.params import T3KRParams
 
@@ -324,7 +255,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"planning {sc.name} with {method} ({limits} limits){slow} ...", file=sys.stderr, flush=True)
         planned = plan_with(sc, method, limits, params, intervals=args.intervals, torque_margin=args.torque_margin)
         entries.append(((method, limits), planned, plan_record(sc, method, limits, *planned, params)))
-    rows = _plan_rows(sc, entries, params)
+    rows = plan_summary_rows(sc, entries)
     with staged_directory(args.out, args.force) as stage:
         for ((method, limits), _, record) in entries:
             name = "plan.json" if len(entries) == 1 else f"{method}-{limits}.json"
@@ -347,34 +278,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _driving_parameter(rows) -> str:
-    """The sampled parameter along which the failure rate varies most (spread over 5 equal-count bins).
-
-    Bins, not a correlation: a failure band inside the range (ERISE+ at 9 G fails for I_arm errors
-    of +0.05..+0.2 and not on either side) would be invisible to a trend.
-    """
-    from t3kr_pin.experiments.perturbations import PERTURBATIONS
-
-    names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
-    f = np.array([bool(r["failed"]) for r in rows])
-    best, spread = "noise_std", -1.0
-    for k in names:
-        x = np.array([float(r[k]) for r in rows])
-        if np.ptp(x) == 0:
-            continue
-        edges = np.quantile(x, np.linspace(0, 1, 6))
-        idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 4)
-        rates = [f[idx == b].mean() for b in range(5) if np.any(idx == b)]
-        if max(rates) - min(rates) > spread:
-            best, spread = k, max(rates) - min(rates)
-    return best
-
-
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
     from t3kr_pin import plots
     from t3kr_pin.experiments import load_scenario
     from t3kr_pin.experiments.run import warm_up
     from t3kr_pin.studies import MonteCarloStudy, dask_client, montecarlo, summarize
+    from t3kr_pin.studies.montecarlo import driving_parameter
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     controllers = _controller_list(args.controllers, "--controllers")
@@ -392,7 +301,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     if any(r["failed"] for r in rows):  # a flat line at 0 % says nothing: drawn only when something failed
         from t3kr_pin.experiments.perturbations import PERTURBATIONS
 
-        param = _driving_parameter(rows)
+        param = driving_parameter(rows)
         unit = PERTURBATIONS.get(param, ("m" if param.startswith(("pick_", "target_")) else "kg",))[0]
         bins = int(np.clip(args.runs // 60, 4, 15))  # about 60 cases per bin
         plots.failure_rate_against(rows, controllers, param, bins=bins, unit=unit).savefig(out / f"failure_vs_{param}.png", dpi=110)

@@ -32,7 +32,7 @@ from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["LIMIT_SETS", "METHODS", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
+__all__ = ["plan_summary_rows", "LIMIT_SETS", "METHODS", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
 #: Planner names.
 METHODS = ("scurve", "toppra", "casadi")
@@ -60,6 +60,7 @@ class LoadedPlan:
         method, limits: The planner and the limits it held (name -> value, units in the name).
         duration: Cycle time [s]. events: Pick and release events. releases: :class:`PlannedRelease` each.
         target: The landing target [m]. scenario: The scenario's name.
+        info: The planner's statistics (solver status, iterations, times), as the file holds them.
     """
 
     method: str
@@ -137,7 +138,9 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
 
 
 def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params: T3KRParams | None = None) -> dict:
-    """The JSON-ready content of ``plan.json`` for a plan from :func:`plan_with` (see :func:`write_plan`)."""
+    """The JSON-ready content of ``plan.json`` for ``(plan, ref)`` from :func:`plan_with` (see :func:`write_plan`):
+    ``scenario``'s cycle planned by ``method`` under the ``limits`` set, its motor torques recomputed with the
+    exact model of the robot ``params`` (default :class:`T3KRParams`)."""
     params = params or T3KRParams()
     robot = T3KR.from_params(params)
     dyn = robot.dynamics("exact", backend="closed_form")
@@ -208,7 +211,7 @@ def _field(data: dict, key: str, path, shape=None):
 
 
 def load_plan(path, kinematics=None):
-    """``(plan, reference)`` from a ``plan.json`` written by :func:`write_plan`.
+    """``(plan, reference)`` from the ``plan.json`` at ``path``, written by :func:`write_plan`.
 
     The reference's Cartesian rates are recomputed from the joint state (``Ẋ = J q̇``,
     ``Ẍ = J q̈ + J̇ q̇``) by the robot's ``kinematics`` (default: the default robot's).
@@ -251,3 +254,28 @@ def load_plan(path, kinematics=None):
         releases, _field(data, "target", path, (3,)), str(data.get("scenario", "")), dict(data.get("planner", {})),
     )
     return plan, JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, list(events))
+
+
+def plan_summary_rows(scenario: Scenario, entries) -> list[dict]:
+    """One summary row per plan of ``entries`` (``((method, limits), (plan, reference), record)``, the
+    record from :func:`plan_record`): cycle time [s], peak TCP speed [m/s] and acceleration [m/s²], peak
+    motor torque [N·m], the largest landing miss of the sampled reference's throws [mm] onto
+    ``scenario``'s target, and a planner's note (why it fell back to its warm start)."""
+    from t3kr_pin.trajectories import fly
+
+    rows = []
+    for (method, limits), (plan, ref), record in entries:
+        T = scenario.plant.control_period
+        misses = []
+        for e in (e for e in ref.events if e.kind == "release"):
+            k = int(round(e.time / T))
+            misses.append(fly(ref.X[k, :3], ref.Xd[k, :3], np.asarray(scenario.target)).miss)
+        rows.append({
+            "method": method, "limits": limits, "cycle_time_s": plan.duration,
+            "peak_tcp_speed_m_s": float(np.linalg.norm(ref.Xd[:, :3], axis=1).max()),
+            "peak_tcp_acceleration_m_s2": float(np.linalg.norm(ref.Xdd[:, :3], axis=1).max()),
+            "peak_motor_torque_nm": float(np.abs(record["tau_motor_nm"]).max()),
+            "max_landing_miss_mm": 1e3 * max(misses),
+            "note": getattr(plan, "fell_back", "") or "",
+        })
+    return rows

@@ -17,11 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from t3kr_pin.errors import ScenarioError, T3KRError
-from t3kr_pin.experiments.perturbations import Perturbations, draw_case
+from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.output import replace_atomically
 
-__all__ = ["MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
+__all__ = ["driving_parameter", "MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
 
 #: Columns of ``runs.csv`` before the sampled parameters.
 METRIC_COLUMNS = (
@@ -264,3 +264,25 @@ def summarize(rows: list[dict], controllers) -> list[dict]:
             }
         )
     return out
+
+
+def driving_parameter(rows) -> str:
+    """The sampled parameter of a study's ``rows`` along which the failure rate varies most (spread over
+    5 equal-count bins).
+
+    Bins, not a correlation: a failure band inside the range (ERISE+ at 9 G fails for I_arm errors
+    of +0.05..+0.2 and not on either side) would be invisible to a trend.
+    """
+    names = [k for k in rows[0] if k in PERTURBATIONS or k.startswith(("mass_", "pick_", "target_"))]
+    f = np.array([bool(r["failed"]) for r in rows])
+    best, spread = "noise_std", -1.0
+    for k in names:
+        x = np.array([float(r[k]) for r in rows])
+        if np.ptp(x) == 0:
+            continue
+        edges = np.quantile(x, np.linspace(0, 1, 6))
+        idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 4)
+        rates = [f[idx == b].mean() for b in range(5) if np.any(idx == b)]
+        if max(rates) - min(rates) > spread:
+            best, spread = k, max(rates) - min(rates)
+    return best
