@@ -16,7 +16,7 @@ from _machine import machine
 
 from t3kr_pin.experiments import load_scenario, plan_scenario
 from t3kr_pin.experiments.run import warm_up
-from t3kr_pin.studies import MonteCarloStudy, Perturbations, dask_client, draw_case, montecarlo, run_case
+from t3kr_pin.experiments.studies import MonteCarloStudy, Perturbations, dask_client, draw_case, montecarlo, run_case
 
 CASES = 300
 CONTROLLER = "erise+"

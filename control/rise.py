@@ -126,7 +126,7 @@ class ERISEPlus(ModelBasedController):
     name = "erise+"
     law = CompiledLaw(erise_step, state_size=RISE_STATE_SIZE, model_point=ModelPoint.MEASURED)
     #: δ tuned by the paper's step (v) on both paper scenarios with motor-side gains
-    #: (t3kr_pin.experiments.tuning; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
+    #: (t3kr_pin.experiments.delta_rule; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
     #: admissible, 5e12 diverges at 9 G.
     DEFAULT_DELTA = 1e12
 

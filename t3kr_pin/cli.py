@@ -282,8 +282,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     from t3kr_pin import plots
     from t3kr_pin.experiments import load_scenario
     from t3kr_pin.experiments.run import warm_up
-    from t3kr_pin.studies import MonteCarloStudy, dask_client, montecarlo, summarize
-    from t3kr_pin.studies.montecarlo import driving_parameter
+    from t3kr_pin.experiments.studies import MonteCarloStudy, dask_client, montecarlo, summarize
+    from t3kr_pin.experiments.studies.montecarlo import driving_parameter
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     controllers = _controller_list(args.controllers, "--controllers")
@@ -321,8 +321,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 def _cmd_tune_gains(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario, plan_scenario
     from t3kr_pin.experiments.run import warm_up
-    from t3kr_pin.studies import dask_client, heldout_cases, heldout_rows, tune
-    from t3kr_pin.studies.tuning import table2_gains
+    from t3kr_pin.experiments.studies import dask_client, heldout_cases, heldout_rows, tune
+    from t3kr_pin.experiments.studies.tuning import table2_gains
 
     sc = load_scenario(args.scenario)
     controllers = _controller_list(args.controller, "--controller")
@@ -452,7 +452,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario
-    from t3kr_pin.experiments.tuning import tune_delta
+    from t3kr_pin.experiments.delta_rule import tune_delta
 
     t = tune_delta([load_scenario("scenario1"), load_scenario("scenario2")], workers=args.workers)
     names = list(t.rows[0][1])

@@ -6,7 +6,7 @@ import pytest
 from t3kr_pin import ScenarioError
 from t3kr_pin.control import ERISEPlus
 from t3kr_pin.experiments import load_scenario, plan_scenario, run
-from t3kr_pin.experiments.tuning import tune_delta
+from t3kr_pin.experiments.delta_rule import tune_delta
 
 
 def test_shipped_scenarios_are_the_paper_s():

@@ -7,7 +7,7 @@ import pytest
 
 from t3kr_pin import ScenarioError
 from t3kr_pin.experiments import load_scenario
-from t3kr_pin.studies import DEFAULTS, MonteCarloStudy, Perturbations, dask_client, draw_case, montecarlo, summarize
+from t3kr_pin.experiments.studies import DEFAULTS, MonteCarloStudy, Perturbations, dask_client, draw_case, montecarlo, summarize
 
 CONTROLLERS = ("rise", "ffpd", "erise+")
 
@@ -142,7 +142,7 @@ def test_the_summary_counts_failures_apart_and_the_ordering_on_complete_cases(re
 
 
 def test_gain_spaces_are_a_decade_around_table_2():
-    from t3kr_pin.studies import gain_space
+    from t3kr_pin.experiments.studies import gain_space
 
     assert gain_space("ffpd") == {"kp": pytest.approx((286.3, 28630.0)), "kd": pytest.approx((2.2, 220.0))}
     s = gain_space("erise+")
@@ -151,8 +151,8 @@ def test_gain_spaces_are_a_decade_around_table_2():
 
 def test_tuned_ffpd_beats_table_2_on_held_out_cases_and_the_study_resumes(scenario, tmp_path):
     from t3kr_pin.experiments import plan_scenario
-    from t3kr_pin.studies import heldout_cases, heldout_rows, training_cases, tune
-    from t3kr_pin.studies.tuning import table2_gains
+    from t3kr_pin.experiments.studies import heldout_cases, heldout_rows, training_cases, tune
+    from t3kr_pin.experiments.studies.tuning import table2_gains
 
     train = training_cases(scenario, 3, seed=0)
     held = heldout_cases(scenario, 5, seed=0)
@@ -197,7 +197,7 @@ def test_the_study_commands_end_to_end(tmp_path, capsys):
 
 def test_the_cmaes_sampler_runs_and_a_wrong_one_is_refused(scenario, tmp_path):
     from t3kr_pin import ArgumentError
-    from t3kr_pin.studies import tune
+    from t3kr_pin.experiments.studies import tune
 
     r = tune(scenario, "ffpd", trials=4, train=2, seed=1, out=tmp_path, sampler="cmaes")
     assert r.trials == 4 and r.best_score <= r.default_score

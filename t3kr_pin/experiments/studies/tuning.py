@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from t3kr_pin.experiments.perturbations import Perturbations, draw_case
-from t3kr_pin.studies.montecarlo import run_case
+from t3kr_pin.experiments.studies.montecarlo import run_case
 
 __all__ = ["SAMPLERS", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
