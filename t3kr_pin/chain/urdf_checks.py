@@ -252,7 +252,7 @@ def check_numbers(root: ET.Element, urdf_name: str) -> list[str]:
             lower, upper = (b[0] if b is not None else 0.0 for b in bounds)
             if kind in ("revolute", "prismatic") and lower > upper:
                 raise ModelFileError(f"{where} <limit> lower = {lower:g} > upper = {upper:g} [{unit}]; expected lower <= upper")
-        for tag, attrs in (("dynamics", ("damping", "friction")), ("mimic", ("multiplier", "offset")),
+        for tag, attrs in (("mimic", ("multiplier", "offset")),
                            ("calibration", ("rising", "falling")),
                            ("safety_controller", ("soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"))):
             el = joint.find(tag)
