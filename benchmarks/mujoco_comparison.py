@@ -49,49 +49,59 @@ def _f64_ptr(typingctx, address):
 
 
 class MujocoRun:
-    """MuJoCo on the exported model, its PD loop closed by a compiled control callback."""
+    """MuJoCo on the exported model of any loaded chain, a joint PD closed by a compiled control callback.
 
-    def __init__(self, robot, ref, integrator: str, T: float, limit: float, substeps: int = 1):
-        self.ex = export_mjcf(robot.chain, timestep=T / substeps, integrator=integrator)
+    ``τ = kp e + kd ė`` [N·m/rad, N·m·s/rad, joint side] on the actuated joints with the project's
+    velocity estimate, saturated at ``limit`` [N·m], held over each control period ``T`` [s].
+    """
+
+    def __init__(self, chain, ref, integrator: str, T: float, limit: float, substeps: int = 1, kp: float = KP, kd: float = KD):
+        self.ex = export_mjcf(chain, timestep=T / substeps, integrator=integrator)
         self.m = mujoco.MjModel.from_xml_string(self.ex.xml)
         self.d = mujoco.MjData(self.m)
         self.n = len(ref)
-        nq, nu = self.m.nq, self.m.nu
-        act = np.array([self.ex.joints.index(a) for a in robot.chain.actuated])
-        gear = robot.chain.gear_ratio
-        Q0 = ClosedChain(robot.chain).closure(ref.q[0])
+        nq, nv, nu = self.m.nq, self.m.nv, self.m.nu
+        na = len(chain.actuated)
+        ids = [mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, a) for a in chain.actuated]
+        act = np.array([self.m.jnt_qposadr[i] for i in ids])
+        #: MuJoCo qpos indices of the actuated joints.
+        self.act_qpos = act
+        gear = chain.gear_ratio
+        Q0 = ClosedChain(chain).closure(ref.q[0])
         self.qpos0 = Q0[self.ex.tree_index]
         self.rec_q = np.zeros((self.n, nq))
-        self.rec_v = np.zeros((self.n, nq))
+        self.rec_v = np.zeros((self.n, nv))
         self.rec_tau = np.zeros((self.n, nu))
-        self.state = np.zeros(1 + 2 * 4 + 4)  # call counter, velocity-estimate history (2, 4), estimate (4)
+        self.state = np.zeros(1 + 3 * na)  # call counter, velocity-estimate history (2, na), estimate (na)
         self.cps, self.substeps = CALLS_PER_STEP[integrator], substeps
         cps, n, qref, qdref = self.cps * substeps, self.n, np.ascontiguousarray(ref.q), np.ascontiguousarray(ref.qd)
         a_qpos, a_qvel, a_ctrl = (x.ctypes.data for x in (self.d.qpos, self.d.qvel, self.d.ctrl))
         a_rq, a_rv, a_rt, a_st = (x.ctypes.data for x in (self.rec_q, self.rec_v, self.rec_tau, self.state))
+        ns = self.state.size
 
         @cfunc(types.void(types.voidptr, types.voidptr))
         def control(m_ptr, d_ptr):  # ZOH: act on the first call of each control period (RK4 calls 4 times a step)
-            st = carray(_f64_ptr(a_st), (13,))
+            st = carray(_f64_ptr(a_st), (ns,))
             c = int(st[0])
             st[0] += 1.0
             if c % cps != 0 or c // cps >= n:
                 return
             k = c // cps
-            qpos, qvel, ctrl = carray(_f64_ptr(a_qpos), (nq,)), carray(_f64_ptr(a_qvel), (nq,)), carray(_f64_ptr(a_ctrl), (nu,))
-            rq, rv, rt = carray(_f64_ptr(a_rq), (n, nq)), carray(_f64_ptr(a_rv), (n, nq)), carray(_f64_ptr(a_rt), (n, nu))
+            qpos, qvel, ctrl = carray(_f64_ptr(a_qpos), (nq,)), carray(_f64_ptr(a_qvel), (nv,)), carray(_f64_ptr(a_ctrl), (nu,))
+            rq, rv, rt = carray(_f64_ptr(a_rq), (n, nq)), carray(_f64_ptr(a_rv), (n, nv)), carray(_f64_ptr(a_rt), (n, nu))
             for i in range(nq):
                 rq[k, i] = qpos[i]
+            for i in range(nv):
                 rv[k, i] = qvel[i]
-            for j in range(4):
+            for j in range(na):
                 qm = qpos[act[j]]
                 if k == 0:  # as t3kr_pin.sim.kernels.velocity_reset / velocity_update
                     v = qdref[0, j]
-                    st[1 + j], st[5 + j] = qm, qm - T * v
+                    st[1 + j], st[1 + na + j] = qm, qm - T * v
                 else:
-                    v = (3.0 * qm - 4.0 * st[1 + j] + st[5 + j]) / (2.0 * T)
-                    st[5 + j], st[1 + j] = st[1 + j], qm
-                tau = KP * (qref[k, j] - qm) + KD * (qdref[k, j] - v)
+                    v = (3.0 * qm - 4.0 * st[1 + j] + st[1 + na + j]) / (2.0 * T)
+                    st[1 + na + j], st[1 + j] = st[1 + j], qm
+                tau = kp * (qref[k, j] - qm) + kd * (qdref[k, j] - v)
                 tau = min(max(tau, -limit), limit)
                 rt[k, j] = tau
                 ctrl[j] = tau / gear
@@ -195,7 +205,7 @@ def main() -> None:
     # MuJoCo's step = the control period, and 4 steps per period (ctrl held over them)
     variants = [(name, 1) for name in CALLS_PER_STEP] + [("Euler", 4), ("implicitfast", 4)]
     runs = {
-        f"{name}, {T / sub * 1e3:g} ms step": MujocoRun(robot, ref, name, T, limit, sub) for name, sub in variants
+        f"{name}, {T / sub * 1e3:g} ms step": MujocoRun(robot.chain, ref, name, T, limit, sub) for name, sub in variants
     }
     for r in runs.values():
         r.run()  # compile the callback
@@ -215,8 +225,7 @@ def main() -> None:
     rows.append(("project (RK4, exact closed chain)", np.median(walls["project"]), np.abs(res.q - conv.q).max(),
                  _gap(robot, Qs), _balance(robot.chain, Qs, Qds, res.q, res.tau), _rmse_deg(res.q, ref.q)))
     for name, r in runs.items():
-        ti_act = [r.ex.joints.index(a) for a in robot.chain.actuated]
-        q_act = r.rec_q[:, ti_act]
+        q_act = r.rec_q[:, r.act_qpos]
         order = np.argsort(r.ex.tree_index)  # MuJoCo order -> Pinocchio's tree order
         Qs, Qds = r.rec_q[:, order], r.rec_v[:, order]
         rows.append((f"MuJoCo {name}", np.median(walls[name]), np.abs(q_act - conv.q).max(), _gap(robot, Qs),

@@ -19,7 +19,7 @@ from t3kr_pin.errors import GainError
 from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint, is_compiled
 
-__all__ = ["Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "gain"]
+__all__ = ["Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "gain", "dof_count"]
 
 
 def gain(owner: str, name: str, value, n: int = 4, allow_zero: bool = True) -> np.ndarray:
@@ -38,6 +38,13 @@ def gain(owner: str, name: str, value, n: int = 4, allow_zero: bool = True) -> n
     if not np.all(np.isfinite(arr)) or np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
         raise GainError(f"{owner} gain '{name}' = {value!r}; expected {expected}")
     return np.broadcast_to(arr, (n,)).astype(float).copy()
+
+
+def dof_count(owner: str, dof) -> int:
+    """A controller's number of actuated joints, validated (an integer >= 1)."""
+    if isinstance(dof, bool) or not isinstance(dof, (int, np.integer)) or dof < 1:
+        raise GainError(f"{owner}: dof = {dof!r}; expected the number of actuated joints, an integer >= 1")
+    return int(dof)
 
 
 class Controller(ABC):
@@ -110,10 +117,10 @@ class LawController(Controller):
         elif point == ModelPoint.DESIRED:
             M, C, G = self.model.terms(np.asarray(setpoint.q, dtype=float), qd_d)
         else:
-            M, C, G = _ZERO_M, _ZERO_M, _ZERO_G
+            M, C, G = np.zeros((q.size, q.size)), np.zeros((q.size, q.size)), np.zeros(q.size)
         if reset:
-            self._state = np.zeros(self.law.state_size)
-        tau = np.zeros(4)
+            self._state = np.zeros(self.law.state_length(q.size))
+        tau = np.zeros(q.size)
         e = np.asarray(setpoint.q, dtype=float) - q
         self.law.step(self.law_gains(), self._state, float(t), reset, e, qd_d - v, v, qd_d, qdd_d, M, C, G, tau)
         return tau
@@ -124,14 +131,10 @@ class LawController(Controller):
 
     def __call__(self, t: float, measurement: Measurement, setpoint: Setpoint) -> np.ndarray:
         if not hasattr(self, "_state"):
-            if self.law.state_size:
+            if self.law.state_length(np.size(measurement.q)):
                 raise GainError(f"{type(self).__name__}: call reset(t0, measurement, setpoint) before the first sample")
             self._state = np.zeros(0)
         return self._evaluate(t, measurement, setpoint, False)
-
-
-_ZERO_M = np.zeros((4, 4))
-_ZERO_G = np.zeros(4)
 
 
 class ModelBasedController(LawController):

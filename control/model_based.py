@@ -15,7 +15,7 @@ __all__ = ["PDPlus", "ComputedTorque", "PDPlusGains", "pdplus_step", "ct_step"]
 
 
 class PDPlusGains(NamedTuple):
-    """``kp`` [N·m/rad], ``kd`` [N·m·s/rad], ``alpha = kp/kd`` [1/s] diagonals (4,), and the feedback ``scale``."""
+    """``kp`` [N·m/rad], ``kd`` [N·m·s/rad], ``alpha = kp/kd`` [1/s] diagonals (n,), and the feedback ``scale``."""
 
     kp: np.ndarray
     kd: np.ndarray
@@ -26,9 +26,10 @@ class PDPlusGains(NamedTuple):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def pdplus_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = M(q)(q̈_d + α ė) + C(q, q̇)(q̇_d + α e) + G(q) + scale·(Kp e + Kd ė)`` (eq. 10)."""
-    for j in range(4):
+    n = tau.size
+    for j in range(n):
         s = G[j]
-        for c in range(4):
+        for c in range(n):
             s += M[j, c] * (qdd_des[c] + g.alpha[c] * ed[c]) + C[j, c] * (qd_des[c] + g.alpha[c] * e[c])
         tau[j] = s + g.scale * (g.kp[j] * e[j] + g.kd[j] * ed[j])
 
@@ -36,9 +37,10 @@ def pdplus_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, ta
 @njit(cache=True, error_model="numpy", _nrt=False)
 def ct_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """``τ = M(q)(q̈_d + Kd ė + Kp e) + C(q, q̇) q̇ + G(q)`` with acceleration gains (no scale)."""
-    for j in range(4):
+    n = tau.size
+    for j in range(n):
         s = G[j]
-        for c in range(4):
+        for c in range(n):
             s += M[j, c] * (qdd_des[c] + g.kd[c] * ed[c] + g.kp[c] * e[c]) + C[j, c] * qd_meas[c]
         tau[j] = s
 
@@ -58,8 +60,8 @@ class PDPlus(ModelBasedController):
 
     def __init__(self, model: Dynamics, kp=3300.0, kd=22.0, feedback_scale=1.0):
         super().__init__(model)
-        self._g_kp = gain("PD+", "kp", kp)
-        self._g_kd = gain("PD+", "kd", kd, allow_zero=False)
+        self._g_kp = gain("PD+", "kp", kp, n=model.n)
+        self._g_kd = gain("PD+", "kd", kd, n=model.n, allow_zero=False)
         self._set_scale("PD+", feedback_scale)
 
     def law_gains(self) -> PDPlusGains:
@@ -82,8 +84,8 @@ class ComputedTorque(ModelBasedController):
 
     def __init__(self, model: Dynamics, kp=3600.0, kd=120.0):
         super().__init__(model)
-        self._g_kp = gain("CT", "kp", kp)
-        self._g_kd = gain("CT", "kd", kd)
+        self._g_kp = gain("CT", "kp", kp, n=model.n)
+        self._g_kd = gain("CT", "kd", kd, n=model.n)
 
     def law_gains(self) -> PDGains:
         return PDGains(self._g_kp, self._g_kd, 1.0)

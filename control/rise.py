@@ -6,7 +6,7 @@ the ``−(Ks + I) e2(t0)`` term this makes the RISE feedback exactly zero at ``t
 Eq. 11 writes ``K_s(t0)`` in that term and ``K_s0`` in the integral; both are read as
 the constant ``K_s`` (the gains are constant).
 
-The state vector of both laws is ``[ν (4), f_{k−1} (4), e2(t0) (4), t_{k−1}]``.
+The state vector of both laws is ``[ν (n), f_{k−1} (n), e2(t0) (n), t_{k−1}]`` for ``n`` joints.
 """
 
 from __future__ import annotations
@@ -16,17 +16,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, gain
+from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, dof_count, gain
 from t3kr_pin.interfaces import Dynamics
 
-__all__ = ["RISE", "ERISEPlus", "RiseGains", "rise_step", "erise_step", "RISE_STATE_SIZE"]
-
-#: Length of the RISE / ERISE+ state vector.
-RISE_STATE_SIZE = 13
+__all__ = ["RISE", "ERISEPlus", "RiseGains", "rise_step", "erise_step"]
 
 
 class RiseGains(NamedTuple):
-    """Diagonals (4,) ``lambda1`` Λ1 [1/s], ``lambda2`` Λ2 [1/s], ``ks1`` = Ks + 1 [N·m·s/rad],
+    """Diagonals (n,) ``lambda1`` Λ1 [1/s], ``lambda2`` Λ2 [1/s], ``ks1`` = Ks + 1 [N·m·s/rad],
     ``beta`` β [N·m/s]; ``delta`` δ [N·m/(rad³·s)] and the feedback ``scale``."""
 
     lambda1: np.ndarray
@@ -40,21 +37,24 @@ class RiseGains(NamedTuple):
 @njit(cache=True, error_model="numpy", _nrt=False)
 def rise_feedback(g, state, t, reset, e, ed, tau):
     """``tau ← scale·[(Ks+I)(e2 − e2(t0)) + ∫ ((Ks+I) Λ2 e2 + β sgn(e2) + δ‖e‖² e2)]``, ``e2 = ė + Λ1 e``."""
-    ee = e[0] * e[0] + e[1] * e[1] + e[2] * e[2] + e[3] * e[3]
+    n = e.size
+    ee = 0.0
+    for j in range(n):
+        ee += e[j] * e[j]
     if reset:
-        state[12] = t
-    dt = t - state[12]
-    state[12] = t
-    for j in range(4):
+        state[3 * n] = t
+    dt = t - state[3 * n]
+    state[3 * n] = t
+    for j in range(n):
         e2 = ed[j] + g.lambda1[j] * e[j]
         f = g.ks1[j] * g.lambda2[j] * e2 + g.beta[j] * np.sign(e2) + g.delta * ee * e2
         if reset:
             state[j] = 0.0
-            state[4 + j] = f
-            state[8 + j] = e2
-        state[j] += 0.5 * dt * (f + state[4 + j])
-        state[4 + j] = f
-        tau[j] = g.scale * (g.ks1[j] * (e2 - state[8 + j]) + state[j])
+            state[n + j] = f
+            state[2 * n + j] = e2
+        state[j] += 0.5 * dt * (f + state[n + j])
+        state[n + j] = f
+        tau[j] = g.scale * (g.ks1[j] * (e2 - state[2 * n + j]) + state[j])
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -67,19 +67,20 @@ def rise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau)
 def erise_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):
     """ERISE+ (eq. 11): ``M(q)(q̈_d + Λ1 ė) + C(q, q̇)(q̇_d + Λ1 e) + G(q)`` plus the RISE feedback with δ."""
     rise_feedback(g, state, t, reset, e, ed, tau)
-    for j in range(4):
+    n = tau.size
+    for j in range(n):
         s = G[j]
-        for c in range(4):
+        for c in range(n):
             s += M[j, c] * (qdd_des[c] + g.lambda1[c] * ed[c]) + C[j, c] * (qd_des[c] + g.lambda1[c] * e[c])
         tau[j] += s
 
 
-def _rise_gains(owner, lambda1, lambda2, ks, beta, delta, scale) -> RiseGains:
+def _rise_gains(owner, lambda1, lambda2, ks, beta, delta, scale, n) -> RiseGains:
     return RiseGains(
-        gain(owner, "lambda1", lambda1, allow_zero=False),
-        gain(owner, "lambda2", lambda2),
-        gain(owner, "ks", ks) + 1.0,
-        gain(owner, "beta", beta),
+        gain(owner, "lambda1", lambda1, n=n, allow_zero=False),
+        gain(owner, "lambda2", lambda2, n=n),
+        gain(owner, "ks", ks, n=n) + 1.0,
+        gain(owner, "beta", beta, n=n),
         float(gain(owner, "delta", delta, n=1)[0]),
         scale,
     )
@@ -92,14 +93,15 @@ class RISE(LawController):
         lambda1: Λ1 [1/s] (> 0) in ``e2 = ė + Λ1 e``; default 674 (Table 2).
         lambda2: Λ2 [1/s]; default 7.2. ks: Ks [N·m·s/rad]; default 21. beta: β [N·m/s]; default 2.5.
         feedback_scale: Factor on the whole RISE torque (see :class:`~t3kr_pin.control.base.Controller`).
+        dof: Number of actuated joints (4 for the T3KR; a loaded chain's ``n``).
     """
 
     name = "rise"
-    law = CompiledLaw(rise_step, state_size=RISE_STATE_SIZE)
+    law = CompiledLaw(rise_step, state_size=1, state_per_joint=3)
 
-    def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5, feedback_scale=1.0):
+    def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5, feedback_scale=1.0, dof=4):
         self._set_scale("RISE", feedback_scale)
-        self._gains = _rise_gains("RISE", lambda1, lambda2, ks, beta, 0.0, self.scale)
+        self._gains = _rise_gains("RISE", lambda1, lambda2, ks, beta, 0.0, self.scale, dof_count("RISE", dof))
 
     def law_gains(self) -> RiseGains:
         return self._gains
@@ -124,7 +126,7 @@ class ERISEPlus(ModelBasedController):
     """
 
     name = "erise+"
-    law = CompiledLaw(erise_step, state_size=RISE_STATE_SIZE, model_point=ModelPoint.MEASURED)
+    law = CompiledLaw(erise_step, state_size=1, model_point=ModelPoint.MEASURED, state_per_joint=3)
     #: δ tuned by the paper's step (v) on both paper scenarios with motor-side gains
     #: (t3kr_pin.experiments.delta_rule; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
     #: admissible, 5e12 diverges at 9 G.
@@ -134,7 +136,7 @@ class ERISEPlus(ModelBasedController):
         super().__init__(model)
         self._set_scale("ERISE+", feedback_scale)
         delta = self.DEFAULT_DELTA if delta is None else delta
-        self._gains = _rise_gains("ERISE+", lambda1, lambda2, ks, beta, delta, self.scale)
+        self._gains = _rise_gains("ERISE+", lambda1, lambda2, ks, beta, delta, self.scale, model.n)
 
     def law_gains(self) -> RiseGains:
         return self._gains

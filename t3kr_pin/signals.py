@@ -62,13 +62,13 @@ class CompiledLaw:
     """A control law written once, as a function over explicit state and evaluated model terms.
 
     ``step(gains, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau)`` writes the
-    joint-side torque [N·m] into ``tau`` (4,) and updates ``state`` in place; it returns
+    joint-side torque [N·m] into ``tau`` (n,) and updates ``state`` in place; it returns
     nothing. ``gains`` is any structure the law reads (a NamedTuple of arrays and floats);
-    ``state`` is a float array of ``state_size`` values, set by the law itself when ``reset``
+    ``state`` is a float array of :meth:`state_length` values, set by the law itself when ``reset``
     is true (the first sample, at ``t`` = t0 [s]). ``e = q_d − q_meas`` [rad] and
     ``ed = q̇_d − q̇_est`` [rad/s] are the errors, ``qd_meas`` the estimated rate [rad/s],
-    ``qd_des``, ``qdd_des`` the desired rate and acceleration; ``M`` (4, 4) [kg·m²], ``C``
-    (4, 4) [N·m·s/rad], ``G`` (4,) [N·m] are the controller model's terms at ``model_point``
+    ``qd_des``, ``qdd_des`` the desired rate and acceleration; ``M`` (n, n) [kg·m²], ``C``
+    (n, n) [N·m·s/rad], ``G`` (n,) [N·m] are the controller model's terms at ``model_point``
     (zeros for :attr:`ModelPoint.NONE`).
 
     Attributes:
@@ -76,13 +76,19 @@ class CompiledLaw:
             a plain Python function only in the Python loop. A law that allocates nothing
             runs fastest compiled with ``@njit(_nrt=False)`` (no reference counting), as the
             built-in laws are.
-        state_size: Length of the law's state vector.
+        state_size: Length of the law's state vector (the part that does not grow with the joints).
+        state_per_joint: Further state values per actuated joint (RISE keeps three: ``ν``, ``f_{k−1}``, ``e2(t0)``).
         model_point: A :class:`ModelPoint` value.
     """
 
     step: Callable
     state_size: int = 0
     model_point: int = ModelPoint.NONE
+    state_per_joint: int = 0
+
+    def state_length(self, n: int) -> int:
+        """Length of the state vector for ``n`` actuated joints: ``state_size + n·state_per_joint``."""
+        return self.state_size + n * self.state_per_joint
 
     def __post_init__(self) -> None:
         # checked here, before numba types the law: a wrong signature would otherwise surface as a
@@ -105,8 +111,10 @@ class CompiledLaw:
                 f"CompiledLaw step '{name}' takes ({given}); expected the {len(LAW_ARGUMENTS)} positional arguments "
                 f"{expected} (it writes tau and updates state in place)"
             )
-        if isinstance(self.state_size, bool) or not isinstance(self.state_size, int) or self.state_size < 0:
-            raise ArgumentError(f"CompiledLaw '{name}': state_size = {self.state_size!r}; expected an integer >= 0")
+        for field in ("state_size", "state_per_joint"):
+            value = getattr(self, field)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise ArgumentError(f"CompiledLaw '{name}': {field} = {value!r}; expected an integer >= 0")
         if self.model_point not in tuple(ModelPoint):
             raise ArgumentError(
                 f"CompiledLaw '{name}': model_point = {self.model_point!r}; expected one of {[m.name for m in ModelPoint]}"

@@ -1,4 +1,4 @@
-"""meshcat views of the closed-chain T3KR and of a simulated pick-and-throw cycle.
+"""meshcat views of the closed-chain T3KR, of a simulated pick-and-throw cycle, and of any loaded chain.
 
 Nothing happens at import. A :class:`Scene` draws into a ``meshcat.Visualizer`` that the
 caller owns (:func:`start_viewer` / :func:`stop_viewer` start and end its server process,
@@ -15,7 +15,7 @@ import numpy as np
 from t3kr_pin.chain.urdf_checks import native_stderr, urdfdom_reasons
 from t3kr_pin.errors import ModelFileWarning
 
-__all__ = ["Scene", "start_viewer", "stop_viewer"]
+__all__ = ["Scene", "ChainScene", "start_viewer", "stop_viewer"]
 
 _G = np.array([0.0, 0.0, -9.81])
 
@@ -204,4 +204,36 @@ class Scene:
 
     def static_html(self) -> str:
         """A self-contained HTML page of the scene (and its animation), viewable without a server."""
+        return self.viewer.static_html()
+
+
+class ChainScene:
+    """Any loaded chain in a meshcat viewer, drawn as its closed skeleton (joints, rods to the loop
+    frames and the payload frame), for chains whose URDF has no visuals.
+
+    Args:
+        dynamics: The chain's :class:`~t3kr_pin.chain.compiled.ChainDynamics`.
+        viewer: A ``meshcat.Visualizer``.
+    """
+
+    def __init__(self, dynamics, viewer):
+        self.dynamics = dynamics
+        self.viewer = viewer
+
+    def display(self, q, name: str = "pose", color: int = 0x3366CC) -> np.ndarray:
+        """Draw the chain closed at actuated ``q`` [rad] under ``name``; returns its segments (k, 2, 3) [m]."""
+        import meshcat.geometry as g
+
+        segs = self.dynamics.skeleton(q)
+        pts = np.asarray(segs, dtype=np.float32).reshape(-1, 3).T
+        self.viewer[f"chain/{name}"].set_object(g.LineSegments(g.PointsGeometry(pts), g.LineBasicMaterial(color=color, linewidth=3)))
+        return segs
+
+    def add_paths(self, desired, actual) -> None:
+        """Desired (grey) and actual (red) paths of the payload frame, (n, 3) [m] each."""
+        self.viewer["chain/desired"].set_object(_line(desired, 0x888888))
+        self.viewer["chain/actual"].set_object(_line(actual, 0xCC3333))
+
+    def static_html(self) -> str:
+        """A self-contained HTML page of the scene, viewable without a server."""
         return self.viewer.static_html()

@@ -7,6 +7,7 @@ it enters M through the rod's angular-velocity Jacobian (entries <= 1 per joint 
 so |ΔM| <= 4 x 5.4e-11 ≈ 2e-10, and the bias through ε |ω|² (|ω| <= ~10 rad/s): <= 2e-8 N m.
 """
 
+import warnings
 from pathlib import Path
 
 import mujoco
@@ -15,6 +16,7 @@ import pinocchio as pin
 import pytest
 
 from t3kr_pin import ClosedChain, ExportError, export_mjcf, load_closed_chain
+from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.cli import main
 
 DATA = Path(__file__).parent / "data"
@@ -254,3 +256,28 @@ def test_the_urdf_visuals_are_mujoco_geoms_where_pinocchio_puts_them():
         np.testing.assert_allclose(d.geom_xmat[gid].reshape(3, 3), gdata.oMg[k].rotation, rtol=0, atol=1e-9)
         compared += 1
     assert compared >= 25
+
+
+def test_ball_joints_export_and_match_the_exact_dynamics():
+    """The spatial Delta's rod balls become MuJoCo ball joints (quaternions reordered w, x, y, z): the home
+    keyframe closes the five loops, and MuJoCo's actuated accelerations at a closed state equal the exact
+    ones to its soft-constraint floor (measured 4e-6 relative; 1e-4 allowed)."""
+    root = Path(__file__).resolve().parents[1] / "examples" / "robots" / "delta"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        chain = load_closed_chain(root / "robot.urdf", root / "robot.yaml")
+    ex = export_mjcf(chain, timestep=4e-4, integrator="RK4")
+    m = mujoco.MjModel.from_xml_string(ex.xml)
+    d = mujoco.MjData(m)
+    assert (m.nq, m.nv, m.neq) == (chain.model.nq, chain.model.nv, 5)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    assert np.abs(d.efc_pos).max() < 1e-12
+    dyn = ExactDynamics(chain)
+    q, qd, tau = np.array(chain.home) + 0.05, np.full(3, 0.3), np.full(3, 0.2)
+    Q = dyn.chain.closure(q)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = Q[ex.tree_index], (dyn.chain.projection(Q) @ qd)[ex.velocity_index], tau
+    mujoco.mj_forward(m, d)
+    act = [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, a)] for a in chain.actuated]
+    exact = dyn.forward_dynamics(q, qd, tau)
+    assert np.abs(d.qacc[act] - exact).max() <= 1e-4 * np.abs(exact).max()

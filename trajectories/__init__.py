@@ -5,6 +5,7 @@ Layer 1: imports the model layer (:mod:`t3kr_pin`) only.
 
 from t3kr_pin.trajectories.ballistic import Flight, fly, release_velocity, sampled_release_misses
 from t3kr_pin.trajectories.cycle import CycleSpec, PickAndThrowPlan, plan_cycle
+from t3kr_pin.trajectories.joint_motion import joint_motion
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.optimal import OptimalCyclePlan, minimum_time_cycle
 from t3kr_pin.trajectories.reference import JointReference, joint_reference
@@ -27,6 +28,7 @@ __all__ = [
     "plan_cycle",
     "JointReference",
     "joint_reference",
+    "joint_motion",
     "TimeOptimalPlan",
     "time_optimal_cycle",
     "OptimalCyclePlan",

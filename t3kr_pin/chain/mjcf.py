@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -58,8 +58,11 @@ class MjcfExport:
 
     Attributes:
         xml: The MJCF document.
-        joints: MuJoCo's joint names in its ``qpos`` / ``qvel`` order (every joint has one dof).
-        tree_index: For each MuJoCo joint, the index of the same joint in Pinocchio's ``q``/``v``.
+        joints: MuJoCo's joint names in its body order (hinge and slide joints have one dof, ball joints three).
+        tree_index: For each entry of MuJoCo's ``qpos``, the index of the same coordinate in Pinocchio's
+            ``q`` (a ball joint's ``w, x, y, z`` come from Pinocchio's ``x, y, z, w``).
+        velocity_index: For each entry of MuJoCo's ``qvel``, the index in Pinocchio's ``v`` (a ball
+            joint's three rates are the local angular velocity in both).
         actuators: Names of the motor actuators, in the chain's actuated order.
         folded: ``(massless link, link it was folded into)`` pairs.
         regularised: ``(link, what was added)`` for every inertia MuJoCo required to change.
@@ -81,6 +84,7 @@ class MjcfExport:
     solimp: tuple
     geoms: int = 0
     mesh_visuals: tuple = ()
+    velocity_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 def _num(v: float) -> str:
@@ -155,10 +159,13 @@ def _axes(model: pin.Model) -> dict[int, tuple[str, np.ndarray]]:
     out = {}
     for j in range(1, model.njoints):
         jm = model.joints[j]
+        if jm.shortname() == "JointModelSpherical":
+            out[j] = ("ball", None)
+            continue
         if jm.nq != 1 or jm.nv != 1:
             raise ExportError(
                 f"joint '{model.names[j]}' ({jm.shortname()}) has nq = {jm.nq}, nv = {jm.nv}; the MJCF export "
-                "handles 1-dof revolute and prismatic joints (MuJoCo hinge / slide)"
+                "handles revolute and prismatic joints (MuJoCo hinge / slide) and spherical ones (ball)"
             )
         S = np.asarray(data.joints[j].S).reshape(6)
         lin, ang = S[:3], S[3:]
@@ -292,7 +299,15 @@ def export_mjcf(
             kind, axis = axes[j]
             frame = t.inverse()  # joint j's frame in host coordinates at q = 0
             placed[j] = (body, frame)
-            attrs = {"name": model.names[j], "type": kind, "pos": _vec(frame.translation), "axis": _vec(frame.rotation @ axis)}
+            attrs = {"name": model.names[j], "type": kind, "pos": _vec(frame.translation)}
+            if axis is not None:
+                attrs["axis"] = _vec(frame.rotation @ axis)
+            elif not np.allclose(frame.rotation, np.eye(3), atol=1e-12):
+                # a ball's qpos is its child body's rotation: the joint frame must be the body's
+                raise ExportError(
+                    f"joint '{model.names[j]}' (ball) is rotated in the body it moves after folding massless links; "
+                    "the MJCF export needs a ball joint's frame aligned with its body"
+                )
             iv = model.joints[j].idx_v
             if model.armature[iv] > 0:
                 attrs["armature"] = _vec(model.armature[iv])
@@ -330,7 +345,12 @@ def export_mjcf(
                 site1=lp.frame1, site2=lp.frame2, solref=_vec(solref), solimp=_vec(solimp),
             )
     Q = ClosedChain(chain).closure(chain.home)
-    tree_index = np.array([model.joints[j].idx_q for j in order], dtype=int)
+    tree_index = np.array(
+        [i for j in order for i in ((model.joints[j].idx_q + 3, *range(model.joints[j].idx_q, model.joints[j].idx_q + 3))
+                                    if axes[j][0] == "ball" else (model.joints[j].idx_q,))],
+        dtype=int,
+    )
+    velocity_index = np.array([i for j in order for i in range(model.joints[j].idx_v, model.joints[j].idx_v + model.joints[j].nv)], dtype=int)
     home = Q[tree_index]
     keys = ET.SubElement(mjx, "keyframe")
     ET.SubElement(keys, "key", name="home", qpos=_vec(home))
@@ -340,6 +360,7 @@ def export_mjcf(
         xml=text,
         joints=tuple(model.names[j] for j in order),
         tree_index=tree_index,
+        velocity_index=velocity_index,
         actuators=tuple(chain.actuated),
         folded=tuple(folded),
         regularised=tuple(regularised),

@@ -26,6 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from t3kr_pin.chain.kernels import ChainData, chain_accel, chain_close, chain_point, chain_terms, new_work
 from t3kr_pin.errors import ParameterError
 from t3kr_pin.jit import FASTMATH as _FM
 from t3kr_pin.jit import CompileMarker, sources_digest
@@ -38,6 +39,11 @@ __all__ = [
     "Friction",
     "PlantModel",
     "PlantContext",
+    "ChainPlant",
+    "ChainContext",
+    "ControllerModel",
+    "chain_advance",
+    "PLANT_KINDS",
     "Records",
     "records",
     "plant_context",
@@ -115,6 +121,37 @@ class PlantContext(NamedTuple):
     ok: np.ndarray
 
 
+class ChainPlant(NamedTuple):
+    """A loaded chain as a plant: its compiled dynamics (:class:`~t3kr_pin.chain.kernels.ChainData`) and friction."""
+
+    data: ChainData
+    friction: Friction
+
+
+class ChainContext(NamedTuple):
+    """A chain plant's integration state: the :class:`ChainPlant` and the carried mass ``payload`` (1,) [kg].
+
+    Its closure, warm start and scratch (a :class:`~t3kr_pin.chain.kernels.ChainWork`) travel beside it.
+    """
+
+    model: ChainPlant
+    payload: np.ndarray
+
+
+class ControllerModel(NamedTuple):
+    """The T3KR closed-form model a controller evaluates in the compiled loop: geometry and mass constants."""
+
+    geometry: Geometry
+    mass: MassModel
+
+
+class CtrlPoint(NamedTuple):
+    """Where a T3KR controller model is evaluated from: its scratch and its pose warm start ``X`` (4,) [m, rad]."""
+
+    work: object
+    X: np.ndarray
+
+
 class Records(NamedTuple):
     """The loop's records, one row per control sample (see :class:`t3kr_pin.sim.SimResult`)."""
 
@@ -128,9 +165,10 @@ class Records(NamedTuple):
     saturated: np.ndarray
 
 
-def records(n: int) -> Records:
-    """Empty records for ``n`` samples."""
-    return Records(*(np.zeros((n, 4)) for _ in range(7)), np.zeros((n, 4), dtype=np.bool_))
+def records(n: int, dof: int = 4, nx: int = 4) -> Records:
+    """Empty records for ``n`` samples of ``dof`` joints and an ``nx``-wide pose."""
+    z = [np.zeros((n, dof)) for _ in range(6)]
+    return Records(*z[:4], np.zeros((n, nx)), *z[4:], np.zeros((n, dof), dtype=np.bool_))
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
@@ -152,9 +190,9 @@ def friction_torque(qd, fr):
 def velocity_reset(q_meas, v0, T, hist, v):
     """Start the three-point difference from measured angles [rad] and a known rate ``v0`` [rad/s].
 
-    ``hist`` (2, 4) holds the two previous measurements (extrapolated backwards here).
+    ``hist`` (2, n) holds the two previous measurements (extrapolated backwards here).
     """
-    for j in range(4):
+    for j in range(q_meas.size):
         hist[0, j] = q_meas[j]
         hist[1, j] = q_meas[j] - T * v0[j]
         v[j] = v0[j]
@@ -167,7 +205,7 @@ def velocity_update(q_meas, T, filt, hist, v):
     Exact for quadratic motion (error ``O(T² q⃛)``); noise gain ``√26/2 ≈ 2.55 σ/T``.
     ``filt = 1 − exp(−2π f_c T)`` for a first-order filter at ``f_c`` [Hz] (lag ≈ 1/(2π f_c)).
     """
-    for j in range(4):
+    for j in range(q_meas.size):
         raw = (3.0 * q_meas[j] - 4.0 * hist[0, j] + hist[1, j]) / (2.0 * T)
         hist[1, j] = hist[0, j]
         hist[0, j] = q_meas[j]
@@ -177,7 +215,7 @@ def velocity_update(q_meas, T, filt, hist, v):
 @njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False)
 def saturate(tau_cmd, limit, tau, sat):
     """Applied joint torque ``tau`` = ``tau_cmd`` clipped at ±``limit`` [N·m]; ``sat`` marks the clipped joints."""
-    for j in range(4):
+    for j in range(tau_cmd.size):
         if abs(tau_cmd[j]) > limit:
             sat[j] = True
             tau[j] = limit if tau_cmd[j] > 0 else -limit
@@ -195,12 +233,13 @@ def _rk4(ctx, mw, q, qd, tau, h, work, q_out, qd_out):
 
     ``ACCEL(ctx, mw, q, qd, tau, a) -> bool`` writes the joint acceleration into ``a`` (``mw``:
     the right-hand side's own scratch); ``work``
-    is (6, 4) scratch; ``q_out``, ``qd_out`` may be ``q``, ``qd`` themselves. Returns False
+    is (6, n) scratch; ``q_out``, ``qd_out`` may be ``q``, ``qd`` themselves. Returns False
     when an evaluation failed. :data:`rk4` is this source compiled with the closed-form plant's
     :func:`plant_accel`; :func:`rk4_python` runs it in Python with another right-hand side.
     """
     qs, vs = work[4], work[5]
-    for j in range(4):
+    m = q.size
+    for j in range(m):
         qs[j] = q[j]
         vs[j] = qd[j]
     # stage i (0-based) at q + c_i h q̇ + d_i h² a_{i-2}, q̇ + c_i h a_{i-1}: c = (0, ½, ½, 1), d = (0, 0, ¼, ½);
@@ -210,13 +249,13 @@ def _rk4(ctx, mw, q, qd, tau, h, work, q_out, qd_out):
             c = 1.0 if i == 3 else 0.5
             d = 0.0 if i == 1 else 0.5 * c
             prev = work[i - 1]
-            for j in range(4):
+            for j in range(m):
                 qs[j] = q[j] + c * h * qd[j] + d * h * h * (work[i - 2, j] if i > 1 else 0.0)
                 vs[j] = qd[j] + c * h * prev[j]
         if not ACCEL(ctx, mw, qs, vs, tau, work[i]):
             return False
     a1, a2, a3, a4 = work[0], work[1], work[2], work[3]
-    for j in range(4):
+    for j in range(m):
         q_out[j] = q[j] + h * (qd[j] + h / 6.0 * (a1[j] + a2[j] + a3[j]))
         qd_out[j] = qd[j] + h / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j])
     return True
@@ -293,77 +332,155 @@ def _plant_step(ctx, mw, q, qd, tau, h, n, work, q_out, qd_out):
     return solve_pose(ctx, mw, q_out)
 
 
+# ---- the chain plant -------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def chain_solve(ctx, w, q):
+    """Close the chain plant's loops at ``q`` [rad] (warm-started); False if it left its assembly."""
+    return chain_close(ctx.model.data, w, q)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def chain_plant_accel(ctx, w, q, qd, tau, a):
+    """Joint acceleration [rad/s²] of the chain plant under ``tau`` minus friction (``w``: its scratch)."""
+    f = w.vn[0]
+    fr = ctx.model.friction
+    for j in range(q.size):
+        f[j] = tau[j] - friction_torque(qd[j], fr)
+    return chain_accel(ctx.model.data, w, q, qd, f, ctx.payload[0], a)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def chain_output(ctx, w, out):
+    """The chain plant's recorded pose: its payload frame's position [m] (base frame)."""
+    chain_point(ctx.model.data, w, out)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
+def chain_begin(model, q0, P0, payload):
+    """``(context, work)`` of a chain plant at ``q0`` [rad] whose closed tree configuration ``P0`` is known."""
+    return ChainContext(model, np.array([payload])), new_work(model.data, P0, q0, 1.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
+def chain_ctrl_begin(cmodel, q0, P0):
+    """A chain controller model's work, warm-started at the closed configuration ``P0`` of ``q0``."""
+    return new_work(cmodel, P0, q0, 1.0)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def chain_ctrl_terms(cmodel, w, q, qd, payload, M, C, G):
+    """``M, C, G`` of a chain controller model (:func:`~t3kr_pin.chain.kernels.chain_terms`)."""
+    return chain_terms(cmodel, w, q, qd, payload, M, C, G)
+
+
+# ---- the closed-form plant's hooks -------------------------------------------------------------
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
+def t3kr_begin(model, q0, P0, payload):
+    """``(context, work)`` of the closed-form plant at ``q0`` [rad] with its pose ``P0`` [m, rad] solved."""
+    return plant_context(model, q0, P0, payload), model_work()
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def t3kr_output(ctx, mw, out):
+    """The closed-form plant's recorded pose: the TCP pose ``X`` [m, rad]."""
+    for j in range(4):
+        out[j] = ctx.X[j]
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, no_cpython_wrapper=True)
+def t3kr_ctrl_begin(cmodel, q0, P0):
+    """A T3KR controller model's scratch and pose warm start ``P0`` [m, rad]."""
+    return CtrlPoint(model_work(), P0.copy())
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def t3kr_ctrl_terms(cmodel, cm, q, qd, payload, M, C, G):
+    """``M, C, G`` of the T3KR closed form at ``q``, its pose solved from the last one (False if it failed)."""
+    X = cm.X
+    return fk(q, X, cmodel.geometry, X, cm.work.kin) >= 0 and terms(
+        q, qd, X, cmodel.geometry, cmodel.mass, payload, cm.work, M, C, G
+    )
+
+
+#: The plant kinds of the compiled loop: the functions frozen into its specialisation.
+PLANT_KINDS = {
+    "closed_form": {"PLANT_BEGIN": t3kr_begin, "PLANT_SOLVE": solve_pose, "PLANT_OUTPUT": t3kr_output,
+                    "CTRL_BEGIN": t3kr_ctrl_begin, "CTRL_TERMS": t3kr_ctrl_terms},
+    "chain": {"PLANT_BEGIN": chain_begin, "PLANT_SOLVE": chain_solve, "PLANT_OUTPUT": chain_output,
+              "CTRL_BEGIN": chain_ctrl_begin, "CTRL_TERMS": chain_ctrl_terms},
+}
+
+
 # ---- the closed loop ---------------------------------------------------------------------------
-LAW = None  # frozen per specialisation by closed_loop_for
+LAW = None  # frozen per specialisation by closed_loop_for, with the plant kind's hooks and RK4
 MODEL_POINT = ModelPoint.NONE
+PLANT_BEGIN = PLANT_SOLVE = PLANT_OUTPUT = CTRL_BEGIN = CTRL_TERMS = RK4 = None
 
 
 def _closed_loop(
-    t, qref, qdref, qddref, Xref, noise, T, filt, nsub, plant, plant_pay, limit,
-    ctrl_geo, ctrl_mass, ctrl_pay, gains, state, max_error, q0, qd0, X0, rec,
+    t, qref, qdref, qddref, noise, T, filt, nsub, plant, P0, plant_pay, limit,
+    cmodel, C0m, C0d, ctrl_pay, gains, state, max_error, q0, qd0, rec,
 ):
     """The fixed-rate loop of :func:`t3kr_pin.sim.simulate` in one compiled call.
 
-    Per sample: solve the plant pose, measure (``q + noise``), estimate the rate, evaluate
-    the controller's model where the law asks (measured or desired state), run ``LAW``,
-    record, check, saturate at ``limit`` [N·m joint side], integrate ``nsub`` RK4 steps
-    under zero-order hold. Fills ``rec`` (:class:`Records`) and returns ``(status, k)``:
-    a :class:`Status` code and the sample where the run stopped.
+    Per sample: solve the plant's closure (``PLANT_SOLVE``), measure (``q + noise``), estimate
+    the rate, evaluate the controller's model ``cmodel`` where the law asks (measured or
+    desired state, ``CTRL_TERMS``, warm-started from ``C0m`` / ``C0d``), run ``LAW``, record,
+    check, saturate at ``limit`` [N·m joint side], integrate ``nsub`` RK4 steps under
+    zero-order hold. ``plant`` and ``P0`` (its closure at ``q0``: the T3KR's pose, a chain's
+    tree configuration) are those of the plant kind (:data:`PLANT_KINDS`). Fills ``rec``
+    (:class:`Records`) and returns ``(status, k)``: a :class:`Status` code and the sample where
+    the run stopped.
     """
     n = t.size
-    ctx = plant_context(plant, q0, X0, plant_pay[0])
-    pw = model_work()
+    m = q0.size
+    ctx, pw = PLANT_BEGIN(plant, q0, P0, plant_pay[0])
     q, qd = q0.copy(), qd0.copy()
-    rk = np.empty((6, 4))
-    hist = np.empty((2, 4))
-    qm, v, e, ed = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    tau, tau_app = np.zeros(4), np.zeros(4)
-    sat = np.zeros(4, dtype=np.bool_)
-    cw = model_work()
-    M, C, G = np.zeros((4, 4)), np.zeros((4, 4)), np.zeros(4)
-    Xc = X0.copy()  # the controller model's pose, warm-started from the previous sample
-    Xr = Xref[0].copy()
+    rk = np.empty((6, m))
+    hist = np.empty((2, m))
+    qm, v, e, ed = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    tau, tau_app = np.zeros(m), np.zeros(m)
+    sat = np.zeros(m, dtype=np.bool_)
+    cm = CTRL_BEGIN(cmodel, q0, C0m)  # the controller model's state, warm-started from the previous sample
+    cd = CTRL_BEGIN(cmodel, qref[0], C0d)
+    M, C, G = np.zeros((m, m)), np.zeros((m, m)), np.zeros(m)
     h = T / nsub
     for k in range(n):
-        if not solve_pose(ctx, pw, q):
+        if not PLANT_SOLVE(ctx, pw, q):
             return Status.PLANT_ASSEMBLY, k
-        for j in range(4):
+        for j in range(m):
             qm[j] = q[j] + noise[k, j]
         if k == 0:
             velocity_reset(qm, qd, T, hist, v)
         else:
             velocity_update(qm, T, filt, hist, v)
-        for j in range(4):
+        for j in range(m):
             e[j] = qref[k, j] - qm[j]
             ed[j] = qdref[k, j] - v[j]
         model_ok = True
         if MODEL_POINT == ModelPoint.MEASURED:
-            model_ok = fk(qm, Xc, ctrl_geo, Xc, cw.kin) >= 0 and terms(
-                qm, v, Xc, ctrl_geo, ctrl_mass, ctrl_pay[k], cw, M, C, G
-            )
+            model_ok = CTRL_TERMS(cmodel, cm, qm, v, ctrl_pay[k], M, C, G)
         elif MODEL_POINT == ModelPoint.DESIRED:
-            model_ok = fk(qref[k], Xr, ctrl_geo, Xr, cw.kin) >= 0 and terms(
-                qref[k], qdref[k], Xr, ctrl_geo, ctrl_mass, ctrl_pay[k], cw, M, C, G
-            )
+            model_ok = CTRL_TERMS(cmodel, cd, qref[k], qdref[k], ctrl_pay[k], M, C, G)
         if model_ok:
             LAW(gains, state, t[k], k == 0, e, ed, v, qdref[k], qddref[k], M, C, G, tau)
         finite = True
         err = 0.0
-        for j in range(4):
+        for j in range(m):
             rec.q[k, j] = q[j]
             rec.qd[k, j] = qd[j]
             rec.q_meas[k, j] = qm[j]
             rec.qd_est[k, j] = v[j]
-            rec.X[k, j] = ctx.X[j]
             rec.tau_cmd[k, j] = tau[j]
             finite = finite and np.isfinite(tau[j])
             err = max(err, abs(qref[k, j] - q[j]))
+        PLANT_OUTPUT(ctx, pw, rec.X[k])
         if not model_ok:
             return Status.CONTROLLER_MODEL, k
         if not finite:
             return Status.NONFINITE_TORQUE, k
         saturate(tau, limit, tau_app, sat)
-        for j in range(4):
+        for j in range(m):
             rec.tau[k, j] = tau_app[j]
             rec.saturated[k, j] = sat[j]
         if not err <= max_error:
@@ -371,12 +488,14 @@ def _closed_loop(
         if k + 1 < n:
             ctx.payload[0] = plant_pay[k]
             for _ in range(nsub):
-                if not rk4(ctx, pw, q, qd, tau_app, h, rk, q, qd):
+                if not RK4(ctx, pw, q, qd, tau_app, h, rk, q, qd):
                     return Status.PLANT_ASSEMBLY, k
     return Status.OK, n - 1
 
 
-_KERNEL_SOURCES = ("t3kr/linalg4.py", "t3kr/kinematics_kernels.py", "t3kr/dynamics_kernels.py", "sim/kernels.py")
+_KERNEL_SOURCES = (
+    "t3kr/linalg4.py", "t3kr/kinematics_kernels.py", "t3kr/dynamics_kernels.py", "chain/kernels.py", "sim/kernels.py",
+)
 _specialised: dict = {}
 
 
@@ -424,18 +543,22 @@ def law_fingerprint(step) -> bytes:
     return h.digest()
 
 
-def closed_loop_for(step, model_point: int):
-    """The compiled loop specialised for the law ``step`` (an ``@njit`` function) and its model point."""
+def closed_loop_for(step, model_point: int, plant_kind: str = "closed_form"):
+    """The compiled loop specialised for the law ``step`` (an ``@njit`` function), its model point and the
+    plant kind (a key of :data:`PLANT_KINDS`)."""
     if model_point not in (ModelPoint.NONE, ModelPoint.MEASURED, ModelPoint.DESIRED):
         raise ParameterError(f"model_point = {model_point!r}; expected one of {[int(m) for m in ModelPoint]} ({list(ModelPoint.__members__)})")
-    name = f"closed_loop__{step.py_func.__name__}"
-    return _specialise(
-        _closed_loop, name, {"LAW": step, "MODEL_POINT": int(model_point)}, law_fingerprint(step) + bytes([model_point])
-    )
+    if plant_kind not in PLANT_KINDS:
+        raise ParameterError(f"plant_kind = {plant_kind!r}; expected one of {sorted(PLANT_KINDS)}")
+    name = f"closed_loop__{step.py_func.__name__}__{plant_kind}"
+    frozen = {"LAW": step, "MODEL_POINT": int(model_point), "RK4": _RK4[plant_kind], **PLANT_KINDS[plant_kind]}
+    return _specialise(_closed_loop, name, frozen, law_fingerprint(step) + bytes([model_point]) + plant_kind.encode())
 
 
-#: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`).
+#: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`) and for a chain (:func:`chain_plant_accel`).
 rk4 = _specialise(_rk4, "rk4", {"ACCEL": plant_accel}, b"", allocates=False)
+rk4_chain = _specialise(_rk4, "rk4_chain", {"ACCEL": chain_plant_accel}, b"chain", allocates=False)
+_RK4 = {"closed_form": rk4, "chain": rk4_chain}
 plant_step = _specialise(_plant_step, "plant_step", {}, b"", allocates=False)
 plant_step.__doc__ = _plant_step.__doc__
 
@@ -472,3 +595,19 @@ def advance(model, q, qd, X, tau, h, n, payload, q_out, qd_out, X_out):
     ok = plant_step(ctx, model_work(), q, qd, tau, h, n, np.empty((6, 4)), q_out, qd_out)
     X_out[:] = ctx.X
     return ok
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def chain_advance(model, w, q, qd, tau, h, n, payload, q_out, qd_out):
+    """``n`` RK4 steps of ``h`` [s] of the chain plant ``model`` (:class:`ChainPlant`) from ``(q, qd)``,
+    with the work ``w`` warm-started near ``q``; writes the new state, returns False when the
+    mechanism left its assembly (the entry point for the Python loop)."""
+    ctx = ChainContext(model, np.array([payload]))
+    for j in range(q.size):
+        q_out[j] = q[j]
+        qd_out[j] = qd[j]
+    work = np.empty((6, q.size))
+    for _ in range(n):
+        if not rk4_chain(ctx, w, q_out, qd_out, tau, h, work, q_out, qd_out):
+            return False
+    return chain_close(model.data, w, q_out)

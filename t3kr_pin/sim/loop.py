@@ -12,7 +12,9 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+from tqdm.auto import tqdm
 
+from t3kr_pin.chain.compiled import ChainDynamics
 from t3kr_pin.errors import ArgumentError, SimulationError, T3KRError
 from t3kr_pin.params import FailureCriteria, PlantParams, T3KRParams
 from t3kr_pin.signals import Measurement, ModelPoint, Setpoint
@@ -51,7 +53,9 @@ def simulate(
         params: The true robot (default :class:`T3KRParams`).
         plant: Perturbations and timing (default :class:`PlantParams`); the reference's
             sampling period must equal ``plant.control_period`` [s].
-        model: Plant model: a name of :data:`t3kr_pin.t3kr.models.MODELS` or a Dynamics instance.
+        model: Plant model: a name of :data:`t3kr_pin.t3kr.models.MODELS`, a T3KR Dynamics instance, or
+            the :class:`~t3kr_pin.chain.compiled.ChainDynamics` of any loaded chain (whose torque
+            limit and gear ratio then apply, and whose payload frame's position is recorded as ``X``).
         backend: Backend of the ``"exact"`` plant: ``"closed_form"`` or ``"pinocchio"``.
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper
@@ -89,22 +93,25 @@ def simulate(
     Xref = np.ascontiguousarray(reference.X, dtype=float)
     pay = np.ascontiguousarray(reference.payload, dtype=float)
     robot = Plant(params, plant_p, model, backend)
+    _check_dof(reference, robot)
     ctrl = copy.deepcopy(controller)
     rng = np.random.default_rng(seed)
-    noise = rng.normal(0.0, plant_p.noise_std, (n, 4)) if plant_p.noise_std > 0 else np.zeros((n, 4))
+    m = robot.dof
+    noise = rng.normal(0.0, plant_p.noise_std, (n, m)) if plant_p.noise_std > 0 else np.zeros((n, m))
     q0, qd0 = qref[0].copy(), qdref[0].copy()
     X0 = robot.pose(q0, X0=Xref[0])
     fc = plant_p.velocity_filter_cutoff
     filt = 0.0 if not fc else 1.0 - np.exp(-2.0 * np.pi * fc * Tc)
-    rec = sk.records(n)
+    rec = sk.records(n, m, 3 if robot.kind == "chain" else 4)
     inputs, why = _compiled_inputs(ctrl, robot, pay, inform_payload)
     if compiled and inputs is not None:
-        loop = sk.closed_loop_for(inputs[0].step, inputs[0].model_point)
-        law, gains, ctrl_geo, ctrl_mass, ctrl_pay = inputs
-        state = np.zeros(law.state_size)
+        law, gains, cmodel, ctrl_pay = inputs
+        loop = sk.closed_loop_for(law.step, law.model_point, robot.kind)
+        state = np.zeros(law.state_length(m))
+        C0d = X0 if robot.kind == "chain" else Xref[0].copy()
         status, k = loop(
-            t, qref, qdref, qddref, Xref, noise, Tc, filt, plant_p.substeps, robot.compiled, pay, robot.limit,
-            ctrl_geo, ctrl_mass, ctrl_pay, gains, state, float(max_error), q0, qd0, X0, rec,
+            t, qref, qdref, qddref, noise, Tc, filt, plant_p.substeps, robot.compiled, X0, pay, robot.limit,
+            cmodel, X0, C0d, ctrl_pay, gains, state, float(max_error), q0, qd0, rec,
         )
         loop_name, reason = "compiled", f"law {law.step.py_func.__name__} in the compiled loop"
     else:
@@ -117,10 +124,11 @@ def simulate(
         raise _failure(status, k, t, rec, qref, max_error, _name(ctrl))
     if release_samples is None:  # a reference without events: releases are where the payload drops
         release_samples = [(k, float(pay[k - 1])) for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0]
-    kin = robot.kinematics
-    # true TCP velocity Ẋ = J(q) q̇, for all samples at once
-    J = kin.jacobian(rec.q, rec.X)
-    Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
+    if robot.kind == "chain":  # the payload frame's true velocity
+        Xd_all = robot.dynamics.points(rec.q, rec.qd)[1]
+    else:  # true TCP velocity Ẋ = J(q) q̇, for all samples at once
+        J = robot.kinematics.jacobian(rec.q, rec.X)
+        Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
     releases = [SimRelease(i, float(t[k]), m, rec.X[k].copy(), Xd_all[k].copy()) for i, (k, m) in enumerate(release_samples)]
     failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, Xref[:, :3] - rec.X[:, :3], robot.limit, criteria)
     return SimResult(
@@ -137,7 +145,7 @@ def simulate(
         tau=rec.tau,
         payload=pay.copy(),
         saturated=rec.saturated,
-        gear_ratio=params.gear_ratio,
+        gear_ratio=robot.gear_ratio,
         controller=_name(ctrl),
         plant_model=robot.model_name,
         releases=releases,
@@ -158,7 +166,9 @@ def _check_inputs(reference, controller, params, plant, criteria) -> None:
             "(t, q, qd, qdd, X, payload, events)"
         )
     n = np.shape(reference.t)[0] if np.ndim(reference.t) == 1 else -1
-    for name, shape in (("t", (n,)), ("q", (n, 4)), ("qd", (n, 4)), ("qdd", (n, 4)), ("X", (n, 4)), ("payload", (n,))):
+    m = np.shape(reference.q)[1] if np.ndim(reference.q) == 2 else 4
+    nx = np.shape(reference.X)[1] if np.ndim(reference.X) == 2 and np.shape(reference.X)[1] in (3, 4) else 4
+    for name, shape in (("t", (n,)), ("q", (n, m)), ("qd", (n, m)), ("qdd", (n, m)), ("X", (n, nx)), ("payload", (n,))):
         got = np.shape(getattr(reference, name))
         if n < 0 or got != shape:
             raise ArgumentError(f"simulate: reference.{name} has shape {got}; expected {shape} (one row per sample of t)")
@@ -170,6 +180,20 @@ def _check_inputs(reference, controller, params, plant, criteria) -> None:
     for name, value, cls in (("params", params, T3KRParams), ("plant", plant, PlantParams), ("criteria", criteria, FailureCriteria)):
         if value is not None and not isinstance(value, cls):
             raise ArgumentError(f"simulate: {name} = {value!r}; expected a {cls.__name__} or None")
+
+
+def _check_dof(reference, robot: Plant) -> None:
+    """The reference has one column per actuated joint of the plant, and a pose the plant records."""
+    m = np.shape(reference.q)[1]
+    if m != robot.dof:
+        raise ArgumentError(
+            f"simulate: reference.q has {m} columns; the plant {robot.model_name} has {robot.dof} actuated joints"
+        )
+    nx = np.shape(reference.X)[1]
+    if nx != (3 if robot.kind == "chain" else 4):
+        raise ArgumentError(
+            f"simulate: reference.X has {nx} columns; expected {'3 (the payload frame position [m])' if robot.kind == 'chain' else '4 (the TCP pose)'}"
+        )
 
 
 def _release_samples(reference, t: np.ndarray, Tc: float):
@@ -201,40 +225,53 @@ def _name(ctrl) -> str:
 
 
 def _compiled_inputs(ctrl, robot: Plant, pay, inform_payload):
-    """``((law, gains, geometry, mass, payload per sample), "")`` for the compiled loop, or ``(None, why not)``."""
+    """``((law, gains, controller model, payload per sample), "")`` for the compiled loop, or ``(None, why not)``."""
     spec = getattr(ctrl, "compiled_law", lambda: None)()
     if spec is None:
         return None, f"controller {_name(ctrl)} has no compiled law"
     if robot.compiled is None:
         return None, f"plant model {robot.model_name} has no compiled form"
     law, gains = spec
+    chain = robot.kind == "chain"
     if law.model_point == ModelPoint.NONE:
-        return (law, gains, robot.compiled.geometry, robot.compiled.mass, np.zeros(pay.size)), ""
+        own = robot.compiled.data if chain else sk.ControllerModel(robot.compiled.geometry, robot.compiled.mass)
+        return (law, gains, own, np.zeros(pay.size)), ""
     model = getattr(ctrl, "model", None)
+    if chain:
+        if not isinstance(model, ChainDynamics):
+            return None, f"controller {_name(ctrl)}'s model {type(model).__name__} is not a compiled chain model"
+        if model.data.nq != robot.compiled.data.nq or model.n != robot.dof:
+            raise ArgumentError(
+                f"simulate: controller {_name(ctrl)}'s model ({model.source}: nq {model.data.nq}, {model.n} motors) is not "
+                f"the plant's chain ({robot.dynamics.source}: nq {robot.compiled.data.nq}, {robot.dof} motors)"
+            )
+        base = model.payload
+        ctrl_pay = pay + base if inform_payload else np.full(pay.size, base)
+        return (law, gains, model.data, ctrl_pay), ""
     form = getattr(model, "compiled_form", None)
     if form is None:
         return None, f"controller {_name(ctrl)}'s model {type(model).__name__} has no compiled form"
     cf = form()
     ctrl_pay = pay + cf.payload if inform_payload else np.full(pay.size, cf.payload)
-    return (law, gains, cf.geometry, cf.mass, ctrl_pay), ""
+    return (law, gains, sk.ControllerModel(cf.geometry, cf.mass), ctrl_pay), ""
 
 
 def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_error, q0, qd0, X0, ctrl, inform_payload,
                 progress, rec):
     """The loop in Python; fills ``rec`` and returns ``(status, k, controller error or None)``."""
     n, Tc = t.size, plant_p.control_period
-    hist, v = np.empty((2, 4)), np.empty(4)
+    m = robot.dof
+    hist, v = np.empty((2, m)), np.empty(m)
     ctrl_payload = 0.0
     steps = range(n)
     if progress:
-        from tqdm.auto import tqdm
-
         steps = tqdm(steps, desc=f"simulate {_name(ctrl)}", unit="step", leave=False)
     sub = plant_p.substeps
-    q, qd, X = q0.copy(), qd0.copy(), X0.copy()
-    state = robot.begin(q, X, pay[0])
-    tau = np.empty(4)
-    sat = np.empty(4, dtype=np.bool_)
+    q, qd = q0.copy(), qd0.copy()
+    state = robot.begin(q, X0, pay[0])
+    X = robot.output(state)
+    tau = np.empty(m)
+    sat = np.empty(m, dtype=np.bool_)
     for k in steps:
         q_meas = q + noise[k]
         if k == 0:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from t3kr_pin.chain.compiled import ChainDynamics
+from t3kr_pin.chain.kernels import chain_work
 from t3kr_pin.errors import ParameterError, WorkspaceError
 from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import PlantParams, T3KRParams
@@ -21,7 +23,9 @@ class Plant:
         params: Robot parameters (the *true* robot).
         perturbations: Friction values and the integration step (``control_period / substeps``).
         model: A model name of :data:`t3kr_pin.t3kr.models.MODELS` (``"exact"``: the closed chain's
-            rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.interfaces.Dynamics`.
+            rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.interfaces.Dynamics`
+            of the T3KR, or a :class:`~t3kr_pin.chain.compiled.ChainDynamics` of any loaded chain
+            (then ``params`` is not used: the chain gives its torque limit and gear ratio).
         backend: For ``"exact"``: ``"closed_form"`` (compiled; equal to Pinocchio to 1e-12,
             tested) or ``"pinocchio"`` (integrated in Python, slower; the cross-check).
 
@@ -32,6 +36,9 @@ class Plant:
     ``N·clip(τ/N, ±τ_max)`` with ``τ_max`` the motor limit.
     """
 
+    #: ``"closed_form"`` (the T3KR compiled), ``"chain"`` (any loaded chain compiled) or ``"python"``.
+    kind = "python"
+
     def __init__(self, params: T3KRParams, perturbations: PlantParams, model="exact", backend: str = "closed_form"):
         self.params = params
         self.pp = perturbations
@@ -40,6 +47,9 @@ class Plant:
             float(perturbations.viscous_friction),
             float(perturbations.friction_velocity_scale),
         )
+        if isinstance(model, ChainDynamics):
+            self._init_chain(model)
+            return
         if isinstance(model, Dynamics):
             self.dynamics = model
             self.model_name = type(model).__name__
@@ -58,17 +68,25 @@ class Plant:
         #: The :class:`~t3kr_pin.sim.kernels.PlantModel` of a compiled plant, else ``None``.
         self.compiled = None if cf is None else sk.PlantModel(cf.geometry, cf.mass, self.friction)
         self._base_payload = 0.0 if cf is None else cf.payload
+        self.kind = "python" if cf is None else "closed_form"
+        self.dof, self.gear_ratio = 4, float(params.gear_ratio)
 
-    # ---- one definition of saturation and friction, shared with the compiled loop -----------
-    def saturate(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Applied joint torque [N·m] and the mask of saturated joints for a commanded joint torque."""
-        out, sat = np.empty(4), np.empty(4, dtype=np.bool_)
-        sk.saturate(np.asarray(tau, dtype=float), self.limit, out, sat)
-        return out, sat
+    def _init_chain(self, model: ChainDynamics) -> None:
+        self.dynamics = model
+        self.model_name = f"chain ({model.source})"
+        self.kinematics = None
+        self.limit = model.torque_limit
+        self.compiled = sk.ChainPlant(model.data, self.friction)
+        self._base_payload = 0.0
+        self.kind = "chain"
+        self.dof, self.gear_ratio = model.n, model.gear_ratio
 
     # ---- integration -----------------------------------------------------------------------
     def begin(self, q, X, payload: float = 0.0):
-        """Integration state at angles ``q`` [rad] with known pose ``X`` [m, rad]; pass it to :meth:`advance`."""
+        """Integration state at angles ``q`` [rad] with known closure ``X`` (the T3KR's pose [m, rad], a
+        chain's tree configuration); pass it to :meth:`advance`."""
+        if self.kind == "chain":
+            return {"work": chain_work(self.compiled.data, X, q), "payload": float(payload)}
         return {"X": np.array(X, dtype=float), "payload": float(payload), "dyn": self.dynamics}
 
     def advance(self, state, q, qd, tau, payload: float, duration: float, substeps: int):
@@ -77,7 +95,12 @@ class Plant:
         Returns ``(q, qd, X, ok)``; ``ok`` is False when the mechanism left its assembly.
         """
         h = duration / substeps
-        q_out, qd_out = np.empty(4), np.empty(4)
+        q_out, qd_out = np.empty(self.dof), np.empty(self.dof)
+        if self.kind == "chain":
+            w = state["work"]
+            ok = sk.chain_advance(self.compiled, w, np.asarray(q, dtype=float), np.asarray(qd, dtype=float),
+                                  np.asarray(tau, dtype=float), h, substeps, float(payload), q_out, qd_out)
+            return q_out, qd_out, self.output(state), bool(ok)
         if self.compiled is not None:
             X = np.empty(4)
             ok = sk.advance(self.compiled, q, qd, state["X"], tau, h, substeps, float(payload) + self._base_payload,
@@ -104,8 +127,19 @@ class Plant:
         return self.advance(self.begin(q, X, payload), q, qd, tau, payload, duration, substeps)
 
     def pose(self, q, X0=None) -> np.ndarray:
-        """TCP pose [m, rad] of ``q`` (forward kinematics from the guess ``X0``, default home)."""
+        """The closure at ``q``: the T3KR's TCP pose [m, rad] (forward kinematics from the guess ``X0``,
+        default home), a chain's tree configuration (nq,) (from its home)."""
+        if self.kind == "chain":
+            return self.dynamics.closure(q)
         return self.kinematics.forward_kinematics(q, X0=X0)
+
+    def output(self, state) -> np.ndarray:
+        """The recorded pose of an integration state: the T3KR's TCP pose, a chain's payload-frame position [m]."""
+        if self.kind == "chain":
+            x = np.zeros(3)
+            sk.chain_point(self.compiled.data, state["work"], x)
+            return x
+        return state["X"].copy()
 
 
 def _python_accel(ctx, _scratch, q, qd, tau, a):
