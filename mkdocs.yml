@@ -23,6 +23,7 @@ plugins:
   - mkdocstrings:
       handlers:
         python:
+          paths: [.]
           options:
             docstring_style: google
             # the docstrings give units and frames in words, not type annotations, and document

@@ -25,7 +25,7 @@ def main() -> None:
     qd = rng.uniform(-2, 2, 4)
     tau = rng.uniform(-5, 5, 4)
     qw = q + 1e-4  # a nearby configuration: warm-started as in a simulation
-    exact, cod = robot.dynamics("exact"), robot.dynamics("codourey")
+    exact, cod = robot.dynamics("exact", backend="pinocchio"), robot.dynamics("codourey")
     closed = robot.dynamics("exact", backend="closed_form")
     print(f"machine: {machine()}")
     print("median µs per call (one core):")

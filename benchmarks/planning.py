@@ -14,7 +14,7 @@ from _machine import machine, median_s
 from t3kr_pin import T3KR, PlantParams, SimulationError
 from t3kr_pin.control import make_controller
 from t3kr_pin.sim import simulate
-from t3kr_pin.trajectories import CycleSpec, Limits, fly, joint_reference, plan_cycle, sampled_release_misses, time_optimal_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, fly, plan_cycle, sampled_release_misses, time_optimal_cycle
 
 
 def main() -> None:
@@ -24,30 +24,30 @@ def main() -> None:
         spec = CycleSpec(limits=Limits.at(g))
         wall = median_s(lambda: plan_cycle(robot.kinematics, spec, time_step=4e-4), repeat=5)
         plan = plan_cycle(robot.kinematics, spec, time_step=4e-4)
-        ref = joint_reference(robot.kinematics, plan.sample(4e-4), plan.events)
+        ref = plan.sample(4e-4)
         dyn = robot.dynamics("exact", backend="closed_form")
         tau = np.array([dyn.with_payload(m).inverse_dynamics(a, b, c) for a, b, c, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
         peak_acc = np.linalg.norm(ref.Xdd[:, :3], axis=1).max() / 9.81
         print(f"{g} G: planned in {wall * 1e3:.0f} ms (median of 5); cycle {plan.duration:.3f} s; peak |Xdd| {peak_acc:.2f} G; "
               f"peak motor torque on the reference (exact model) {np.abs(tau).max() / robot.params.gear_ratio:.2f} N m")
         dyn_cf = robot.dynamics("exact", backend="closed_form")
-        time_optimal_cycle(robot.kinematics, plan, dyn_cf)  # warm up (compilation)
+        time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=None)  # warm up (compilation)
         wall_topp = median_s(lambda: time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=4e-4), repeat=3)
-        fastest = time_optimal_cycle(robot.kinematics, plan, dyn_cf)
+        fastest = time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=None)
         fast = time_optimal_cycle(robot.kinematics, plan, dyn_cf, time_step=4e-4)
         print(f"   torque-limited time-optimal (toppra, exact model): cycle {fast.duration:.4f} s vs S-curve {plan.duration:.4f} s "
               f"({100 * (1 - fast.duration / plan.duration):.0f} % faster), peak motor torque {fast.peak_torque / robot.params.gear_ratio:.2f} N m, "
               f"planned in {wall_topp:.2f} s (median of 3)")
         for name, p in (("toppra's own timings", fastest), ("picks and releases on the 0.4 ms grid", fast)):
-            misses = sampled_release_misses(robot.kinematics, p.sample(robot.kinematics, 4e-4), spec.target)
+            misses = sampled_release_misses(robot.kinematics, p.sample(4e-4), spec.target)
             print(f"   {name}: cycle {p.duration:.4f} s; sampled reference's releases land "
                   f"{', '.join(f'{m * 1e3:.2g}' for m in misses)} mm from Pf")
         # tracking: computed torque (exact model, told the payload) on the unperturbed exact plant
         reserve = dataclasses.replace(robot.params, motor_torque_limit=0.8 * robot.params.motor_torque_limit)
         cycles = {
             "S-curve": ref,
-            "toppra": fast.sample(robot.kinematics),
-            "toppra, 20 % torque reserve": time_optimal_cycle(robot.kinematics, plan, dyn_cf, params=reserve, time_step=4e-4).sample(robot.kinematics),
+            "toppra": fast.sample(),
+            "toppra, 20 % torque reserve": time_optimal_cycle(robot.kinematics, plan, dyn_cf, params=reserve, time_step=4e-4).sample(),
         }
         for wn in (400.0, 800.0):
             for name, r in cycles.items():

@@ -90,7 +90,7 @@ def _release_search_ratio(jit, p) -> None:
             pr = problem_vector(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3)
             edges = (rel.SIMPLEX_EDGE, rel.RESTART_EDGES)
             for out, fn in ((compiled, lambda: search(pr, x0s, *edges)),
-                            (ruckig, lambda: rel._ruckig_search(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3, x0s, *edges))):
+                            (ruckig, lambda: rel.ruckig_search(P, N, F, spec.limits, *rbox, *pbox, 9.81, 1e-3, x0s, *edges))):
                 best = np.inf
                 for _ in range(3):
                     t0 = time.perf_counter()

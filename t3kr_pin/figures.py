@@ -35,7 +35,7 @@ def reproduction_figures(rep) -> dict[str, Figure]:
         recs = [rep.records[v, name, c] for c in ("rise", "ffpd", "erise+")]
         if k == 0:
             plan = recs[0].plan
-            ref = plan.sample(sc.plant.control_period)
+            ref = plan.cartesian(sc.plant.control_period)
             flights = [fly(r.point, r.velocity, sc.target) for r in plan.releases]
             out["fig2_trajectory.png"] = plots.trajectory_3d(
                 ref.X, carrying_mask(plan, ref.t), flights, sc.target, robot.kinematics.workspace_box(),

@@ -44,3 +44,18 @@ def test_a_robot_that_cannot_close_is_refused_with_the_loaders_message(tmp_path)
     urdf = urdf.replace('xyz="-0.15 0 0"', 'xyz="-1.0 0 0"', 1).replace('xyz="0.15 0 0"', 'xyz="1.0 0 0"', 1)
     line = _tool().check(_robot(tmp_path, "apart", urdf, yaml))
     assert re.match(r"apart: refused: .*the loops cannot be closed .*best residual .*worst loop end_left = end_right", line), line
+
+
+def test_simulate_runs_five_controllers_on_a_collection_style_robot(tmp_path):
+    """``--simulate``: the five-bar laid out as the collection lays it out runs under the five controllers; the
+    compiled dynamics' line reports a difference from ExactDynamics under 1e-9, and every controller a finite
+    RMSE, the model-based ones (exact model, noise 20 µrad) below 1/10 of PD's."""
+    lines = _tool().simulate_five(_robot(tmp_path, "five_bar", *five_bar()))
+    m = re.search(r"within (\S+) of ExactDynamics", lines[0])
+    assert m and float(m.group(1)) < 1e-9, lines
+    rmse = {}
+    for line in lines[1:]:
+        name, value = re.fullmatch(r"\s+(\S+)\s+RMSE_q (\S+) deg", line).groups()
+        rmse[name] = float(value)
+    assert set(rmse) == {"pd", "pd+", "ct", "rise", "erise+"}
+    assert max(rmse["pd+"], rmse["ct"], rmse["erise+"]) < rmse["pd"] / 10, rmse

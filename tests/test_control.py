@@ -81,7 +81,7 @@ def test_rise_integral_is_the_trapezoid_of_its_integrand(robot):
 
 def test_ffpd_feedforward_is_inverse_dynamics_on_the_desired_trajectory(robot):
     ff = FFPD(robot.dynamics("exact", backend="closed_form"))
-    pin_model = robot.dynamics("exact")  # independent implementation (Pinocchio)
+    pin_model = robot.dynamics("exact", backend="pinocchio")  # independent implementation (Pinocchio)
     for t, m, s in random_run(robot, 5, seed=43):
         # FFPD = Pinocchio's inverse dynamics on the desired trajectory + PD on the errors
         feedforward = pin_model.inverse_dynamics(s.q, s.qd, s.qdd)

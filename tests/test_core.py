@@ -13,7 +13,7 @@ import pytest
 from t3kr_pin import PlantParams
 from t3kr_pin.control import PD, make_controller
 from t3kr_pin.sim import simulate
-from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 
 from .conftest import workspace_samples
 
@@ -23,7 +23,7 @@ NOMINAL = PlantParams().nominal()
 @pytest.fixture(scope="module")
 def ref(robot):
     plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
-    return joint_reference(robot.kinematics, plan.sample(4e-4), plan.events).head(0.6)
+    return plan.sample(4e-4).head(0.6)
 
 
 # ---- a controller a user writes in their own file: the README's example -------------------------

@@ -30,7 +30,7 @@ def test_lumped_mass_limit_equals_codourey(dumbbell_robot):
     # Forearms as point masses at both ends (rod inertia m l^2/4, no axial inertia) and the
     # symmetric articulated nacelle make the exact model *be* the Codourey model (see README):
     # agreement to rounding, asserted at 1e-9 relative on 60 random workspace states.
-    exact = dumbbell_robot.dynamics("exact")
+    exact = dumbbell_robot.dynamics("exact", backend="pinocchio")
     cod = dumbbell_robot.dynamics("codourey")
     _, q, qd, _ = workspace_samples(dumbbell_robot, 60, seed=10)
     for k in range(len(q)):
@@ -47,7 +47,7 @@ def test_closed_form_exact_equals_pinocchio(robot, dumbbell_robot, forearm):
     # two independent derivations of the same rigid-body dynamics: Pinocchio on the URDF tree
     # projected through the loop Jacobian, and the three-point-mass rod equivalence in closed form
     r = robot if forearm == "rod" else dumbbell_robot
-    pin_dyn = r.dynamics("exact", payload=0.1, arm_inertia_error=0.25)
+    pin_dyn = r.dynamics("exact", payload=0.1, arm_inertia_error=0.25, backend="pinocchio")
     cf = r.dynamics("exact", payload=0.1, arm_inertia_error=0.25, backend="closed_form")
     _, q, qd, qdd = workspace_samples(r, 50, seed=9)
     for k in range(len(q)):
@@ -58,7 +58,7 @@ def test_closed_form_exact_equals_pinocchio(robot, dumbbell_robot, forearm):
 
 def test_lumped_mass_limit_with_payload(dumbbell_robot):
     _, q, qd, qdd = workspace_samples(dumbbell_robot, 20, seed=11)
-    exact = dumbbell_robot.dynamics("exact", payload=0.15)
+    exact = dumbbell_robot.dynamics("exact", payload=0.15, backend="pinocchio")
     cod = dumbbell_robot.dynamics("codourey", payload=0.15)
     for k in range(len(q)):
         assert rel(exact.inverse_dynamics(q[k], qd[k], qdd[k]), cod.inverse_dynamics(q[k], qd[k], qdd[k])) < 1e-9
@@ -78,7 +78,7 @@ def test_realistic_forearm_codourey_overestimates_inertia(robot):
     # A uniform rod (m l^2/12) has less inertia than Codourey's dumbbell (m l^2/4), so the
     # Codourey M exceeds the exact M by a positive semi-definite matrix, G is identical
     # (same mass distribution along the rod's axis), and the gap is a few percent.
-    exact, cod = robot.dynamics("exact"), robot.dynamics("codourey")
+    exact, cod = robot.dynamics("exact", backend="pinocchio"), robot.dynamics("codourey")
     _, q, _, _ = workspace_samples(robot, 40, seed=13)
     gaps = []
     for k in range(len(q)):
@@ -117,7 +117,7 @@ def test_coriolis_matrix_makes_mdot_minus_2c_skew(robot, name):
 
 
 def test_gravity_is_gradient_of_pinocchio_potential(robot):
-    exact = robot.dynamics("exact", payload=0.1)
+    exact = robot.dynamics("exact", payload=0.1, backend="pinocchio")
     _, q, _, _ = workspace_samples(robot, 15, seed=16)
     h = 1e-6
     for k in range(len(q)):
@@ -140,12 +140,12 @@ def test_exact_model_conserves_energy_under_known_torque(robot):
     # E(T) - E(0) = ∫ qd·tau dt along an RK4 integration (fixed step 0.1 ms) of the exact model
     # driven by gravity compensation plus a sinusoid. RK4's global error at this step is ~1e-10 J;
     # the work exchanged is ~1 J, so 1e-6 relative leaves margin for the trapezoid rule on the work.
-    dyn = robot.dynamics("exact", payload=0.1)
+    dyn = robot.dynamics("exact", payload=0.1, backend="pinocchio")
     q = robot.inverse_kinematics([0.05, -0.05, -0.74, 0.0])
     qd = np.zeros(4)
     amp = np.array([4.0, -3.0, 2.0, -1.0])
 
-    hold = robot.dynamics("exact", payload=0.1)
+    hold = robot.dynamics("exact", payload=0.1, backend="pinocchio")
 
     def torque(t, q):
         return hold.gravity(q) + amp * np.sin(2 * np.pi * 3 * t)
@@ -200,6 +200,20 @@ def test_bad_model_name_and_payload(robot):
     with pytest.raises(ParameterError, match=r"unknown dynamics model 'rigid'; valid models: \['exact', 'codourey'\]"):
         robot.dynamics("rigid")
     with pytest.raises(ParameterError, match="payload = -1"):
-        robot.dynamics("exact", payload=-1.0)
+        robot.dynamics("exact", payload=-1.0, backend="pinocchio")
     with pytest.raises(ParameterError, match="payload = nan"):
         robot.dynamics("codourey", payload=float("nan"))
+
+
+def test_a_copied_or_pickled_model_keeps_its_backend(robot):
+    """The default backend is the closed form; a Pinocchio-backed model stays Pinocchio-backed when copied or pickled."""
+    import copy
+    import pickle
+
+    from t3kr_pin.chain.dynamics import ExactDynamics
+    from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
+
+    assert isinstance(robot.dynamics("exact"), ClosedFormDynamics)
+    pin_model = robot.dynamics("exact", payload=0.1, backend="pinocchio")
+    for twin in (copy.deepcopy(pin_model), pickle.loads(pickle.dumps(pin_model))):
+        assert isinstance(twin, ExactDynamics) and twin.payload == 0.1

@@ -25,7 +25,7 @@ def test_loading_the_files_equals_the_packaged_default(robot):
     assert from_files.pinocchio_model.nq == 19 and from_files.pinocchio_model.nv == 19
     assert len(from_files.constraint_models) == 5
     q = robot.inverse_kinematics([0.1, 0.2, -0.7, 0.1])
-    a, b = from_files.dynamics("exact"), robot.dynamics("exact")
+    a, b = from_files.dynamics("exact", backend="pinocchio"), robot.dynamics("exact", backend="pinocchio")
     np.testing.assert_array_equal(a.mass_matrix(q), b.mass_matrix(q))
     # the rotor inertia from the yaml's motors section sits on the actuated joints
     arm = np.array(from_files.pinocchio_model.armature)

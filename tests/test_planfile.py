@@ -31,7 +31,7 @@ def test_plan_file_holds_the_reference_and_its_torques(robot, toppra_file):
     assert abs(data["t"][-1] - data["cycle_time_s"]) <= data["control_period_s"]
     assert len(data["releases"]) == 3 and all(len(r["X"]) == 3 and len(r["Xd"]) == 3 for r in data["releases"])
     # the stored motor torques are the model's: recomputed here with Pinocchio's closed-chain model
-    pin = robot.dynamics("exact")
+    pin = robot.dynamics("exact", backend="pinocchio")
     for k in range(0, n, 499):
         tau = pin.with_payload(data["payload_kg"][k]).inverse_dynamics(*(np.asarray(data[f][k]) for f in ("q", "qd", "qdd")))
         np.testing.assert_allclose(np.asarray(data["tau_motor_nm"][k]) * robot.params.gear_ratio, tau, atol=1e-8)

@@ -17,7 +17,7 @@ from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.params import PlantParams
 from t3kr_pin.sim import simulate
 from t3kr_pin.trajectories import fly, time_optimal_cycle
-from t3kr_pin.trajectories.optimal import minimum_time_cycle
+from t3kr_pin.trajectories.casadi_cycle import minimum_time_cycle
 
 T = PlantParams().control_period
 NOMINAL = PlantParams().nominal()
@@ -34,10 +34,10 @@ def planned(robot, scenario):
     """The three planners' references for the scenario, sampled at the control period, and the toppra plans."""
     plan, scurve = plan_scenario(scenario)
     dyn = robot.dynamics("exact", backend="closed_form")
-    fastest = time_optimal_cycle(robot.kinematics, plan, dyn)
+    fastest = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=None)
     aligned = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=T)
     casadi = minimum_time_cycle(robot.kinematics, plan, dyn, warm_start=fastest, intervals=12, time_step=T)
-    refs = {"scurve": scurve, "toppra": aligned.sample(robot.kinematics), "casadi": casadi.sample(robot.kinematics)}
+    refs = {"scurve": scurve, "toppra": aligned.sample(), "casadi": casadi.sample()}
     return refs, fastest, aligned
 
 
@@ -71,7 +71,7 @@ def test_sampled_reference_lands_on_the_target(robot, scenario, planned, planner
 def test_unaligned_toppra_plan_misses_and_is_refused_by_the_simulator(robot, scenario, planned):
     # the failure this alignment removes: toppra's own timings put releases between samples
     _, fastest, aligned = planned
-    ref = fastest.sample(robot.kinematics, T)
+    ref = fastest.sample(T)
     assert _landings(robot, ref, np.asarray(scenario.target)).max() > 1e-3  # > 1 mm
     with pytest.raises(SimulationError, match=r"(pick|release) of object \d at t = .* is not on a sample .* time_step = 0.0004"):
         simulate(ref, make_controller("pd"), plant=NOMINAL)

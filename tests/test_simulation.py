@@ -9,7 +9,7 @@ import pytest
 from t3kr_pin import ParameterError, PlantParams, SimulationError, T3KRParams
 from t3kr_pin.control import ComputedTorque, PDPlus, make_controller
 from t3kr_pin.sim import Plant, simulate
-from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
+from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 
 NOMINAL = PlantParams().nominal()
 
@@ -21,7 +21,7 @@ def plan42(robot):
 
 @pytest.fixture(scope="module")
 def ref42(robot, plan42):
-    return joint_reference(robot.kinematics, plan42.sample(4e-4), plan42.events)
+    return plan42.sample(4e-4)
 
 
 def controller(robot, name, model="codourey", err=0.25):
@@ -51,7 +51,7 @@ def test_model_based_tracking_converges_with_the_sampling_period(robot):
     plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=8e-4)
     errs = {}
     for T in (8e-4, 4e-4, 2e-4):
-        ref = joint_reference(robot.kinematics, plan.sample(T), plan.events).head(0.5)
+        ref = plan.sample(T).head(0.5)
         pp = dataclasses.replace(NOMINAL, control_period=T)
         for cls in (ComputedTorque, PDPlus):
             c = cls(robot.dynamics("exact", backend="closed_form"))
@@ -77,7 +77,7 @@ def test_compiled_plant_equals_pinocchio_plant(robot, ref42):
     ref = ref42.head(0.08)
     c = controller(robot, "ffpd")
     fast = simulate(ref, c, plant=NOMINAL)
-    slow = simulate(ref, c, plant=NOMINAL, model=robot.dynamics("exact"))
+    slow = simulate(ref, c, plant=NOMINAL, model=robot.dynamics("exact", backend="pinocchio"))
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
     np.testing.assert_allclose(fast.tau, slow.tau, atol=1e-8)
 
@@ -175,7 +175,7 @@ def test_divergence_stops_with_a_clear_error(robot, ref42):
 
 
 def test_reference_at_the_wrong_rate_is_refused(robot, plan42):
-    ref = joint_reference(robot.kinematics, plan42.sample(1e-3), plan42.events)
+    ref = plan42.sample(1e-3)
     with pytest.raises(SimulationError, match="expected the control period 0.0004 s"):
         simulate(ref, controller(robot, "pd"))
 

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from t3kr_pin.t3kr.symbolic import loop_form, tcp_inverse_dynamics
+from t3kr_pin.t3kr.symbolic import loop_form
+
+from .oracles.t3kr_symbolic import tcp_inverse_dynamics
 
 
 def _random_states(kin, rng, n):
@@ -23,7 +25,7 @@ def test_tcp_inverse_dynamics_equals_pinocchio(robot, seed):
     # closed-chain inverse dynamics at the same joint state; rounding only (τ up to ~500 N·m)
     rng = np.random.default_rng(seed)
     f = tcp_inverse_dynamics(robot.dynamics("exact", backend="closed_form"))
-    pin = robot.dynamics("exact")
+    pin = robot.dynamics("exact", backend="pinocchio")
     for X, q, qd, qdd, Xd, Xdd in _random_states(robot.kinematics, rng, 15):
         m = rng.uniform(0.0, 0.3)
         tau, q_s, qd_s, qdd_s, c = (np.array(v).ravel() for v in f(X, Xd, Xdd, m))
@@ -50,7 +52,7 @@ def test_loop_form_equals_pinocchio(robot, model):
     # the multipliers that balance the platform the torques are Pinocchio's (Codourey: the closed form's)
     rng = np.random.default_rng(3)
     dyn = robot.dynamics(model, backend="closed_form") if model == "exact" else robot.dynamics(model)
-    ref = robot.dynamics("exact") if model == "exact" else dyn
+    ref = robot.dynamics("exact", backend="pinocchio") if model == "exact" else dyn
     f = loop_form(dyn)
     for X, q, qd, qdd, Xd, Xdd in _random_states(robot.kinematics, rng, 10):
         m = rng.uniform(0.0, 0.3)

@@ -35,7 +35,7 @@ def test_segment_respects_limits_and_boundary_states():
 
 def test_cycle_is_continuous_and_within_limits(plan):
     lim = plan.spec.limits
-    s = plan.sample(DT)
+    s = plan.cartesian(DT)
     assert np.abs(s.Xd[:, :3]).max() <= lim.velocity * (1 + 1e-9)
     assert np.linalg.norm(s.Xdd[:, :3], axis=1).max() <= lim.acceleration_norm * (1 + 1e-9)
     # continuity of position, velocity and acceleration: no jump larger than one step's worth
@@ -55,7 +55,7 @@ def test_each_release_lands_on_the_target(plan):
 
 
 def test_release_states_are_where_the_plan_is_at_the_release_times(plan):
-    s = plan.sample(DT)
+    s = plan.cartesian(DT)
     for t_rel, rel in zip(plan.release_times, plan.releases):
         k = int(round(t_rel / DT))
         # the plan passes the release state; at sample granularity the TCP is within v*dt of it
@@ -99,7 +99,7 @@ def test_release_is_locally_time_optimal(robot):
 
 
 def test_joint_reference_is_consistent(robot, plan):
-    s = plan.sample(DT)
+    s = plan.cartesian(DT)
     ref = joint_reference(robot.kinematics, s, plan.events)
     # FK of q_d gives back the Cartesian plan
     for k in range(0, len(ref), 97):
@@ -151,7 +151,7 @@ def test_joint_reference_refuses_an_ill_conditioned_stretch():
 
     strict = T3KR.from_params(dataclasses.replace(T3KRParams(), max_condition_number=42.0))
     plan = plan_cycle(strict.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=DT)
-    s = plan.sample(DT)
+    s = plan.cartesian(DT)
     cond = np.linalg.cond(strict.kinematics.jacobian(strict.kinematics.inverse_kinematics(s.X), s.X))
     assert cond.max() > 42
     with pytest.raises(WorkspaceError, match=r"reference at t = .* s: cond\(J\) = .* > 42") as err:

@@ -10,6 +10,13 @@ values (``--floating-base``: on a free-flyer root, the base at the origin), and 
 Pinocchio's ``constraintDynamics`` (proximal settings: planar loops have redundant rows) at five
 seeded random rates and torques. A robot that cannot be loaded prints the loader's message; one
 whose home the loader had to move (the loops do not close at its neutral motor values) says so.
+
+``--simulate`` then runs each fixed-base robot with five controllers on its compiled dynamics
+(:class:`t3kr_pin.chain.compiled.ChainDynamics`, its difference from ``ExactDynamics`` printed): a
+ruckig motion of ±0.1 rad around home (2 rad/s, 20 rad/s², 400 rad/s³, 50 ms rests) under PD,
+PD+, CT, RISE and ERISE+ with gains scaled to the robot (a bandwidth ω = 100 rad/s on the
+largest diagonal inertia at home, RISE's unit ``Ks + I`` scaled by the same damping), without
+friction, with 20 µrad of measurement noise; one line per controller: joint RMSE [deg], failure.
 """
 
 from __future__ import annotations
@@ -20,7 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from t3kr_pin import ExactDynamics, T3KRError, load_closed_chain
+from t3kr_pin import ExactDynamics, PlantParams, T3KRError, load_closed_chain
+from t3kr_pin.chain.compiled import ChainDynamics
+from t3kr_pin.control import make_controller
+from t3kr_pin.sim import simulate
+from t3kr_pin.trajectories import joint_motion
 
 
 def check(directory: Path, seed: int = 0, floating_base: bool = False) -> str:
@@ -49,14 +60,56 @@ def check(directory: Path, seed: int = 0, floating_base: bool = False) -> str:
             f"closure residual {residual:.1e}, relative difference from constraintDynamics {worst:.1e}")
 
 
+def simulate_five(directory: Path, bandwidth: float = 100.0) -> list[str]:
+    """Lines: the compiled dynamics' difference from ExactDynamics, then one per controller (see the module docstring)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # what the loader says was printed by check()
+        chain = load_closed_chain(directory / "robot.urdf", directory / "robot.yaml")
+    try:
+        dyn = ChainDynamics.from_chain(chain)
+    except T3KRError as err:
+        return [f"  {directory.name}: not simulated: {err}"]
+    ex = ExactDynamics(chain)
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(5):
+        q, qd = dyn.home + 0.05 * rng.standard_normal(dyn.n), rng.standard_normal(dyn.n)
+        (M, h), (Me, he) = dyn.mass_and_bias(q, qd), ex.mass_and_bias(q, qd)
+        worst = max(worst, float(np.abs(M - Me).max() / np.abs(Me).max()), float(np.abs(h - he).max() / np.abs(he).max()))
+    m = float(np.diag(dyn.mass_matrix(dyn.home)).max())
+    kp, kd, w = m * bandwidth**2, 2.0 * m * bandwidth, bandwidth
+    h = dyn.home
+    ref = joint_motion(np.array([h, h + 0.1, h - 0.1, h]), 2.0, 20.0, 400.0, 4e-4, dwell=0.05)
+    gains = {
+        "pd": dict(kp=kp, kd=kd, dof=dyn.n), "pd+": dict(kp=kp, kd=kd), "ct": dict(kp=w * w, kd=2.0 * w),
+        "rise": dict(lambda1=w, lambda2=5.0, ks=0.0, beta=0.01, feedback_scale=kd, dof=dyn.n),
+        "erise+": dict(lambda1=w, lambda2=5.0, ks=0.0, beta=0.01, delta=0.0, feedback_scale=kd),
+    }
+    plant = PlantParams(noise_std=2e-5, coulomb_friction=0.0, viscous_friction=0.0)
+    lines = [f"  {directory.name}: compiled dynamics within {worst:.1e} of ExactDynamics; PD {kp:.3g} N m/rad, {kd:.3g} N m s/rad"]
+    for name, g in gains.items():
+        ctrl = make_controller(name, dyn if name in ("pd+", "ct", "erise+") else None, **g)
+        try:
+            r = simulate(ref, ctrl, model=dyn, plant=plant)
+            lines.append(f"    {name:7s} RMSE_q {r.metrics().rmse_q_deg:.5f} deg{', failed: ' + r.failure if r.failed else ''}")
+        except T3KRError as err:
+            lines.append(f"    {name:7s} diverged: {err}")
+    return lines
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("directories", nargs="+", type=Path, help="robot directories (robot.urdf + robot.yaml)")
     parser.add_argument("--floating-base", action="store_true", help="root each tree on a free-flyer (legged robots)")
+    parser.add_argument("--simulate", action="store_true", help="also simulate each fixed-base robot with five controllers")
     args = parser.parse_args()
     for d in args.directories:
         if (d / "robot.urdf").exists() and (d / "robot.yaml").exists():
-            print(check(d, floating_base=args.floating_base), flush=True)
+            line = check(d, floating_base=args.floating_base)
+            print(line, flush=True)
+            if args.simulate and not args.floating_base and ": refused:" not in line:
+                for out in simulate_five(d):
+                    print(out, flush=True)
 
 
 if __name__ == "__main__":

@@ -133,8 +133,8 @@ def compute(workers: int | None = None) -> tuple[dict[str, str], dict[str, str]]
         plan, ref = plan_scenario(sc)
         T = sc.plant.control_period
         fast = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=T)
-        fastest = time_optimal_cycle(robot.kinematics, plan, dyn)
-        unaligned += sampled_release_misses(robot.kinematics, fastest.sample(robot.kinematics, T), sc.target)
+        fastest = time_optimal_cycle(robot.kinematics, plan, dyn, time_step=None)
+        unaligned += sampled_release_misses(robot.kinematics, fastest.sample(T), sc.target)
         pads.append(fast.alignment_padding)
         tau = np.array([dyn.with_payload(m).inverse_dynamics(a, b, c) for a, b, c, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
         s = name[-1]

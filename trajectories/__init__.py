@@ -4,16 +4,21 @@ Layer 1: imports the model layer (:mod:`t3kr_pin`) only.
 """
 
 from t3kr_pin.trajectories.ballistic import Flight, fly, release_velocity, sampled_release_misses
+from t3kr_pin.trajectories.casadi_cycle import OptimalCyclePlan, minimum_time_cycle
 from t3kr_pin.trajectories.cycle import CycleSpec, PickAndThrowPlan, plan_cycle
 from t3kr_pin.trajectories.joint_motion import joint_motion
 from t3kr_pin.trajectories.limits import Limits
-from t3kr_pin.trajectories.optimal import OptimalCyclePlan, minimum_time_cycle
+from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
 from t3kr_pin.trajectories.scurve import Segment, plan_segment
-from t3kr_pin.trajectories.topp import TimeOptimalPlan, time_optimal_cycle
+from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan
+from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, time_optimal_cycle
 
 __all__ = [
+    "Plan",
+    "CONTROL_PERIOD",
+    "TimedCyclePlan",
     "Limits",
     "Segment",
     "plan_segment",

@@ -14,10 +14,12 @@ import numpy as np
 from t3kr_pin.errors import TrajectoryError, WorkspaceError
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
+from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
 from t3kr_pin.trajectories.scurve import plan_segment
 
-__all__ = ["CycleSpec", "Event", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
+__all__ = ["CycleSpec", "Event", "Hold", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
 
 #: Most samples a plan may be sampled into: 400 s at the 0.4 ms control period, ~0.5 GB of
 #: reference and simulation records. A longer cycle is almost surely a typo (a 1e9 s dwell).
@@ -91,25 +93,39 @@ class CartesianSamples:
     payload: np.ndarray
 
 
-class _Hold:
+class Hold:
+    """A dwell at rest at the point ``p`` [m] (base frame) for ``duration`` [s], sampled like a segment."""
+
     def __init__(self, p, duration):
         self.p, self.duration = np.asarray(p, float), float(duration)
 
     def sample(self, t):
+        """``(p, v, a)`` (n, 3) [m, m/s, m/s²] at times ``t`` [s]: the point, at rest."""
         n = np.atleast_1d(t).size
         return np.tile(self.p, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
 
 
 @dataclass
-class PickAndThrowPlan:
+class PickAndThrowPlan(Plan):
     """A planned cycle: the ``spec`` it realises, its ``pieces`` (segments and holds) with their
-    ``start_times`` [s], the payload ``events`` and the ``releases``."""
+    ``start_times`` [s], the payload ``events``, the ``releases``, the ``time_step`` [s] its
+    segments and dwells are whole multiples of (``None``: not aligned) and the ``kinematics``
+    that map it to joint space."""
 
     spec: CycleSpec
     pieces: list
     start_times: np.ndarray
     events: list[Event]
     releases: list[Release]
+    time_step: float | None = None
+    kinematics: T3KRKinematics | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def limits(self) -> dict:
+        """The S-curve's per-axis TCP caps (base frame), and its dwell."""
+        lim = self.spec.limits
+        return {"tcp_velocity_per_axis_m_s": lim.velocity, "tcp_acceleration_per_axis_m_s2": lim.acceleration,
+                "tcp_jerk_per_axis_m_s3": lim.jerk, "dwell_s": self.spec.dwell}
 
     @property
     def duration(self) -> float:
@@ -135,8 +151,18 @@ class PickAndThrowPlan:
                 m[(t >= p.time - 1e-9) & (t < e.time - 1e-9)] = e.mass
         return m
 
-    def sample(self, dt: float) -> CartesianSamples:
-        """Sample the plan every ``dt`` [s] from 0 until the first sample at or after the cycle's end (at rest there)."""
+    def sample(self, dt: float | None = None) -> JointReference:
+        """The joint reference every ``dt`` [s] (default: ``time_step``): :meth:`cartesian` through the inverse
+        kinematics, ``J`` and ``J̇`` (:func:`~t3kr_pin.trajectories.joint_reference`), with the plan's events."""
+        dt = self.time_step if dt is None else dt
+        if dt is None:
+            raise TrajectoryError("sampling period dt = None s; expected > 0 (this plan has no time_step to default to)")
+        if self.kinematics is None:
+            raise TrajectoryError("this plan carries no kinematics to sample with; plan it with plan_cycle")
+        return joint_reference(self.kinematics, self.cartesian(dt), self.events)
+
+    def cartesian(self, dt: float) -> CartesianSamples:
+        """Sample the TCP every ``dt`` [s] from 0 until the first sample at or after the cycle's end (at rest there)."""
         n = sample_count(self.duration, dt)
         t = np.arange(n) * dt
         X = np.zeros((n, 4))
@@ -159,14 +185,15 @@ def release_boxes(kinematics: T3KRKinematics, spec: CycleSpec) -> tuple[tuple, t
     return (lo[:3], hi[:3]), (lo[:3] - margin, hi[:3] + margin)
 
 
-def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_step: float | None = None) -> PickAndThrowPlan:
+def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_step: float | None = CONTROL_PERIOD) -> PickAndThrowPlan:
     """Plan the pick-and-throw cycle of ``spec`` for the robot of ``kinematics``.
 
     Args:
         kinematics: The robot's closed-form kinematics (workspace and reachability checks).
         spec: What to throw where; defaults to :class:`CycleSpec`.
-        time_step: If given [s] (the control period), every segment and dwell lasts a whole
-            number of steps, so picks and releases fall exactly on sampling instants.
+        time_step: The control period [s] (default 0.4 ms, :data:`~.plan.CONTROL_PERIOD`): every segment
+            and dwell lasts a whole number of steps, so picks and releases fall exactly on sampling
+            instants. ``None``: ruckig's own durations, events between samples.
 
     Raises:
         WorkspaceError: the home or a pick pose is unreachable or near-singular.
@@ -201,7 +228,7 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
     for k, P in enumerate(picks):
         events.append(Event("pick", k, t, float(spec.masses[k])))
         if dwell > 0:
-            add(_Hold(P, dwell))
+            add(Hold(P, dwell))
         N = picks[k + 1] if k + 1 < len(picks) else home
         rel = plan_release(P, N, spec.target, spec.limits, release_box, path_box, gravity=9.81)
         releases.append(rel)
@@ -209,4 +236,4 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
         events.append(Event("release", k, t, float(spec.masses[k])))
         add(plan_segment(rel.point, rel.velocity, N, zero, spec.limits, ts))
     starts = np.cumsum([0.0] + [p.duration for p in pieces[:-1]])
-    return PickAndThrowPlan(spec, pieces, starts, events, releases)
+    return PickAndThrowPlan(spec, pieces, starts, events, releases, time_step, kinematics)

@@ -12,8 +12,8 @@ extrema inside the path box. This follows the minimum-time throw idea of Hassan 
 objective with a penalty for the constraints.
 
 The search runs compiled (:mod:`.release_search`), on segment durations and extrema computed
-in closed form (:mod:`.minimum_time`) that are ruckig's; the final segments are ruckig's. The
-same search on ruckig itself (:func:`_ruckig_objective`, in plain floats) is the reference and
+in closed form (:mod:`.segment_time`) that are ruckig's; the final segments are ruckig's. The
+same search on ruckig itself (:func:`ruckig_search`: the compiled search's own source run in Python) is the reference and
 the fallback for a segment the compiled oracle cannot certify. Position extrema are taken from
 the trajectory's phases, not from ruckig's ``position_extrema`` (wrong on some brakes,
 pantor/ruckig#215).
@@ -29,14 +29,14 @@ from ruckig import Result, RuckigError
 
 from t3kr_pin.errors import TrajectoryError
 from t3kr_pin.trajectories.limits import Limits
-from t3kr_pin.trajectories.minimum_time import OK
-from t3kr_pin.trajectories.release_search import mark_compiled, problem_vector, release_state, search
-from t3kr_pin.trajectories.scurve import _OTG, _SegmentOracle, plan_segment
+from t3kr_pin.trajectories.release_search import mark_compiled, problem_vector, python_search, release_state, search
+from t3kr_pin.trajectories.scurve import OTG, SegmentOracle, plan_segment
+from t3kr_pin.trajectories.segment_time import OK
 
 #: Tolerance [m] on the path box when the final ruckig segments are checked against the compiled search.
 _BOX_TOL = 1e-9
 
-__all__ = ["RESTART_EDGES", "Release", "SIMPLEX_EDGE", "plan_release", "start_points", "trajectory_extrema"]
+__all__ = ["RESTART_EDGES", "Release", "SIMPLEX_EDGE", "plan_release", "start_points", "trajectory_extrema", "ruckig_search"]
 
 
 @dataclass(frozen=True)
@@ -79,21 +79,21 @@ def trajectory_extrema(traj) -> list[tuple[float, float]]:
     return out
 
 
-def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight):
-    """``evaluate(y) -> (value, solution or None)`` for ``y = (x, y, z, T)``: the two segments' time [s]
-    plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint.
+def _ruckig_objective(P, N, F, limits, plo, phi, speed_weight):
+    """``evaluate(y, pr, point, velocity, c, d) -> (value, feasible, status)`` for ``y = (x, y, z, T)``, the
+    objective of the compiled search (:func:`.release_search.search`) on ruckig's segments: the two
+    segments' time [s] plus the tie-break, or a penalty (≥ 50) that grows with the violation of a constraint.
 
-    The constraints are :func:`.release_search.release_state`'s; the segments are ruckig's."""
+    The constraints are :func:`.release_search.release_state`'s, which writes the release point and
+    velocity into ``point`` and ``velocity``; ``c``, ``d`` are unused scratch."""
     # two ruckig problems, one per segment: the throw starts at the pick at rest and the brake ends
     # at the next point at rest, so only the release state is set per evaluation
-    throw, brake = _SegmentOracle(limits), _SegmentOracle(limits)
+    throw, brake = SegmentOracle(limits), SegmentOracle(limits)
     zl = [0.0, 0.0, 0.0]
     throw.inp.current_position, throw.inp.current_velocity = P.tolist(), zl
     brake.inp.target_position, brake.inp.target_velocity = N.tolist(), zl
-    pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
-    point, velocity = np.empty(3), np.empty(3)
     plo_l, phi_l = plo.tolist(), phi.tolist()
-    calculate, ok = _OTG.calculate, (Result.Working, Result.Finished)
+    calculate, ok = OTG.calculate, (Result.Working, Result.Finished)
 
     def segment(oracle, ext):
         """``(duration or None, ext + this segment's excursion outside the path box)``."""
@@ -107,22 +107,22 @@ def _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight
             ext += (lo if lo > 0.0 else 0.0) + (hi if hi > 0.0 else 0.0)
         return oracle.traj.duration, ext
 
-    def evaluate(y):
-        pen = release_state(np.asarray(y, dtype=float), pr, point, velocity)
+    def evaluate(y, pr, point, velocity, c, d):
+        pen = release_state(y, pr, point, velocity)
         if pen != 0.0:
-            return pen, None
+            return pen, False, OK
         Prl, vl = point.tolist(), velocity.tolist()
         throw.inp.target_position, throw.inp.target_velocity = Prl, vl
         brake.inp.current_position, brake.inp.current_velocity = Prl, vl
         ta, ext = segment(throw, 0.0)
         tb, ext = (None, ext) if ta is None else segment(brake, ext)
         if ta is None or tb is None:
-            return 100.0 + 1.0, None
+            return 100.0 + 1.0, False, OK
         if ext > 0:
-            return 50.0 + 10.0 * ext, None
+            return 50.0 + 10.0 * ext, False, OK
         # tie-break: among (near-)equal cycle times, the slowest release (the optimum is a plateau)
         vx, vy, vz = vl
-        return ta + tb + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), (Prl, vl, y[3])
+        return ta + tb + speed_weight * math.sqrt(vx * vx + vy * vy + vz * vz), True, OK
 
     return evaluate
 
@@ -172,7 +172,7 @@ def plan_release(
         if _inside(s1, s2, plo, phi):
             best = (Pr, np.array(v), T, s1, s2)
     if best is None and (status != OK or found):  # not certified, or ruckig's segments leave the box
-        best = _ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts)
+        best = ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts)
     if best is None:
         reach = _farthest_reach(rlo, rhi, F, limits.velocity, gravity)
         raise TrajectoryError(
@@ -216,108 +216,22 @@ def _inside(s1, s2, plo, phi) -> bool:
     return True
 
 
-def _ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts):
-    """The search of :func:`.release_search.search` on ruckig in plain floats: ``(P_r, v_r, T, s1, s2)`` or None."""
-    evaluate = _ruckig_objective(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
-    best = (np.inf, None, None)
+def ruckig_search(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight, x0s, scales, restarts):
+    """The compiled search's source run on ruckig's segments (the reference and the fallback of
+    :func:`plan_release`): ``(P_r [m], v_r [m/s], T [s], throw segment, brake segment)`` or None.
 
-    def run(x0, simplex_scale):
-        nonlocal best
-        simplex = x0 + np.vstack([np.zeros(4), np.diag(np.full(4, simplex_scale))])
-        x = _nelder_mead(lambda y: evaluate(y)[0], simplex.tolist(), xatol=1e-6, fatol=1e-7, maxiter=1500)
-        val, sol = evaluate(x)
-        if sol is not None and val < best[0]:
-            best = (val, sol, np.array(x))
-
-    for x0 in x0s:
-        run(x0, float(scales[0]))
-    for scale in restarts:
-        if best[2] is not None:
-            run(best[2], float(scale))
-    if best[1] is None:
+    Pick ``P``, next point ``N`` and target ``F`` [m], the release box ``rlo``..``rhi`` and path box
+    ``plo``..``phi`` [m], ``gravity`` [m/s²], ``speed_weight`` [s per m/s], the starts ``x0s`` (k, 4) and
+    the simplex edges ``scales``, ``restarts`` [m, s], as :func:`plan_release` passes them.
+    """
+    pr = problem_vector(P, N, F, limits, rlo, rhi, plo, phi, gravity, speed_weight)
+    evaluate = _ruckig_objective(P, N, F, limits, plo, phi, speed_weight)
+    _, found, _, y, v = python_search(evaluate)(pr, x0s, scales, restarts)
+    if not found:
         return None
-    Pr, v, T = (np.array(best[1][0]), np.array(best[1][1]), best[1][2])
+    Pr, T = np.array(y[:3]), float(y[3])
     zero = np.zeros(3)
-    return Pr, v, T, plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
-
-
-def _argsort(values: list) -> list:
-    """Indices that sort ``values``, ties in their current order (a stable sort).
-
-    scipy sorts the simplex with ``np.argsort``, whose order of ties numpy 2 leaves to SIMD
-    kernels chosen by the CPU (on this machine ``[0.5, 100, 100, 100, 0.4]`` gives ``[4 0 2 1 3]``):
-    infeasible points often tie on their penalty, so the search would depend on the machine.
-    """
-    return sorted(range(len(values)), key=values.__getitem__)
-
-
-def _nelder_mead(f, simplex, xatol: float, fatol: float, maxiter: int) -> list:
-    """Nelder–Mead from ``simplex`` (n + 1 points, lists), the best point found (a list).
-
-    The algorithm and its arithmetic are scipy's ``minimize(method="Nelder-Mead")`` with an
-    initial simplex (ρ = 1, χ = 2, ψ = σ = 1/2, the same reflection, expansion, contraction
-    and shrink formulas in the same order, the same stopping test), in plain floats, step for
-    step the compiled search's (:mod:`.release_search`): this one runs the search on ruckig, the
-    reference and the fallback. Ties keep their order (see :func:`_argsort`).
-    """
-    n = len(simplex[0])
-    sim = [list(map(float, p)) for p in simplex]
-    fsim = [f(p) for p in sim]
-    order = _argsort(fsim)
-    sim, fsim = [sim[i] for i in order], [fsim[i] for i in order]
-    iterations = 1
-    while iterations < maxiter:
-        s0, f0 = sim[0], fsim[0]
-        if _within(sim, fsim, s0, f0, n, xatol, fatol):
-            break
-        xbar = [0.0] * n
-        for p in sim[:-1]:
-            xbar = [a + b for a, b in zip(xbar, p)]
-        xbar = [v / n for v in xbar]
-        worst = sim[-1]
-        xr = [2.0 * a - b for a, b in zip(xbar, worst)]
-        fxr = f(xr)
-        shrink = False
-        if fxr < fsim[0]:
-            xe = [3.0 * a - 2.0 * b for a, b in zip(xbar, worst)]
-            fxe = f(xe)
-            sim[-1], fsim[-1] = (xe, fxe) if fxe < fxr else (xr, fxr)
-        elif fxr < fsim[-2]:
-            sim[-1], fsim[-1] = xr, fxr
-        elif fxr < fsim[-1]:  # outside contraction
-            xc = [1.5 * a - 0.5 * b for a, b in zip(xbar, worst)]
-            fxc = f(xc)
-            if fxc <= fxr:
-                sim[-1], fsim[-1] = xc, fxc
-            else:
-                shrink = True
-        else:  # inside contraction
-            xcc = [0.5 * a + 0.5 * b for a, b in zip(xbar, worst)]
-            fxcc = f(xcc)
-            if fxcc < fsim[-1]:
-                sim[-1], fsim[-1] = xcc, fxcc
-            else:
-                shrink = True
-        if shrink:
-            for j in range(1, n + 1):
-                sim[j] = [s0[k] + 0.5 * (sim[j][k] - s0[k]) for k in range(n)]
-                fsim[j] = f(sim[j])
-        iterations += 1
-        order = _argsort(fsim)
-        sim, fsim = [sim[i] for i in order], [fsim[i] for i in order]
-    return sim[0]
-
-
-def _within(sim, fsim, s0, f0, n, xatol, fatol) -> bool:
-    """scipy's stopping test, ``max |x_i − x_0| <= xatol and max |f_i − f_0| <= fatol``, with an early exit."""
-    for p in sim[1:]:
-        for k in range(n):
-            if not abs(p[k] - s0[k]) <= xatol:
-                return False
-    for fv in fsim[1:]:
-        if not abs(f0 - fv) <= fatol:
-            return False
-    return True
+    return Pr, np.array(v), T, plan_segment(P, zero, Pr, v, limits), plan_segment(Pr, v, N, zero, limits)
 
 
 def _farthest_reach(rlo, rhi, F, vmax, g):

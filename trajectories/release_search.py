@@ -1,10 +1,11 @@
-"""The release search compiled: the objective of :mod:`.release` on :func:`.minimum_time.segment_time`,
+"""The release search compiled: the objective of :mod:`.release` on :func:`.segment_time.segment_time`,
 minimised by the same Nelder–Mead from the same starts.
 
 The constraints are :func:`release_state`, which the search on ruckig calls too; the Nelder–Mead
-is ``release._nelder_mead`` step for step, in the same arithmetic. So the two searches walk the
+and the search loop are one source each, compiled here with the closed-form objective and run in
+Python on ruckig's (:func:`python_search`), in the same arithmetic. So the two searches walk the
 same simplices wherever their segment durations agree (to 1e-9 s, mostly to rounding, except in
-ruckig's position-tolerance band, see :mod:`.minimum_time`).
+ruckig's position-tolerance band, see :mod:`.segment_time`).
 A search that meets a segment the compiled oracle cannot certify stops and says so; the
 caller then runs the ruckig search instead.
 """
@@ -12,15 +13,16 @@ caller then runs the ruckig search instead.
 from __future__ import annotations
 
 import math
+import types
 from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 from t3kr_pin.jit import CompileMarker, sources_digest
-from t3kr_pin.trajectories.minimum_time import OK, segment_time
+from t3kr_pin.trajectories.segment_time import OK, segment_time
 
-__all__ = ["COMPILE_ESTIMATE_S", "compiled_cached", "mark_compiled", "problem_vector", "release_state", "search"]
+__all__ = ["COMPILE_ESTIMATE_S", "compiled_cached", "mark_compiled", "problem_vector", "python_search", "release_state", "search"]
 
 _KW = dict(cache=True, error_model="numpy")
 
@@ -114,20 +116,31 @@ def _sort(sim, fsim, n):
             j -= 1
 
 
-@njit(**_KW)
-def _nelder_mead(sim, pr, xatol, fatol, maxiter, scratch):
-    """``release._nelder_mead`` on ``sim`` (n + 1, n) in place: the status of the first evaluation that
-    was not OK, else OK; the best point ends in ``sim[0]``."""
+EVALUATE = SORT = NELDER_MEAD = None  # frozen per copy: the objective, the simplex sort, the Nelder-Mead
+
+
+def _nelder_mead_source(sim, pr, xatol, fatol, maxiter, scratch):
+    """Nelder–Mead on ``sim`` (n + 1, n) in place, minimising ``EVALUATE(y, pr, a, b, c, d) -> (value,
+    feasible, status)``: the status of the first evaluation that was not OK, else OK; the best point
+    ends in ``sim[0]``.
+
+    scipy's ``minimize(method="Nelder-Mead")`` with an initial simplex (ρ = 1, χ = 2, ψ = σ = 1/2,
+    the same reflection, expansion, contraction and shrink formulas in the same order, the same
+    stopping test), ties kept in their order (``SORT``: scipy's ``np.argsort`` leaves the order of
+    ties to SIMD kernels chosen by the CPU, so the search would depend on the machine). One source:
+    compiled with the closed-form objective (:func:`search`), run in Python with ruckig's
+    (:func:`python_search`).
+    """
     n = sim.shape[1]
     a, b, c, d = scratch[0], scratch[1], scratch[2], scratch[3]
     fsim = np.empty(n + 1)
     xbar, xr, xe, xc = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for i in range(n + 1):
-        f, _, st = _evaluate(sim[i], pr, a, b, c, d)
+        f, _, st = EVALUATE(sim[i], pr, a, b, c, d)
         if st != OK:
             return st
         fsim[i] = f
-    _sort(sim, fsim, n)
+    SORT(sim, fsim, n)
     iterations = 1
     while iterations < maxiter:
         done = True
@@ -149,14 +162,14 @@ def _nelder_mead(sim, pr, xatol, fatol, maxiter, scratch):
         for k in range(n):
             xbar[k] = xbar[k] / n
             xr[k] = 2.0 * xbar[k] - sim[n, k]
-        fxr, _, st = _evaluate(xr, pr, a, b, c, d)
+        fxr, _, st = EVALUATE(xr, pr, a, b, c, d)
         if st != OK:
             return st
         shrink = False
         if fxr < fsim[0]:
             for k in range(n):
                 xe[k] = 3.0 * xbar[k] - 2.0 * sim[n, k]
-            fxe, _, st = _evaluate(xe, pr, a, b, c, d)
+            fxe, _, st = EVALUATE(xe, pr, a, b, c, d)
             if st != OK:
                 return st
             if fxe < fxr:
@@ -171,7 +184,7 @@ def _nelder_mead(sim, pr, xatol, fatol, maxiter, scratch):
         elif fxr < fsim[n]:  # outside contraction
             for k in range(n):
                 xc[k] = 1.5 * xbar[k] - 0.5 * sim[n, k]
-            fxc, _, st = _evaluate(xc, pr, a, b, c, d)
+            fxc, _, st = EVALUATE(xc, pr, a, b, c, d)
             if st != OK:
                 return st
             if fxc <= fxr:
@@ -182,7 +195,7 @@ def _nelder_mead(sim, pr, xatol, fatol, maxiter, scratch):
         else:  # inside contraction
             for k in range(n):
                 xc[k] = 0.5 * xbar[k] + 0.5 * sim[n, k]
-            fxcc, _, st = _evaluate(xc, pr, a, b, c, d)
+            fxcc, _, st = EVALUATE(xc, pr, a, b, c, d)
             if st != OK:
                 return st
             if fxcc < fsim[n]:
@@ -194,17 +207,16 @@ def _nelder_mead(sim, pr, xatol, fatol, maxiter, scratch):
             for j in range(1, n + 1):
                 for k in range(n):
                     sim[j, k] = sim[0, k] + 0.5 * (sim[j, k] - sim[0, k])
-                f, _, st = _evaluate(sim[j], pr, a, b, c, d)
+                f, _, st = EVALUATE(sim[j], pr, a, b, c, d)
                 if st != OK:
                     return st
                 fsim[j] = f
         iterations += 1
-        _sort(sim, fsim, n)
+        SORT(sim, fsim, n)
     return OK
 
 
-@njit(**_KW)
-def search(pr, starts, scales, restarts):
+def _search_source(pr, starts, scales, restarts):
     """Nelder–Mead from each row of ``starts`` (simplex edge ``scales[0]``), then from the best point found
     with each of ``restarts`` (edges [m, s]), as ``release.plan_release`` does.
 
@@ -228,10 +240,10 @@ def search(pr, starts, scales, restarts):
         for i in range(n + 1):
             for k in range(n):
                 sim[i, k] = x0[k] + (scale if i == k + 1 else 0.0)
-        st = _nelder_mead(sim, pr, 1e-6, 1e-7, 1500, scratch)
+        st = NELDER_MEAD(sim, pr, 1e-6, 1e-7, 1500, scratch)
         if st != OK:
             return st, False, np.inf, best, vel
-        val, feasible, st = _evaluate(sim[0], pr, scratch[0], scratch[1], scratch[2], scratch[3])
+        val, feasible, st = EVALUATE(sim[0], pr, scratch[0], scratch[1], scratch[2], scratch[3])
         if st != OK:
             return st, False, np.inf, best, vel
         if feasible and val < best_val:
@@ -239,6 +251,27 @@ def search(pr, starts, scales, restarts):
             best[:] = sim[0]
             vel[:] = scratch[1]
     return OK, found, best_val, best, vel
+
+
+def _copy(source, name: str, **frozen):
+    """``source`` with the globals ``frozen`` fixed (the compiled and the Python copies of one source)."""
+    glb = dict(source.__globals__)
+    glb.update(frozen)
+    fn = types.FunctionType(source.__code__, glb, name, source.__defaults__)
+    fn.__qualname__, fn.__doc__ = name, source.__doc__
+    return fn
+
+
+_nelder_mead = njit(**_KW)(_copy(_nelder_mead_source, "_nelder_mead", EVALUATE=_evaluate, SORT=_sort))
+#: The compiled search (the closed-form objective of :func:`_evaluate`).
+search = njit(**_KW)(_copy(_search_source, "search", EVALUATE=_evaluate, NELDER_MEAD=_nelder_mead))
+
+
+def python_search(evaluate):
+    """:func:`search`'s source run in Python on the objective ``evaluate(y, pr, a, b, c, d) -> (value, feasible,
+    status)`` (e.g. on ruckig's segments), with the same Nelder–Mead source."""
+    nm = _copy(_nelder_mead_source, "nelder_mead_python", EVALUATE=evaluate, SORT=_sort.py_func)
+    return _copy(_search_source, "search_python", EVALUATE=evaluate, NELDER_MEAD=nm)
 
 
 # ---- first-run compilation ---------------------------------------------------------------------
@@ -251,7 +284,7 @@ COMPILE_ESTIMATE_S = 11
 _HERE = Path(__file__).resolve().parent
 #: Whether this source's search is in numba's cache (:class:`~t3kr_pin.jit.CompileMarker`).
 COMPILED = CompileMarker(
-    "planner", sources_digest([_HERE / "minimum_time.py", _HERE / "release_search.py"]), lambda: search.stats.cache_path,
+    "planner", sources_digest([_HERE / "segment_time.py", _HERE / "release_search.py"]), lambda: search.stats.cache_path,
     COMPILE_ESTIMATE_S,
 )
 

@@ -15,7 +15,7 @@ from ruckig import InputParameter, Result, Ruckig, RuckigError, Trajectory
 from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.trajectories.limits import Limits
 
-__all__ = ["Segment", "plan_segment"]
+__all__ = ["Segment", "plan_segment", "OTG", "SegmentOracle"]
 
 
 @dataclass
@@ -73,14 +73,15 @@ class Segment:
         )._traj
 
 
-_OTG = Ruckig(3)
+#: The one 3-axis ruckig instance of the planners (segments and the release search's exact end segments).
+OTG = Ruckig(3)
 
 
 def _calculate(inp: InputParameter, traj: Trajectory):
     """ruckig's result, or a description of the exception it raised (an error code its binding has no
     name for, e.g. -101, or a RuckigError on limits it cannot handle)."""
     try:
-        return _OTG.calculate(inp, traj)
+        return OTG.calculate(inp, traj)
     except (ValueError, RuntimeError, RuckigError) as err:
         return f"{type(err).__name__}: {str(err).splitlines()[0] if str(err).strip() else 'no message'}"
 
@@ -89,7 +90,7 @@ def _ok(result) -> bool:
     return result in (Result.Working, Result.Finished)
 
 
-class _SegmentOracle:
+class SegmentOracle:
     """A reusable ruckig input (zero boundary accelerations, the per-axis limits) and trajectory
     for the release search, which sets the boundary states it varies and reads the duration."""
 

@@ -40,6 +40,8 @@ class ExactDynamics(Dynamics):
     """
 
     name = "exact"
+    #: The implementation (for the T3KR, :attr:`t3kr_pin.t3kr.models.Backend.PINOCCHIO`).
+    backend = "pinocchio"
 
     def __init__(
         self,

@@ -1,6 +1,7 @@
-"""Plan a scenario's cycle with any planner, and one file format for every plan (``plan.json``).
+"""Plan a scenario's cycle with any planner of the registry (:data:`PLANNERS`), and one file format for every
+plan (``plan.json``). Every planner returns a :class:`~t3kr_pin.trajectories.Plan`.
 
-Three planners, two limit sets:
+Three planners, three limit sets:
 
 * ``scurve``: the paper's jerk-limited S-curves (per-axis TCP velocity, acceleration and jerk
   caps, the release optimised per object);
@@ -21,8 +22,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,7 +35,7 @@ from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["plan_summary_rows", "LIMIT_SETS", "METHODS", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
+__all__ = ["plan_summary_rows", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
 #: Planner names.
 METHODS = ("scurve", "toppra", "casadi")
@@ -73,21 +76,59 @@ class LoadedPlan:
     info: dict = field(default_factory=dict)
 
 
-def _limits_used(scenario: Scenario, method: str, limits: str, params: T3KRParams, spec_limits) -> dict:
-    """Every limit the planner held, named with its unit."""
-    out = {}
-    if method == "scurve" or limits != "torque":
-        out.update(tcp_velocity_per_axis_m_s=spec_limits.velocity, tcp_acceleration_per_axis_m_s2=spec_limits.acceleration)
-    if method == "scurve" or limits == "same-jerk":
-        out["tcp_jerk_per_axis_m_s3"] = spec_limits.jerk
-    else:
-        out.update(
-            motor_torque_nm=params.motor_torque_limit, gear_ratio=params.gear_ratio,
-            motor_speed_rad_s=params.motor_speed_limit, joint_acceleration_rad_s2=params.joint_acceleration_limit,
-        )
+def _limits_used(scenario: Scenario, plan, params: T3KRParams) -> dict:
+    """Every limit the planner held (the plan's own :attr:`~t3kr_pin.trajectories.Plan.limits`), with the release box and dwell."""
+    out = dict(plan.limits)
     lo, hi = T3KR.from_params(params).kinematics.workspace_box()
     out.update(release_box_lower_m=lo[:3].tolist(), release_box_upper_m=hi[:3].tolist(), dwell_s=scenario.dwell)
     return out
+
+
+class Planner(NamedTuple):
+    """A registry entry: what the planner does, the limit sets it can hold, and the function that plans with it.
+
+    ``plan(scenario, scurve_plan, robot, dynamics, tcp_caps, limits, control_period, intervals, torque_margin)``
+    returns a :class:`~t3kr_pin.trajectories.Plan` whose events lie on the control grid.
+    """
+
+    description: str
+    limit_sets: tuple
+    plan: Callable
+
+
+def _scurve(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+    return plan
+
+
+def _toppra(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+    from t3kr_pin.trajectories import time_optimal_cycle
+
+    return time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, time_step=T, torque_margin=torque_margin)
+
+
+def _casadi(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+    from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle
+
+    jerk = limits == "same-jerk"
+    warm = plan if jerk else time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps,
+                                                torque_margin=torque_margin, time_step=None)
+    return minimum_time_cycle(
+        robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, hold_jerk=jerk, warm_start=warm, intervals=intervals,
+        torque_margin=torque_margin, time_step=T,
+    )
+
+
+#: The planners by name (the CLI's ``t3kr plan --method``, the studies and the plan files read it).
+PLANNERS = {
+    "scurve": Planner("the paper's jerk-limited S-curves (per-axis TCP caps), the release optimised per object",
+                      ("same", "same-jerk", "torque"), _scurve),
+    "toppra": Planner("the S-curve's path re-timed by TOPP-RA under the torque and joint limits (and the TCP caps "
+                      "with 'same')", ("same", "torque"), _toppra),
+    "casadi": Planner("the minimum-time cycle over a free path (CasADi + IPOPT), warm-started from toppra or the "
+                      "S-curve", ("same", "same-jerk", "torque"), _casadi),
+}
+#: Planner names, in the registry's order.
+METHODS = tuple(PLANNERS)
 
 
 def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", params: T3KRParams | None = None,
@@ -96,27 +137,27 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
 
     Args:
         scenario: The scenario (task, TCP caps, control period).
-        method: One of :data:`METHODS`. limits: One of :data:`LIMIT_SETS` (ignored by ``scurve``).
+        method: A name of :data:`PLANNERS`. limits: One of :data:`LIMIT_SETS` (ignored by ``scurve``).
         params: The robot (default :class:`T3KRParams`).
         intervals: CasADi's constant-jerk intervals per phase.
         torque_margin: Fraction of the torque limit toppra and CasADi may use (1 − the reserve
             left for feedback).
 
     Raises:
-        ScenarioError: an unknown method or limit set (the message lists the valid ones).
+        ScenarioError: an unknown method or limit set, or one the planner cannot hold (the message lists the valid ones).
         PlanningError, TrajectoryError, WorkspaceError: the planner's own failures.
     """
-    from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle
-
-    if method not in METHODS:
+    if method not in PLANNERS:
         raise ScenarioError(f"planning method {method!r}; expected one of {', '.join(METHODS)}")
     if limits not in LIMIT_SETS:
         raise ScenarioError(f"limits {limits!r}; expected one of {', '.join(LIMIT_SETS)}")
-    if method == "toppra" and limits == "same-jerk":
-        raise ScenarioError(
-            "toppra cannot hold the S-curve's jerk cap (TOPP-RA's constraints are linear in (s'', s'^2)); "
-            "use limits 'same' or 'torque', or method 'casadi'"
-        )
+    planner = PLANNERS[method]
+    if limits not in planner.limit_sets:
+        why = {("toppra", "same-jerk"): "toppra cannot hold the S-curve's jerk cap (TOPP-RA's constraints are linear in "
+                                        "(s'', s'^2))"}.get((method, limits), f"{method} cannot hold the limit set {limits!r}")
+        others = [m for m, p in PLANNERS.items() if limits in p.limit_sets]
+        raise ScenarioError(f"{why}; use limits {' or '.join(repr(x) for x in planner.limit_sets)}, or method "
+                            f"{' or '.join(repr(m) for m in others)}")
     params = params or T3KRParams()
     plan, ref = plan_scenario(scenario, params)
     if method == "scurve":
@@ -125,16 +166,8 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
     dyn = robot.dynamics("exact", backend="closed_form")
     caps = plan.spec.limits if limits != "torque" else None
     T = scenario.plant.control_period
-    if method == "toppra":
-        timed = time_optimal_cycle(robot.kinematics, plan, dyn, params, tcp_limits=caps, time_step=T, torque_margin=torque_margin)
-    else:
-        jerk = limits == "same-jerk"
-        warm = plan if jerk else time_optimal_cycle(robot.kinematics, plan, dyn, params, tcp_limits=caps, torque_margin=torque_margin)
-        timed = minimum_time_cycle(
-            robot.kinematics, plan, dyn, params, tcp_limits=caps, hold_jerk=jerk, warm_start=warm, intervals=intervals,
-            torque_margin=torque_margin, time_step=T,
-        )
-    return timed, timed.sample(robot.kinematics)
+    timed = planner.plan(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin)
+    return timed, timed.sample(T)
 
 
 def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params: T3KRParams | None = None) -> dict:
@@ -152,11 +185,6 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
     releases = []
     for e, r in zip((e for e in plan.events if e.kind == "release"), plan.releases):
         releases.append({"t": e.time, "index": e.index, "X": np.asarray(r.point).tolist(), "Xd": np.asarray(r.velocity).tolist()})
-    spec_limits = getattr(getattr(plan, "spec", None), "limits", None)
-    if spec_limits is None:
-        from t3kr_pin.trajectories import Limits
-
-        spec_limits = Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time)
     info = {}
     for key in ("warm_start_duration", "fell_back", "solver", "alignment_padding", "peak_torque"):
         if hasattr(plan, key):
@@ -166,7 +194,7 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
         "format": _FORMAT,
         "scenario": scenario.name,
         "method": method,
-        "limits": {"set": "same-jerk" if method == "scurve" else limits, **_limits_used(scenario, method, limits, params, spec_limits)},
+        "limits": {"set": "same-jerk" if method == "scurve" else limits, **_limits_used(scenario, plan, params)},
         "cycle_time_s": float(plan.duration),
         "control_period_s": float(scenario.plant.control_period),
         "target": list(map(float, scenario.target)),

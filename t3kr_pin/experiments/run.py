@@ -88,7 +88,7 @@ class RunRecord:
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
     """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""
-    from t3kr_pin.trajectories import CycleSpec, Limits, joint_reference, plan_cycle
+    from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 
     robot = T3KR.from_params(params or T3KRParams())
     spec = CycleSpec(
@@ -102,7 +102,7 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
     T = scenario.plant.control_period
     try:
         plan = plan_cycle(robot.kinematics, spec, time_step=T)
-        return plan, joint_reference(robot.kinematics, plan.sample(T), plan.events)
+        return plan, plan.sample(T)
     except T3KRError as err:  # a pick outside the workspace, a target too far: name the file
         if scenario.source and not str(err).startswith(scenario.source):
             err.args = (f"{scenario.source}: {err}",) + err.args[1:]

@@ -22,6 +22,7 @@ from t3kr_pin.sim import kernels as sk
 from t3kr_pin.sim.failure import assess
 from t3kr_pin.sim.plant import Plant
 from t3kr_pin.sim.result import SimRelease, SimResult
+from t3kr_pin.t3kr.models import DEFAULT_BACKEND, Model
 
 __all__ = ["simulate"]
 
@@ -31,8 +32,8 @@ def simulate(
     controller,
     params: T3KRParams | None = None,
     plant: PlantParams | None = None,
-    model="exact",
-    backend: str = "closed_form",
+    model=Model.EXACT,
+    backend: str = DEFAULT_BACKEND,
     seed: int = 0,
     inform_payload: bool = False,
     max_error: float | None = None,
@@ -56,7 +57,8 @@ def simulate(
         model: Plant model: a name of :data:`t3kr_pin.t3kr.models.MODELS`, a T3KR Dynamics instance, or
             the :class:`~t3kr_pin.chain.compiled.ChainDynamics` of any loaded chain (whose torque
             limit and gear ratio then apply, and whose payload frame's position is recorded as ``X``).
-        backend: Backend of the ``"exact"`` plant: ``"closed_form"`` or ``"pinocchio"``.
+        backend: Backend of the ``"exact"`` plant (:class:`~t3kr_pin.t3kr.models.Backend`): ``"closed_form"``
+            (the default, :data:`~t3kr_pin.t3kr.models.DEFAULT_BACKEND`) or ``"pinocchio"``.
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper
             does not: default False).

@@ -11,7 +11,8 @@ from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import PlantParams, T3KRParams
 from t3kr_pin.sim import kernels as sk
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.t3kr.models import MODELS
+from t3kr_pin.t3kr.models import DEFAULT_BACKEND, MODELS, Model
+from t3kr_pin.t3kr.robot import T3KR
 
 __all__ = ["Plant"]
 
@@ -26,7 +27,7 @@ class Plant:
             rigid-body dynamics; ``"codourey"``), or any :class:`~t3kr_pin.interfaces.Dynamics`
             of the T3KR, or a :class:`~t3kr_pin.chain.compiled.ChainDynamics` of any loaded chain
             (then ``params`` is not used: the chain gives its torque limit and gear ratio).
-        backend: For ``"exact"``: ``"closed_form"`` (compiled; equal to Pinocchio to 1e-12,
+        backend: For ``"exact"``: ``"closed_form"`` (the default; compiled; equal to Pinocchio to 1e-12,
             tested) or ``"pinocchio"`` (integrated in Python, slower; the cross-check).
 
     A model with a compiled form (:meth:`~t3kr_pin.t3kr.closed_form.ClosedFormDynamics.compiled_form`)
@@ -39,7 +40,7 @@ class Plant:
     #: ``"closed_form"`` (the T3KR compiled), ``"chain"`` (any loaded chain compiled) or ``"python"``.
     kind = "python"
 
-    def __init__(self, params: T3KRParams, perturbations: PlantParams, model="exact", backend: str = "closed_form"):
+    def __init__(self, params: T3KRParams, perturbations: PlantParams, model=Model.EXACT, backend: str = DEFAULT_BACKEND):
         self.params = params
         self.pp = perturbations
         self.friction = sk.Friction(
@@ -54,12 +55,10 @@ class Plant:
             self.dynamics = model
             self.model_name = type(model).__name__
         elif isinstance(model, str) and model in MODELS:
-            from t3kr_pin.t3kr.robot import T3KR
-
             self.dynamics = T3KR.from_params(params).dynamics(model, backend=backend)
-            self.model_name = model if model != "exact" else f"exact ({backend})"
+            self.model_name = str(model) if model != Model.EXACT else f"exact ({backend})"
         else:
-            raise ParameterError(f"unknown plant model {model!r}; valid: {list(MODELS)} or a Dynamics instance")
+            raise ParameterError(f"unknown plant model {model!r}; valid: {[str(m) for m in MODELS]} or a Dynamics instance")
         self.kinematics = T3KRKinematics(params)
         #: Joint-side torque limit [N·m] (gear ratio × motor limit).
         self.limit = float(params.gear_ratio * params.motor_torque_limit)

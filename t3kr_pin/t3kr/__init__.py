@@ -5,7 +5,7 @@ assembles them over the generic closed chain of :mod:`t3kr_pin.chain`.
 
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics, CompiledModel
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.t3kr.models import BACKENDS, MODELS
+from t3kr_pin.t3kr.models import BACKENDS, DEFAULT_BACKEND, MODELS, Backend, Model
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["T3KR", "T3KRKinematics", "ClosedFormDynamics", "CodoureyDynamics", "CompiledModel", "MODELS", "BACKENDS"]
+__all__ = ["T3KR", "T3KRKinematics", "ClosedFormDynamics", "CodoureyDynamics", "CompiledModel", "MODELS", "BACKENDS", "Model", "Backend", "DEFAULT_BACKEND"]

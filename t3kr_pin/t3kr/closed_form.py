@@ -32,6 +32,7 @@ from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr import dynamics_kernels as dk
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.t3kr.kinematics_kernels import Geometry
+from t3kr_pin.t3kr.models import Backend, Model
 
 __all__ = ["ClosedFormDynamics", "CodoureyDynamics", "CompiledModel"]
 
@@ -67,7 +68,9 @@ class ClosedFormDynamics(Dynamics):
             that is exact for ``params.forearm_model`` (1/6 rod, 1/2 dumbbell).
     """
 
-    name = "exact"
+    name = Model.EXACT
+    #: The implementation of the exact model this is.
+    backend = Backend.CLOSED_FORM
 
     def __init__(self, params: T3KRParams, payload: float = 0.0, arm_inertia_error: float = 0.0, end_fraction=None):
         if not (np.isfinite(payload) and payload >= 0):
@@ -179,7 +182,7 @@ class CodoureyDynamics(ClosedFormDynamics):
         arm_inertia_error: Relative error on I_arm (the model uses ``I_arm·(1 + error)``).
     """
 
-    name = "codourey"
+    name = Model.CODOUREY
 
     def __init__(self, params: T3KRParams, payload: float = 0.0, arm_inertia_error: float = 0.0):
         super().__init__(params, payload, arm_inertia_error, end_fraction=0.5)

@@ -171,42 +171,11 @@ class T3KRKinematics:
         b = np.einsum("...ij,...ij->...i", w, bprime)
         return AX, b, w, dp, bprime
 
-    def joint_motion(self, q, X, Xd, Xdd):
-        """``(q̇, q̈, J)`` of a batch of poses moving with ``Ẋ``, ``Ẍ`` [m/s, m/s²; rad/s, rad/s²].
-
-        The loop equations solved directly, without forming ``J⁻¹``: row ``i`` of
-        ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i = (A_X Ẋ)_i / b_i``, and its time derivative
-        ``A_X Ẍ = diag(b) q̈ + r(q, q̇, Ẋ)`` gives ``q̈_i = (A_X Ẍ − r)_i / b_i`` (``r`` the
-        right-hand side of :meth:`acceleration_bias`). ``J`` (..., 4, 4) is returned too. Equal to
-        ``J⁻¹ Ẋ`` and ``J⁻¹ (Ẍ − J̇ q̇)`` to rounding (tested). Any batch shape; for an (n, 4) path
-        the planner uses the compiled :meth:`joint_path`, which this route checks in the tests.
-
-        Args:
-            q: Actuated angles (…, 4) [rad] of the poses ``X`` (…, 4) [m, rad].
-            Xd, Xdd: Pose rates and accelerations (…, 4).
-        """
-        q, X = self._array(q, "q", "joint_motion"), self._array(X, "X", "joint_motion")
-        Xd, Xdd = self._array(Xd, "Xd", "joint_motion"), self._array(Xdd, "Xdd", "joint_motion")
-        AX, b, w, dp, bprime = self._velocity_matrices(q, X)
-        qd = np.einsum("...ij,...j->...i", AX, Xd) / b
-        psid = Xd[..., 3]
-        d = self.link_direction(X[..., 3])
-        Cd = Xd[..., None, :3] + (self.side * self._half)[:, None] * (psid[..., None, None] * dp[..., None, :])
-        wd = Cd - bprime * qd[..., None]
-        bsecond = self._L * (-np.cos(q)[..., None] * self.e - np.sin(q)[..., None] * _Z)
-        rhs = (
-            -np.einsum("...ij,...ij->...i", wd, wd)
-            + self.side * self._half * psid[..., None] ** 2 * np.einsum("...ij,...j->...i", w, d)
-            + qd**2 * np.einsum("...ij,...ij->...i", w, bsecond)
-        )
-        qdd = (np.einsum("...ij,...j->...i", AX, Xdd) - rhs) / b
-        return qd, qdd, np.linalg.solve(AX, b[..., None, :] * np.eye(4))
-
     def joint_path(self, X, Xd, Xdd, t=None):
         """``(q, q̇, q̈, cond_bound)`` along ``n`` sampled poses ``X`` moving with ``Ẋ``, ``Ẍ`` (each (n, 4)).
 
-        :meth:`inverse_kinematics` and :meth:`joint_motion` in one compiled pass (the planner's
-        hot path; equal to them to rounding, tested): ``q`` [rad], ``q̇`` [rad/s], ``q̈``
+        :meth:`inverse_kinematics` and the joint rates and accelerations in one compiled pass (the planner's
+        hot path; equal to the NumPy route of ``tests/oracles`` to rounding, tested): ``q`` [rad], ``q̇`` [rad/s], ``q̈``
         [rad/s²] (n, 4), and ``cond_bound`` (n,) ``= ‖J‖_F ‖J⁻¹‖_F ≥ cond₂(J)``, a cheap
         upper bound of the Jacobian's condition number.
 
@@ -280,16 +249,6 @@ class T3KRKinematics:
             + qd**2 * np.einsum("...ij,...ij->...i", w, bsecond)
         )
         return np.linalg.solve(AX, rhs[..., None])[..., 0]
-
-    def jacobian_derivative(self, q, qd, X=None):
-        """``(J, J̇)``: the Jacobian and its time derivative along ``q̇`` [rad/s], each ``(..., 4, 4)``.
-
-        ``J̇`` has units of ``J`` per second; ``J̇ q̇`` equals :meth:`acceleration_bias`.
-        """
-        q, qd = self._array(q, "q", "jacobian_derivative"), self._array(qd, "qd", "jacobian_derivative")
-        if X is None:
-            X = self.forward_kinematics(q)
-        return _jacobian_derivative(self, q, qd, X)
 
     def velocity_terms(self, q, qd, X):
         """``(J, J̇ q̇)`` for one configuration (compiled; the simulator's hot path).
@@ -401,28 +360,3 @@ class T3KRKinematics:
         lo = np.array([-h, -h, p.home_height - p.workspace_height / 2, -p.workspace_psi])
         hi = np.array([h, h, p.home_height + p.workspace_height / 2, p.workspace_psi])
         return lo, hi
-
-
-def _jacobian_derivative(kin: T3KRKinematics, q, qd, X):
-    """``(J, J̇)`` of :meth:`T3KRKinematics.jacobian_derivative`."""
-    AX, b, w, dp, bprime = kin._velocity_matrices(q, X)
-    qd = np.asarray(qd, dtype=float)
-    J = np.linalg.solve(AX, b[..., None, :] * np.eye(4))
-    Xd = np.einsum("...ij,...j->...i", J, qd)
-    psid = Xd[..., 3]
-    d = kin.link_direction(np.asarray(X, dtype=float)[..., 3])
-    sh = kin.side * kin._half
-    Cd = Xd[..., None, :3] + sh[:, None] * (psid[..., None, None] * dp[..., None, :])
-    wd = Cd - bprime * qd[..., None]
-    qa = np.asarray(q, dtype=float)
-    bsecond = kin._L * (-np.cos(qa)[..., None] * kin.e - np.sin(qa)[..., None] * _Z)
-    AXd = np.concatenate(
-        [
-            wd,
-            (sh * (np.einsum("...ij,...j->...i", wd, dp) - psid[..., None] * np.einsum("...ij,...j->...i", w, d)))[..., None],
-        ],
-        axis=-1,
-    )
-    bd = np.einsum("...ij,...ij->...i", wd, bprime) + np.einsum("...ij,...ij->...i", w, bsecond) * qd
-    Jd = np.linalg.solve(AX, bd[..., None, :] * np.eye(4) - AXd @ J)
-    return J, Jd

@@ -223,7 +223,7 @@ def joint_path(X, Xd, Xdd, geo, margin, q, qd, qdd, cond_bound):
 
     Row ``i`` of ``A_X Ẋ = diag(b) q̇`` gives ``q̇_i``, and of its derivative
     ``A_X Ẍ = diag(b) q̈ + r`` gives ``q̈_i`` (``r`` from :func:`velocity`), as in
-    :meth:`t3kr_pin.t3kr.kinematics.T3KRKinematics.joint_motion`. ``cond_bound[k] = ‖J‖_F ‖J⁻¹‖_F``
+    the NumPy route of ``tests/oracles/t3kr_kinematics.py``. ``cond_bound[k] = ‖J‖_F ‖J⁻¹‖_F``
     bounds ``cond₂(J)`` from above, with ``J⁻¹ = diag(1/b) A_X`` formed without a solve.
     Writes ``q``, ``qd``, ``qdd`` (n, 4) and ``cond_bound`` (n,); returns -1, or the first
     sample whose pose is unreachable or whose ``A_X`` is singular.

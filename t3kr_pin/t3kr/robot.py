@@ -17,7 +17,7 @@ from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr import kinematics_kernels as kk
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.t3kr.models import BACKENDS, MODELS
+from t3kr_pin.t3kr.models import BACKENDS, DEFAULT_BACKEND, MODELS, Backend, Model
 from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 
 __all__ = ["T3KR"]
@@ -186,7 +186,7 @@ class T3KR:
         """
         import itertools
 
-        exact, cod = self.dynamics("exact"), self.dynamics("codourey")
+        exact, cod = self.dynamics("exact", backend="pinocchio"), self.dynamics("codourey")
         lo, hi = self.kinematics.workspace_box()
         X = np.array(list(itertools.product(*[np.linspace(lo[i], hi[i], points_per_axis) for i in range(4)])))
         gaps = []
@@ -196,7 +196,7 @@ class T3KR:
         return float(np.median(gaps)), float(np.max(gaps))
 
     def dynamics(
-        self, name: str = "exact", payload: float = 0.0, arm_inertia_error: float = 0.0, backend: str = "pinocchio"
+        self, name: str = Model.EXACT, payload: float = 0.0, arm_inertia_error: float = 0.0, backend: str = DEFAULT_BACKEND
     ) -> Dynamics:
         """A joint-space dynamics model of this robot.
 
@@ -205,16 +205,17 @@ class T3KR:
                 rigid-body dynamics) or ``"codourey"`` (paper, eqs. 1–4, closed form only).
             payload: Mass [kg] carried at the TCP.
             arm_inertia_error: Relative error on I_arm in the model (0.25 = +25 %).
-            backend: How ``"exact"`` is computed (:data:`t3kr_pin.t3kr.models.BACKENDS`):
-                ``"pinocchio"`` (the URDF tree projected through the loop-closure Jacobian)
-                or ``"closed_form"`` (equivalent point-mass forearms, equal to it to rounding
-                and several times faster; the simulator's default).
+            backend: How ``"exact"`` is computed (:class:`~t3kr_pin.t3kr.models.Backend`):
+                ``"closed_form"`` (equivalent point-mass forearms, compiled; the default,
+                :data:`~t3kr_pin.t3kr.models.DEFAULT_BACKEND`, as for the simulated plant) or
+                ``"pinocchio"`` (the URDF tree projected through the loop-closure Jacobian, equal
+                to it to rounding: the independent cross-check).
 
         Raises:
             ParameterError: unknown name or backend (lists the valid ones) or bad payload/error.
         """
         if backend not in BACKENDS:
-            raise ParameterError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
+            raise ParameterError(f"unknown backend {backend!r}; valid backends: {[str(b) for b in BACKENDS]}")
         if name == "exact" and backend == "closed_form":
             return ClosedFormDynamics(self.params, payload, arm_inertia_error)
         if name == "exact":
@@ -229,7 +230,7 @@ class T3KR:
             )
         if name == "codourey":
             return CodoureyDynamics(self.params, payload, arm_inertia_error)
-        raise ParameterError(f"unknown dynamics model {name!r}; valid models: {list(MODELS)}")
+        raise ParameterError(f"unknown dynamics model {name!r}; valid models: {[str(m) for m in MODELS]}")
 
 
 @functools.lru_cache(maxsize=16)
@@ -239,4 +240,5 @@ def _from_params(params: T3KRParams) -> T3KR:
 
 
 def _rebuild_dynamics(params: T3KRParams, name: str, payload: float, arm_inertia_error: float) -> Dynamics:
-    return _from_params(params).dynamics(name, payload, arm_inertia_error)
+    """The Pinocchio-backed exact model again (the recipe of a pickled or copied ``ExactDynamics``)."""
+    return _from_params(params).dynamics(name, payload, arm_inertia_error, backend=Backend.PINOCCHIO)

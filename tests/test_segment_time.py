@@ -7,10 +7,10 @@ from ruckig import InputParameter, Ruckig, Trajectory
 import t3kr_pin.trajectories.release as rel
 from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 from t3kr_pin.trajectories.cycle import release_boxes
-from t3kr_pin.trajectories.minimum_time import OK, segment_time
 from t3kr_pin.trajectories.release import RESTART_EDGES, SIMPLEX_EDGE, start_points, trajectory_extrema
 from t3kr_pin.trajectories.release_search import problem_vector, search
 from t3kr_pin.trajectories.scurve import plan_segment
+from t3kr_pin.trajectories.segment_time import OK, segment_time
 
 LIMITS = [Limits.at(4.2), Limits.at(9.0)]
 HUGE = 1e3
@@ -131,7 +131,7 @@ def _releases(robot, lim, picks):
 def _ruckig_search(P, N, F, lim, rbox, pbox, w=1e-3):
     """The search on ruckig from plan_release's starts: ``(P_r, v_r, T, s1, s2)``."""
     x0s = start_points(P, N, F, lim, rbox)
-    return rel._ruckig_search(P, N, F, lim, *rbox, *pbox, 9.81, w, x0s, SIMPLEX_EDGE, RESTART_EDGES)
+    return rel.ruckig_search(P, N, F, lim, *rbox, *pbox, 9.81, w, x0s, SIMPLEX_EDGE, RESTART_EDGES)
 
 
 @pytest.mark.parametrize("lim", LIMITS, ids=["4.2G", "9G"])

@@ -23,7 +23,7 @@ extra dwell (pick rounding + release rounding).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import toppra as ta
@@ -34,9 +34,10 @@ from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.trajectories.cycle import Event, PickAndThrowPlan, _Hold, sample_count
+from t3kr_pin.trajectories.cycle import Hold, PickAndThrowPlan
 from t3kr_pin.trajectories.limits import Limits
-from t3kr_pin.trajectories.reference import JointReference
+from t3kr_pin.trajectories.plan import CONTROL_PERIOD
+from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
 
 __all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
 
@@ -44,68 +45,16 @@ ta.setup_logging("WARNING")
 
 
 @dataclass
-class TimedPiece:
-    """One re-timed piece: ``kind`` ('move' / 'throw' / 'brake' / 'hold'), duration [s], payload [kg]."""
+class TimeOptimalPlan(TimedCyclePlan):
+    """toppra's torque-limited re-timing of the S-curve's path (a :class:`~.timed_cycle.TimedCyclePlan`).
 
-    kind: str
-    duration: float
-    payload: float
-    trajectory: object = None  # toppra joint trajectory (None for a hold)
-    q_hold: np.ndarray | None = None
-    scurve_duration: float = 0.0
-
-
-@dataclass
-class TimeOptimalPlan:
-    """The torque-limited cycle: ``pieces`` in order, ``events`` at their new times, the
-    ``scurve_duration`` [s] it started from, its ``peak_torque`` [N·m, joint side] on the check grid,
-    the smallest ``torque_margin`` (fraction of the limit) toppra was given, the ``time_step`` [s]
-    on whose grid every pick and release lies (``None``: not aligned), the ``alignment_padding``
-    [s] of extra dwell that the alignment added to the cycle, and the ``releases``
-    (:class:`~.release.Release`: point [m], velocity [m/s], flight time and the durations [s] of
-    the throw and brake around it)."""
-
-    pieces: list[TimedPiece]
-    events: list[Event]
-    scurve_duration: float
-    peak_torque: float = float("nan")  # largest |joint torque| on the check grid [N·m]
-    torque_margin: float = float("nan")  # smallest fraction of the limit toppra was given
-    time_step: float | None = None
-    alignment_padding: float = 0.0
-    releases: list = field(default_factory=list)
-
-    @property
-    def duration(self) -> float:
-        """Cycle time [s]."""
-        return float(sum(p.duration for p in self.pieces))
-
-    def sample(self, kinematics: T3KRKinematics, dt: float | None = None) -> JointReference:
-        """Joint reference sampled every ``dt`` [s] (default: the plan's ``time_step``); pose and
-        Cartesian rates through FK and J. A sample on a piece boundary takes the next piece's state."""
-        if dt is None:
-            dt = self.time_step
-        if dt is None:
-            raise TrajectoryError("sampling period dt = None s; expected > 0 (this plan has no time_step to default to)")
-        n = sample_count(self.duration, dt)
-        t = np.arange(n) * dt
-        q, qd, qdd = np.zeros((n, 4)), np.zeros((n, 4)), np.zeros((n, 4))
-        pay = np.zeros(n)
-        start = 0.0
-        for k, p in enumerate(self.pieces):
-            last = k == len(self.pieces) - 1
-            sel = (t >= start - 1e-12) & ((t < start + p.duration - 1e-12) | last)
-            tl = np.clip(t[sel] - start, 0.0, p.duration)
-            if p.trajectory is None:
-                q[sel] = p.q_hold
-            else:
-                q[sel], qd[sel], qdd[sel] = p.trajectory(tl), p.trajectory(tl, 1), p.trajectory(tl, 2)
-            pay[sel] = p.payload
-            start += p.duration
-        X = kinematics.forward_kinematics_batch(q)
-        J = kinematics.jacobian(q, X)
-        Xd = np.einsum("nij,nj->ni", J, qd)
-        Xdd = np.einsum("nij,nj->ni", J, qdd) + kinematics.acceleration_bias(q, qd, X)
-        return JointReference(t, q, qd, qdd, X, Xd, Xdd, pay, list(self.events))
+    Attributes:
+        pieces, events, scurve_duration, peak_torque, torque_margin, time_step, alignment_padding, releases,
+            kinematics, held: as in :class:`~.timed_cycle.TimedCyclePlan` (the timed pieces, the pick and
+            release events, the S-curve's cycle time [s], the largest joint torque [N·m], the fraction of the
+            limit given to toppra, the grid [s] the events lie on, the dwell [s] the alignment added, the
+            releases, the kinematics that sample it and the limits it held).
+    """
 
 
 def _joint_path(kinematics: T3KRKinematics, seg, n: int):
@@ -146,7 +95,7 @@ def time_optimal_cycle(
     path_points: int = 200,
     check_step: float = 2e-5,
     max_rounds: int = 5,
-    time_step: float | None = None,
+    time_step: float | None = CONTROL_PERIOD,
     tcp_limits: Limits | None = None,
 ) -> TimeOptimalPlan:
     """Re-time ``plan`` along its own geometric path as fast as the limits allow.
@@ -169,9 +118,10 @@ def time_optimal_cycle(
         path_points: Spline knots per segment.
         check_step: Time step [s] of the torque check (within each piece, ends included).
         max_rounds: Re-solves allowed before giving up.
-        time_step: The control period [s] of the run the plan feeds: every pick and release
-            then falls on a sample of that grid (see the module docstring). ``None`` keeps
-            toppra's timings end to end, with events between samples.
+        time_step: The control period [s] of the run the plan feeds (default: the 0.4 ms of
+            :data:`~.plan.CONTROL_PERIOD`): every pick and release then falls on a sample of that
+            grid (see the module docstring). ``None`` keeps toppra's timings end to end, with
+            events between samples, which the simulator refuses.
         tcp_limits: Also hold the S-curve's per-axis TCP caps (base frame): ``|ẋ|, |ẏ|, |ż| ≤
             velocity`` [m/s] and ``|ẍ|, |ÿ|, |z̈| ≤ acceleration`` [m/s²]. Along the path
             ``Ẋ = J q′ ṡ`` and ``Ẍ = J q′ s̈ + (J q″ + J̇(q′) q′) ṡ²``, so both are linear in
@@ -195,7 +145,13 @@ def time_optimal_cycle(
     timed = _retime(
         kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits
     )
-    out = _assemble(timed, plan.duration, time_step)
+    held = {
+        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_margin": float(torque_margin),
+        "motor_speed_rad_s": params.motor_speed_limit, "joint_acceleration_rad_s2": params.joint_acceleration_limit,
+    }
+    if tcp_limits is not None:
+        held.update(tcp_velocity_per_axis_m_s=tcp_limits.velocity, tcp_acceleration_per_axis_m_s2=tcp_limits.acceleration)
+    out = assemble(timed, plan.duration, time_step, kinematics, held, TimeOptimalPlan)
     # same release states as the S-curve's (same path, same end speed), toppra's durations
     moving = [p for p in out.pieces if p.kind in ("throw", "brake")]
     out.releases = [
@@ -203,16 +159,6 @@ def time_optimal_cycle(
         for k, r in enumerate(plan.releases)
     ]
     return out
-
-
-def _peak_torque(piece: TimedPiece, dynamics: Dynamics, step: float) -> float:
-    """Largest |joint torque| [N·m] of a piece on a time grid of ``step`` [s] (ends included)."""
-    if piece.trajectory is None:
-        return float(np.abs(dynamics.with_payload(piece.payload).gravity(piece.q_hold)).max())
-    t = np.linspace(0.0, piece.duration, max(50, int(np.ceil(piece.duration / step))) + 1)
-    tr = piece.trajectory
-    q, qd, qdd = tr(t), tr(t, 1), tr(t, 2)
-    return float(np.abs(dynamics.with_payload(piece.payload).inverse_dynamics(q, qd, qdd)).max())
 
 
 def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits=None):
@@ -242,7 +188,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         pick = picks.get(round(t_old, 9))
         if pick is not None:
             carried = pick.mass
-        if isinstance(piece, _Hold):
+        if isinstance(piece, Hold):
             q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
             items.append((TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration), pick, None))
             continue
@@ -289,7 +235,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
                     "velocity may exceed what the torque limit allows)"
                 )
             timed = TimedPiece(kind, float(traj.duration), carried, traj, None, piece.duration)
-            peak = _peak_torque(timed, dynamics, check_step)
+            peak = peak_torque(timed, dynamics, check_step)
             if peak <= limit:
                 break
             margin *= 0.999 * limit / peak
@@ -308,39 +254,3 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
     return items, worst, min(margins)
 
 
-def _on_grid(t: float, time_step: float) -> float:
-    """The first instant of the ``time_step`` grid at or after ``t`` [s] (``t`` itself if on it)."""
-    return float(np.ceil(t / time_step - 1e-9)) * time_step
-
-
-def _assemble(timed, scurve_duration: float, time_step: float | None) -> TimeOptimalPlan:
-    """Chain the re-timed pieces; with ``time_step``, pad each pick's dwell so that picks and releases fall on the grid."""
-    items, worst, margin = timed
-    pieces, events, t, padding = [], [], 0.0, 0.0
-    for k, (piece, pick, release) in enumerate(items):
-        if pick is not None:
-            if time_step is not None:
-                t_pick = _on_grid(t, time_step)  # the robot is at rest from t on
-                events.append(Event("pick", pick.index, t_pick, pick.mass))
-                # the dwell (possibly none) and the throw that follows it
-                hold = piece if piece.kind == "hold" else None
-                throw = items[k + 1][0] if hold is not None else piece
-                dwell = hold.duration if hold is not None else 0.0
-                t_release = _on_grid(t_pick + dwell + throw.duration, time_step)
-                extra = t_release - throw.duration - t - dwell
-                if hold is not None:
-                    piece = TimedPiece("hold", dwell + extra, piece.payload, None, hold.q_hold, hold.scurve_duration)
-                elif extra > 0:
-                    q_rest = throw.trajectory(0.0)
-                    pieces.append(TimedPiece("hold", extra, pick.mass, None, np.asarray(q_rest, float), 0.0))
-                    t += extra
-                padding += extra
-            else:
-                events.append(Event("pick", pick.index, t, pick.mass))
-        pieces.append(piece)
-        t += piece.duration
-        if release is not None:
-            if time_step is not None:
-                t = _on_grid(t, time_step)  # equal to t to rounding: the dwell was padded for this
-            events.append(Event("release", release.index, t, release.mass))
-    return TimeOptimalPlan(pieces, events, scurve_duration, worst, margin, time_step, padding)

@@ -1,6 +1,6 @@
 """Minimum-time pick-and-throw cycles over a free path (CasADi + IPOPT).
 
-toppra (:mod:`.topp`) re-times the S-curve's own path. Here the path is free: the whole
+toppra (:mod:`.toppra_cycle`) re-times the S-curve's own path. Here the path is free: the whole
 cycle — home → pick 1, then per object throw (pick → release) and brake (release → next
 pick, or home) — is one optimal-control problem with a free duration per phase, solved by
 IPOPT from the casadi wheel.
@@ -45,16 +45,12 @@ from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.t3kr.symbolic import loop_form
-from t3kr_pin.trajectories.cycle import PickAndThrowPlan, _Hold
+from t3kr_pin.trajectories.cycle import Hold, PickAndThrowPlan
 from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.plan import CONTROL_PERIOD
 from t3kr_pin.trajectories.release import Release
-from t3kr_pin.trajectories.topp import (
-    TimedPiece,
-    TimeOptimalPlan,
-    _assemble,
-    _peak_torque,
-    time_optimal_cycle,
-)
+from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
+from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, time_optimal_cycle
 
 __all__ = ["CubicTcpTrajectory", "OptimalCyclePlan", "SegmentTrajectory", "minimum_time_cycle"]
 
@@ -120,18 +116,19 @@ class CubicTcpTrajectory:
 
 
 @dataclass
-class OptimalCyclePlan(TimeOptimalPlan):
-    """A minimum-time cycle over a free path (a :class:`~.topp.TimeOptimalPlan`, sampled the same way).
+class OptimalCyclePlan(TimedCyclePlan):
+    """A minimum-time cycle over a free path (a :class:`~.timed_cycle.TimedCyclePlan`, as toppra's is).
 
     Attributes:
         pieces, events, scurve_duration, peak_torque, torque_margin, time_step, alignment_padding:
-            As in :class:`~.topp.TimeOptimalPlan`: the timed pieces (each moving one a
+            As in :class:`~.timed_cycle.TimedCyclePlan`: the timed pieces (each moving one a
             :class:`CubicTcpTrajectory`), the pick and release events, the S-curve's cycle time [s],
             the largest joint torque [N·m] on the check grid, the fraction of the torque limit
             allowed at the nodes, the control period [s] of the grid the events lie on and the
             dwell [s] the alignment added.
         releases: The optimised releases (:class:`~.release.Release`: point [m], velocity [m/s],
             flight time [s], throw and brake durations [s]).
+        kinematics, held: The kinematics that sample it and the limits it held (see :attr:`limits`).
         warm_start_duration: The warm start's cycle time [s] (toppra under the same limits, or the S-curve).
         fell_back: Empty, or why the warm start was returned instead of IPOPT's solution.
         solver: ``status``, ``iterations``, ``build_s`` (building the problem [s]), ``solve_s``
@@ -179,7 +176,7 @@ def _tcp_of(kinematics, piece: TimedPiece, t):
 def _scurve_pieces(kinematics, plan: PickAndThrowPlan) -> list[TimedPiece]:
     """The S-curve plan's moving segments as timed pieces (move, then throw and brake per pick), in order."""
     kinds = ["move"] + ["throw", "brake"] * len(plan.spec.picks)
-    segments = [p for p in plan.pieces if not isinstance(p, _Hold)]
+    segments = [p for p in plan.pieces if not isinstance(p, Hold)]
     return [
         TimedPiece(kind, float(seg.duration), 0.0, SegmentTrajectory(kinematics, seg), None, seg.duration)
         for kind, seg in zip(kinds, segments)
@@ -219,7 +216,7 @@ def minimum_time_cycle(
     intervals: int = 24,
     torque_margin: float = 0.99,
     jerk_weight: float = 1e-10,
-    time_step: float | None = None,
+    time_step: float | None = CONTROL_PERIOD,
     max_iter: int = 3000,
     check_step: float = 2e-5,
 ) -> OptimalCyclePlan:
@@ -245,7 +242,7 @@ def minimum_time_cycle(
             (the torque between them stays below the full limit; checked on ``check_step``).
         jerk_weight: ``w`` of the jerk regularisation [s per (m/s³)² s].
         time_step: The control period [s]: picks and releases then fall on its grid (the dwell
-            is padded as in :func:`~.topp.time_optimal_cycle`).
+            is padded as in :func:`~.toppra_cycle.time_optimal_cycle`).
         max_iter: IPOPT iterations.
         check_step: Time step [s] of the torque check of the result.
 
@@ -255,6 +252,14 @@ def minimum_time_cycle(
         PlanningError: the warm start cannot be planned.
     """
     params = params or T3KRParams()
+    held = {
+        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_margin": float(torque_margin),
+        "motor_speed_rad_s": params.motor_speed_limit, "joint_acceleration_rad_s2": params.joint_acceleration_limit,
+    }
+    if tcp_limits is not None:
+        held.update(tcp_velocity_per_axis_m_s=tcp_limits.velocity, tcp_acceleration_per_axis_m_s2=tcp_limits.acceleration)
+        if hold_jerk:
+            held["tcp_jerk_per_axis_m_s3"] = tcp_limits.jerk
     if not isinstance(dynamics, ClosedFormDynamics):
         raise TrajectoryError(
             f"minimum_time_cycle needs the closed-form model (robot.dynamics('exact', backend='closed_form') or "
@@ -270,7 +275,8 @@ def minimum_time_cycle(
         raise TrajectoryError(f"jerk_weight = {jerk_weight!r}; expected a finite weight >= 0")
     t_build = _time.perf_counter()
     if warm_start is None:  # toppra under the same limits; with the jerk cap held, the S-curve (toppra breaks it)
-        warm_start = plan if hold_jerk else time_optimal_cycle(kinematics, plan, dynamics, params, tcp_limits=tcp_limits)
+        warm_start = plan if hold_jerk else time_optimal_cycle(kinematics, plan, dynamics, params, tcp_limits=tcp_limits,
+                                                               time_step=None)
     warm_pieces = _scurve_pieces(kinematics, warm_start) if isinstance(warm_start, PickAndThrowPlan) else warm_start.pieces
     warm_duration = warm_start.duration
     phases = _phases(warm_pieces, plan)
@@ -393,11 +399,8 @@ def minimum_time_cycle(
     if fell_back:  # the warm start itself, aligned to the control grid like any result
         moving = [p[4] for p in phases]
         releases = warm_start.releases if not isinstance(warm_start, PickAndThrowPlan) else list(plan.releases)
-        out = _assemble(_items(moving, plan, dynamics, check_step, kinematics), plan.duration, time_step)
-        return OptimalCyclePlan(
-            out.pieces, out.events, out.scurve_duration, out.peak_torque, torque_margin, out.time_step,
-            out.alignment_padding, list(releases), warm_duration, fell_back, solver,
-        )
+        return _result(moving, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, list(releases),
+                       warm_duration, fell_back, solver)
     pieces, releases = [], []
     for (kind, payload, *_), T, (P, V, A), Js in zip(phases, durations, states, jerks):
         Tv = float(value(T))
@@ -410,19 +413,25 @@ def minimum_time_cycle(
         throw, brake = pieces[1 + 2 * k], pieces[2 + 2 * k]
         X, Xd, _ = throw.trajectory.tcp(throw.duration)
         releases.append(Release(X[0, :3], Xd[0, :3], float(value(flights[k])), throw.duration, brake.duration))
-    out = _assemble(_items(pieces, plan, dynamics, check_step, kinematics), plan.duration, time_step)
-    return OptimalCyclePlan(
-        out.pieces, out.events, out.scurve_duration, out.peak_torque, torque_margin, out.time_step, out.alignment_padding,
-        releases, warm_duration, "", solver,
-    )
+    return _result(pieces, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, releases, warm_duration, "",
+                   solver)
+
+
+def _result(moving, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, releases, warm_duration,
+            fell_back, solver) -> OptimalCyclePlan:
+    """The moving pieces assembled with the S-curve's dwells into the plan, events on the ``time_step`` grid."""
+    out = assemble(_items(moving, plan, dynamics, check_step, kinematics), plan.duration, time_step, kinematics, held,
+                   OptimalCyclePlan, warm_start_duration=warm_duration, fell_back=fell_back, solver=solver)
+    out.torque_margin, out.releases = torque_margin, releases
+    return out
 
 
 def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_step, kinematics):
-    """``(items, peak, margin)`` for :func:`~.topp._assemble`: the moving pieces with the S-curve's
+    """``(items, peak, margin)`` for :func:`~.timed_cycle.assemble`: the moving pieces with the S-curve's
     dwell at each pick, and their events; ``peak`` the largest joint torque [N·m] on the check grid."""
     picks = [e for e in plan.events if e.kind == "pick"]
     rels = [e for e in plan.events if e.kind == "release"]
-    holds = [p for p in plan.pieces if isinstance(p, _Hold)]
+    holds = [p for p in plan.pieces if isinstance(p, Hold)]
     items, worst = [(moving[0], None, None)], 0.0
     for k in range(len(picks)):
         throw, brake = moving[1 + 2 * k], moving[2 + 2 * k]
@@ -434,5 +443,5 @@ def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_ste
             items.append((throw, picks[k], rels[k]))
         items.append((brake, None, None))
     for piece, *_ in items:
-        worst = max(worst, _peak_torque(piece, dynamics, check_step))
+        worst = max(worst, peak_torque(piece, dynamics, check_step))
     return items, worst, 1.0

@@ -11,8 +11,9 @@ from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle, time_optimal_cy
 
 @pytest.fixture(scope="module")
 def plans(robot):
-    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)))
-    fast = time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"))
+    # unaligned on purpose (the events where the planners put them): the alignment has its own tests
+    plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=None)
+    fast = time_optimal_cycle(robot.kinematics, plan, robot.dynamics("exact", backend="closed_form"), time_step=None)
     return plan, fast
 
 
@@ -20,8 +21,8 @@ def test_torque_limited_cycle_respects_and_touches_the_motor_limit(robot, plans)
     plan, fast = plans
     limit = robot.params.motor_torque_limit
     N = robot.params.gear_ratio
-    ref = fast.sample(robot.kinematics, 5e-5)
-    pin_dyn = robot.dynamics("exact")  # Pinocchio: independent of the closed form toppra used
+    ref = fast.sample(5e-5)
+    pin_dyn = robot.dynamics("exact", backend="pinocchio")  # Pinocchio: independent of the closed form toppra used
     models = {m: pin_dyn.with_payload(m) for m in np.unique(ref.payload)}
     tau = np.array([models[m].inverse_dynamics(q, qd, qdd) for q, qd, qdd, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
     peak = np.abs(tau).max() / N
@@ -33,7 +34,7 @@ def test_torque_limited_cycle_respects_and_touches_the_motor_limit(robot, plans)
 def test_release_velocity_is_the_planned_one(robot, plans):
     plan, fast = plans
     dt = 1e-4
-    ref = fast.sample(robot.kinematics, dt)
+    ref = fast.sample(dt)
     releases = [e for e in fast.events if e.kind == "release"]
     assert len(releases) == 3
     for e, rel in zip(releases, plan.releases):
@@ -47,8 +48,8 @@ def test_release_velocity_is_the_planned_one(robot, plans):
 
 def test_time_optimal_plan_keeps_the_path(robot, plans):
     plan, fast = plans
-    ref = fast.sample(robot.kinematics, 2e-4)
-    s = plan.sample(1e-4)
+    ref = fast.sample(2e-4)
+    s = plan.cartesian(1e-4)
     # every re-timed TCP position lies on the S-curve's path (within the spline's error)
     from scipy.spatial import cKDTree
 
@@ -73,7 +74,7 @@ def test_bad_time_step_is_refused(robot, plans, bad):
 def test_unaligned_plan_needs_an_explicit_sampling_period(robot, plans):
     _, fast = plans
     with pytest.raises(TrajectoryError, match="no time_step to default to"):
-        fast.sample(robot.kinematics)
+        fast.sample()
 
 
 def test_tcp_caps_bind_and_cost_time(robot, plans):
@@ -88,10 +89,10 @@ def test_tcp_caps_bind_and_cost_time(robot, plans):
     over = {}
     for density in (2000, 8000):
         capped = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=caps, gridpoints_per_second=density)
-        ref = capped.sample(robot.kinematics, 5e-5)
+        ref = capped.sample(5e-5)
         assert np.abs(ref.Xd[:, :3]).max() <= caps.velocity * (1 + 1e-6)
         over[density] = np.abs(ref.Xdd[:, :3]).max() / caps.acceleration - 1
         assert fast.duration < capped.duration < plan.duration
     assert over[8000] < 0.5 * over[2000] and over[8000] < 0.05  # measured: 12 % -> 2.5 %
-    free = fast.sample(robot.kinematics, 5e-5)
+    free = fast.sample(5e-5)
     assert np.abs(free.Xdd[:, :3]).max() > 2 * caps.acceleration  # without the caps they are broken by far

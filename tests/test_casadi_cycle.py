@@ -14,7 +14,7 @@ from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.params import PlantParams
 from t3kr_pin.trajectories import fly, time_optimal_cycle
-from t3kr_pin.trajectories.optimal import minimum_time_cycle
+from t3kr_pin.trajectories.casadi_cycle import minimum_time_cycle
 
 T = PlantParams().control_period
 N_INTERVALS = 12
@@ -30,7 +30,7 @@ def plans(robot):
     caps = plan.spec.limits
     out = {"scurve": plan, "scurve-reference": scurve_ref}
     for limits, tcp in (("same", caps), ("torque", None)):
-        warm = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=tcp)
+        warm = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=tcp, time_step=None)
         out[f"toppra-{limits}"] = time_optimal_cycle(robot.kinematics, plan, dyn, tcp_limits=tcp, time_step=T)
         out[f"casadi-{limits}"] = minimum_time_cycle(
             robot.kinematics, plan, dyn, tcp_limits=tcp, warm_start=warm, intervals=N_INTERVALS, time_step=T
@@ -48,8 +48,8 @@ def test_motor_torque_within_the_limit_between_nodes(robot, plans, name):
     # is the limit + 0.5 %, the problem's nodes and midpoints allow 99 % of it (the S-curve, at its
     # control-period samples, has no torque limit of its own: it peaks at half of it)
     _, p = plans
-    ref = p["scurve-reference"] if name == "scurve" else p[name].sample(robot.kinematics, 5e-5)
-    pin = robot.dynamics("exact")
+    ref = p["scurve-reference"] if name == "scurve" else p[name].sample(5e-5)
+    pin = robot.dynamics("exact", backend="pinocchio")
     models = {m: pin.with_payload(m) for m in np.unique(ref.payload)}
     tau = np.array([models[m].inverse_dynamics(q, qd, qdd) for q, qd, qdd, m in zip(ref.q, ref.qd, ref.qdd, ref.payload)])
     peak = np.abs(tau).max() / robot.params.gear_ratio
@@ -77,7 +77,7 @@ def test_tcp_caps_hold_on_a_fine_grid(robot, plans):
     # by O(h³) at most (measured < 1e-3)
     _, p = plans
     caps = p["scurve"].spec.limits
-    ref = p["casadi-same"].sample(robot.kinematics, 5e-5)
+    ref = p["casadi-same"].sample(5e-5)
     assert np.abs(ref.Xd[:, :3]).max() <= caps.velocity * (1 + 1e-3)
     assert np.abs(ref.Xdd[:, :3]).max() <= caps.acceleration * (1 + 1e-9)
     # the path box, held at nodes and midpoints: 0.1 mm between them (measured 0.02 mm)
@@ -90,7 +90,7 @@ def test_tcp_caps_hold_on_a_fine_grid(robot, plans):
 def test_sampled_releases_land_on_the_target(robot, plans, limits):
     # the sampled reference's own state at each release sample (FK, J q̇), flown by RK45
     sc, p = plans
-    ref = p[f"casadi-{limits}"].sample(robot.kinematics)
+    ref = p[f"casadi-{limits}"].sample()
     target = np.asarray(sc.target)
     rel = [e for e in ref.events if e.kind == "release"]
     assert len(rel) == 3
@@ -110,7 +110,7 @@ def test_jerk_cap_is_held_and_beats_the_scurve(robot, plans):
     c, plan = p["casadi-same-jerk"], p["scurve"]
     assert not c.fell_back and c.warm_start_duration == pytest.approx(plan.duration)
     assert c.duration < plan.duration
-    ref = c.sample(robot.kinematics, 5e-5)
+    ref = c.sample(5e-5)
     jerk = np.diff(ref.Xdd[:, :3], axis=0) / 5e-5
     assert np.abs(jerk).max() <= plan.spec.limits.jerk * (1 + 1e-6)
 
@@ -122,7 +122,7 @@ def test_controllers_track_the_casadi_plan(robot, plans, controller):
     # the torque-only plans ERISE+ and RISE diverge and FFPD saturates: see the README's planning table.)
     sc, p = plans
     plan = p["casadi-same-jerk"]
-    rec = run(sc, controller, planned=(plan, plan.sample(robot.kinematics)), keep_result=False)
+    rec = run(sc, controller, planned=(plan, plan.sample()), keep_result=False)
     assert not rec.failed, rec.failure
     assert rec.metrics.saturations == 0
     assert rec.metrics.rmse_x_mm < 1.0  # measured: ERISE+ 0.02 mm, FFPD 0.18 mm (S-curve: 0.022, 0.178)
@@ -142,7 +142,7 @@ def test_fall_back_to_the_warm_start(robot, plans):
 def test_bad_arguments_are_named(robot, plans):
     _, p = plans
     with pytest.raises(TrajectoryError, match="closed-form model"):
-        minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact"))
+        minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact", backend="pinocchio"))
     with pytest.raises(TrajectoryError, match=r"hold_jerk=True needs tcp_limits"):
         minimum_time_cycle(robot.kinematics, p["scurve"], robot.dynamics("exact", backend="closed_form"), hold_jerk=True)
     with pytest.raises(TrajectoryError, match=r"intervals = 2; expected an integer >= 4"):

@@ -1,0 +1,1 @@
+"""Reference implementations used only by the tests (independent routes to what the library computes)."""
