@@ -80,6 +80,10 @@ class ChainData(NamedTuple):
             (nl, 2, 3) the frames' placements on them. loop_size: (nl,) 3 or 6. loop_row: (nl,) first full row.
         rows: (nr,) the independent loop rows kept (indices into the ``Σ loop_size`` full rows).
         act, act_q, pas: actuated velocity and configuration indices (1-dof joints), passive velocity indices.
+        pas_parent: (npas,) each passive velocity's nearest passive ancestor (its position in ``pas``, −1: none):
+            the tree whose branch-induced sparsity the passive mass matrix has (no fill-in in its LTL factor).
+        row_nz, row_nnz: (nr, m) the positions in ``pas`` where each kept loop row of ``K`` can be nonzero
+            (−1 padded), and how many.
         idle: 1 when the passive velocities are not fixed by the loops (least kinetic energy is taken).
         pay_joint, pay_p: the payload frame's joint (−1: none) and position on it [m].
         nq, nv: tree sizes.
@@ -108,6 +112,9 @@ class ChainData(NamedTuple):
     act: np.ndarray
     act_q: np.ndarray
     pas: np.ndarray
+    pas_parent: np.ndarray
+    row_nz: np.ndarray
+    row_nnz: np.ndarray
     idle: int
     pay_joint: int
     pay_p: np.ndarray
@@ -119,7 +126,8 @@ class ChainWork(NamedTuple):
     """Scratch and warm start of one chain evaluator (explicit: nothing is kept between runs).
 
     ``Q`` (nq,) holds the last closed tree configuration, ``q_prev`` the actuated values it
-    closes and ``S`` (nv, na) the projection there; ``ok[0]`` is 1.0 while they are valid.
+    closes and ``S`` (nv, na) the projection there; ``ok[0]`` is 1.0 while they are valid, ``ok[1]``
+    while the projection's factor ``G`` (and ``Y``) can serve the next closure's chord steps.
     """
 
     Q: np.ndarray
@@ -226,7 +234,8 @@ def chain_data(chain: ClosedChainModel) -> ChainData:
     cd = ChainData(
         parent, kind, axis, place_R, place_p, iq, iv, support, vjoint, mass, com, inertia,
         np.array(model.armature, dtype=float), np.array(model.gravity.linear, dtype=float),
-        loop_joint, loop_R, loop_p, loop_size, loop_row, np.arange(row, dtype=np.int64), act, act_q, pas, 0,
+        loop_joint, loop_R, loop_p, loop_size, loop_row, np.arange(row, dtype=np.int64), act, act_q, pas,
+        _passive_parents(support, vjoint, pas), np.zeros((0, 1), dtype=np.int64), np.zeros(0, dtype=np.int64), 0,
         pay_joint, pay_p, int(model.nq), int(nv),
     )
     # independent rows and idle freedoms from K at the closed home
@@ -242,7 +251,33 @@ def chain_data(chain: ClosedChainModel) -> ChainData:
     idle = int(np.linalg.matrix_rank(Kp, tol=1e-9 * max(np.abs(Kp).max(initial=0.0), 1e-300)) < pas.size) if pas.size else 0
     if rank < pas.size and not idle:  # pragma: no cover - the rank of K_p bounds the rank of K
         idle = 1
-    return cd._replace(rows=rows, idle=idle)
+    row_nz, row_nnz = _row_pattern(loop_joint, loop_size, support, pas, rows)
+    return cd._replace(rows=rows, idle=idle, row_nz=row_nz, row_nnz=row_nnz)
+
+
+def _passive_parents(support, vjoint, pas) -> np.ndarray:
+    """For each passive velocity, the position in ``pas`` of its nearest passive ancestor (−1: none)."""
+    out = np.full(pas.size, -1, dtype=np.int64)
+    for k in range(pas.size):
+        for m in range(k - 1, -1, -1):  # velocities are in tree order: ancestors come first
+            if support[vjoint[pas[k]], pas[m]]:
+                out[k] = m
+                break
+    return out
+
+
+def _row_pattern(loop_joint, loop_size, support, pas, rows) -> tuple[np.ndarray, np.ndarray]:
+    """``(row_nz, row_nnz)`` of :class:`ChainData`: where each kept row of ``K`` can be nonzero on the passive columns."""
+    owner = np.repeat(np.arange(loop_size.size), loop_size)
+    lists = []
+    for r in rows:
+        j1, j2 = loop_joint[owner[r]]
+        lists.append([k for k in range(pas.size) if (j1 >= 0 and support[j1, pas[k]]) or (j2 >= 0 and support[j2, pas[k]])])
+    width = max([len(x) for x in lists] + [1])
+    row_nz = np.full((len(lists), width), -1, dtype=np.int64)
+    for i, x in enumerate(lists):
+        row_nz[i, : len(x)] = x
+    return row_nz, np.array([len(x) for x in lists], dtype=np.int64)
 
 
 def _neutral_home(chain):
@@ -282,7 +317,7 @@ def new_work(cd, Q0, q0, ok):
     nfull = cd.loop_row[-1] + cd.loop_size[-1] if cd.loop_size.size else 0
     z = np.zeros
     w = ChainWork(
-        Q0.copy(), q0.copy(), np.array([ok]), z((nj, 3, 3)), z((nj, 3)), z((nv, 6)), z((nfull, nv)), z(nfull),
+        Q0.copy(), q0.copy(), np.array([ok, 0.0]), z((nj, 3, 3)), z((nj, 3)), z((nv, 6)), z((nfull, nv)), z(nfull),
         z((nv, nv)), z((nv, na)), z(nv), z(nv), z((nj, 6)), z((nj, 6)), z((nj, 6)), z((nj, 13)), z(nv),
         z(nfull), z((npas, nr)), z((npas, npas)), z((npas, na)), z((nr, na)), z((nr, nr)), z((na, na)), z(na),
         z(max(nv, 1)), z(max(nv, 1)), z((6, 3, 3)), z((8, 3)), z((4, 6)), z(13), z((4, na)),
@@ -515,15 +550,56 @@ def _integrate(cd, Q, dv):
 
 @njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
 def _gram(cd, K, G):
-    """Lower triangle of ``G = K_p K_pᵀ`` on the kept rows (``K_p``: the passive columns of ``K``)."""
+    """Lower triangle of ``G = K_p K_pᵀ`` on the kept rows (``K_p``: the passive columns of ``K``; each row's
+    structural nonzeros only)."""
     for a in range(cd.rows.size):
         ra = cd.rows[a]
         for b in range(a + 1):
             rb = cd.rows[b]
             s = 0.0
-            for k in range(cd.pas.size):
-                s += K[ra, cd.pas[k]] * K[rb, cd.pas[k]]
+            for i in range(cd.row_nnz[a]):
+                pk = cd.pas[cd.row_nz[a, i]]
+                s += K[ra, pk] * K[rb, pk]
             G[a, b] = s
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
+def _ltl(H, par, n):
+    """In place, ``H = Lᵀ L`` for a matrix with the branch-induced sparsity of the tree ``par`` (Featherstone's
+    LTL factorisation: no fill-in); ``L`` in the lower triangle. False if ``H`` is not positive definite."""
+    for k in range(n - 1, -1, -1):
+        if not H[k, k] > 0.0:
+            return False
+        H[k, k] = math.sqrt(H[k, k])
+        i = par[k]
+        while i >= 0:
+            H[k, i] /= H[k, k]
+            i = par[i]
+        i = par[k]
+        while i >= 0:
+            j = i
+            while j >= 0:
+                H[i, j] -= H[k, i] * H[k, j]
+                j = par[j]
+            i = par[i]
+    return True
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
+def _ltl_solve(L, par, n, x):
+    """``x ← H⁻¹ x`` with ``H = Lᵀ L`` from :func:`_ltl`."""
+    for i in range(n - 1, -1, -1):
+        x[i] /= L[i, i]
+        j = par[i]
+        while j >= 0:
+            x[j] -= L[i, j] * x[i]
+            j = par[j]
+    for i in range(n):
+        j = par[i]
+        while j >= 0:
+            x[i] -= L[i, j] * x[j]
+            j = par[j]
+        x[i] /= L[i, i]
 
 
 # ---- closure ---------------------------------------------------------------------------------
@@ -532,12 +608,15 @@ def chain_close(cd, w, q, tol=1e-12, max_iter=30):
     """Close the loops for actuated ``q`` into ``w.Q`` (warm start: the last closure moved by ``S Δq``).
 
     Newton steps on the passive coordinates, ``δ = −K_pᵀ (K_p K_pᵀ)⁻¹ Φ`` (the least-norm step:
-    the exact Newton step when ``K_p`` is square). Leaves ``w.R``, ``w.p``, ``w.cols`` and the kept
+    the exact Newton step when ``K_p`` is square), first as chord steps with the last projection's
+    factor while they converge. Leaves ``w.R``, ``w.p``, ``w.cols`` and the kept
     rows of ``w.K`` at the closed configuration. Returns False when ``‖Φ‖∞`` stays above ``tol``
     [m, rad] (the mechanism left its assembly).
     """
     Q, nr, npas = w.Q, cd.rows.size, cd.pas.size
     dv = w.x
+    G = w.G
+    lam = w.y
     if w.ok[0] == 1.0:
         same = True
         for a in range(cd.act.size):
@@ -555,8 +634,39 @@ def chain_close(cd, w, q, tol=1e-12, max_iter=30):
         _integrate(cd, Q, dv)
     for a in range(cd.act.size):
         Q[cd.act_q[a]] = q[a]
-    G = w.G
-    lam = w.y
+    if w.ok[1] == 1.0 and nr > 0:
+        # chord steps with the last projection's factor (its K, and Y with idle freedoms): from the
+        # warm start the residual is O(|Δq|²), and these cost no Jacobian and no factorisation
+        for _ in range(12):
+            _forward(cd, Q, w.R, w.p, w.cols, w.m3, w.v3)
+            _residual(cd, w.R, w.p, w.r, w.m3, w.v3)
+            err = 0.0
+            for i in range(nr):
+                err = max(err, abs(w.r[cd.rows[i]]))
+            if err < tol:
+                _jacobian(cd, w.R, w.p, w.cols, w.K, w.m3, w.v3)
+                for a in range(cd.act.size):
+                    w.q_prev[a] = q[a]
+                w.ok[0] = 1.0
+                return True
+            if not err < 1e-3:
+                break
+            for a in range(nr):
+                lam[a] = -w.r[cd.rows[a]]
+            _chol_solve(G, nr, lam)
+            for v in range(cd.nv):
+                dv[v] = 0.0
+            for k in range(npas):
+                s = 0.0
+                if cd.idle == 0:
+                    for a in range(nr):
+                        s += w.K[cd.rows[a], cd.pas[k]] * lam[a]
+                else:
+                    for a in range(nr):
+                        s += w.Y[k, a] * lam[a]
+                dv[cd.pas[k]] = s
+            _integrate(cd, Q, dv)
+    w.ok[1] = 0.0  # Newton's steps overwrite G
     for it in range(max_iter + 1):
         _forward(cd, Q, w.R, w.p, w.cols, w.m3, w.v3)
         _residual(cd, w.R, w.p, w.r, w.m3, w.v3)
@@ -701,36 +811,42 @@ def _projection(cd, w):
                     s += w.K[cd.rows[a], cd.pas[k]] * w.ra[a, c]
                 S[cd.pas[k], c] = -s
         return True
-    W = w.W
+    W, par = w.W, cd.pas_parent
     for k in range(npas):
-        for l in range(npas):
+        for l in range(k + 1):
             W[k, l] = w.Mt[cd.pas[k], cd.pas[l]]
         W[k, k] += 1e-12 * (1.0 + w.Mt[cd.pas[k], cd.pas[k]])
-        for c in range(na):
-            B[k, c] = w.Mt[cd.pas[k], cd.act[c]]
-    if not _cholesky(W, npas):
+    if not _ltl(W, par, npas):
         return False
-    _chol_solve_cols(W, npas, B)  # B = W⁻¹ M_pa
-    for k in range(npas):  # Y = W⁻¹ K_pᵀ
-        for a in range(nr):
-            Y[k, a] = w.K[cd.rows[a], cd.pas[k]]
-    for a in range(nr):
-        col = w.x
+    col = w.x
+    for c in range(na):  # B = W⁻¹ M_pa
         for k in range(npas):
-            col[k] = Y[k, a]
-        _chol_solve(W, npas, col)
+            col[k] = w.Mt[cd.pas[k], cd.act[c]]
+        _ltl_solve(W, par, npas, col)
+        for k in range(npas):
+            B[k, c] = col[k]
+    for a in range(nr):  # Y = W⁻¹ K_pᵀ, column by column from each row's nonzeros
+        ra = cd.rows[a]
+        for k in range(npas):
+            col[k] = 0.0
+        for i in range(cd.row_nnz[a]):
+            k = cd.row_nz[a, i]
+            col[k] = w.K[ra, cd.pas[k]]
+        _ltl_solve(W, par, npas, col)
         for k in range(npas):
             Y[k, a] = col[k]
     for a in range(nr):
         ra = cd.rows[a]
         for b in range(a + 1):
             s = 0.0
-            for k in range(npas):
+            for i in range(cd.row_nnz[a]):
+                k = cd.row_nz[a, i]
                 s += w.K[ra, cd.pas[k]] * Y[k, b]
             G[a, b] = s
         for c in range(na):  # K_p W⁻¹ M_pa − K_a
             s = -w.K[ra, cd.act[c]]
-            for k in range(npas):
+            for i in range(cd.row_nnz[a]):
+                k = cd.row_nz[a, i]
                 s += w.K[ra, cd.pas[k]] * B[k, c]
             w.ra[a, c] = s
     if not _cholesky(G, nr):
@@ -898,7 +1014,9 @@ def _prepare(cd, w, q, payload):
     _tree_mass(cd, w, payload)
     if not _projection(cd, w):
         w.ok[0] = 0.0
+        w.ok[1] = 0.0
         return False
+    w.ok[1] = 1.0
     return True
 
 

@@ -58,6 +58,7 @@ __all__ = [
     "plant_step",
     "advance",
     "closed_loop_for",
+    "closed_loop_python",
     "law_fingerprint",
     "is_compiled",
     "Status",
@@ -553,6 +554,18 @@ def closed_loop_for(step, model_point: int, plant_kind: str = "closed_form"):
     name = f"closed_loop__{step.py_func.__name__}__{plant_kind}"
     frozen = {"LAW": step, "MODEL_POINT": int(model_point), "RK4": _RK4[plant_kind], **PLANT_KINDS[plant_kind]}
     return _specialise(_closed_loop, name, frozen, law_fingerprint(step) + bytes([model_point]) + plant_kind.encode())
+
+
+def closed_loop_python(law, hooks: dict):
+    """:func:`_closed_loop`'s source as a Python function: the same sequence, with the Python ``law`` (a
+    :class:`~t3kr_pin.signals.CompiledLaw` step signature) and the plant ``hooks`` (``PLANT_BEGIN``,
+    ``PLANT_SOLVE``, ``PLANT_OUTPUT``, ``RK4``, ``CTRL_BEGIN``, ``CTRL_TERMS`` as Python callables), the
+    model point NONE (a Python controller evaluates its own model). The kernels it calls (sensors,
+    saturation) are the compiled ones."""
+    glb = dict(_closed_loop.__globals__)
+    glb.update(hooks)
+    glb.update(LAW=law, MODEL_POINT=int(ModelPoint.NONE))
+    return types.FunctionType(_closed_loop.__code__, glb, "closed_loop_python")
 
 
 #: :func:`_rk4` compiled for the closed-form plant (:func:`plant_accel`) and for a chain (:func:`chain_plant_accel`).

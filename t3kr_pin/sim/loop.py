@@ -1,8 +1,9 @@
 """The closed loop: controller at a fixed rate with zero-order hold, plant integrated between samples.
 
-Two loops compute the same run: the compiled one (one numba call, specialised for the
-controller's law) when the controller has a compiled law and every model it needs has a
-compiled form, and the Python loop otherwise. Both use the kernels of
+One loop source, two ways to run it: compiled (one numba call, specialised for the controller's
+law and the plant kind) when the controller has a compiled law and every model it needs has a
+compiled form, and the same source run in Python otherwise (the controller object as its law,
+any plant through :class:`~t3kr_pin.sim.plant.Plant`). Both use the kernels of
 :mod:`t3kr_pin.sim.kernels` for the sensors, saturation, friction and integrator, and the
 result says which loop ran and why (:attr:`SimResult.loop`, :attr:`SimResult.loop_reason`).
 """
@@ -258,51 +259,79 @@ def _compiled_inputs(ctrl, robot: Plant, pay, inform_payload):
     return (law, gains, sk.ControllerModel(cf.geometry, cf.mass), ctrl_pay), ""
 
 
+class _PythonController:
+    """A controller object seen as a law (``step(gains, state, t, reset, e, ed, ...)``) by the Python copy of the
+    compiled loop's source: it rebuilds the measurement and setpoint of sample ``k`` exactly as the loop formed
+    them, tells the controller the payload if asked, and keeps the first error a controller raised (the loop
+    then stops on the non-finite torque it returns)."""
+
+    def __init__(self, ctrl, qref, qdref, qddref, noise, pay, inform_payload, steps):
+        self.ctrl, self.qref, self.qdref, self.qddref, self.noise, self.pay = ctrl, qref, qdref, qddref, noise, pay
+        self.inform, self.steps = inform_payload, steps
+        self.k, self.payload, self.error, self.q = -1, 0.0, None, None
+
+    def __call__(self, gains, state, t, reset, e, ed, v, qd_des, qdd_des, M, C, G, tau):
+        self.k = 0 if reset else self.k + 1
+        k = self.k
+        if self.steps is not None:
+            self.steps.update(1)
+        meas = Measurement(self.q + self.noise[k], v.copy())  # the loop's own q_meas = q + noise
+        sp = Setpoint(self.qref[k], self.qdref[k], self.qddref[k])
+        try:
+            if reset:
+                self.ctrl.reset(t, meas, sp)
+            if self.inform and self.pay[k] != self.payload:
+                self.ctrl.set_payload(float(self.pay[k]))
+                self.payload = float(self.pay[k])
+            tau[:] = np.asarray(self.ctrl(t, meas, sp), dtype=float)
+        except T3KRError as err:
+            self.error = self.error or err
+            tau[:] = np.nan
+
+
+class _PythonPlantContext:
+    """The Python loop's plant state: the :class:`Plant`, its integration state and the carried ``payload`` (1,)."""
+
+    def __init__(self, robot: Plant, state, payload: float, law: _PythonController):
+        self.robot, self.state, self.payload, self.law = robot, state, np.array([payload]), law
+
+
+def _python_hooks(robot: Plant, law: _PythonController) -> dict:
+    """The plant hooks of :func:`~t3kr_pin.sim.kernels.closed_loop_python` for any :class:`Plant`."""
+
+    def begin(plant, q0, P0, payload):
+        return _PythonPlantContext(robot, robot.begin(q0, P0, payload), payload, law), None
+
+    def solve(ctx, pw, q):
+        ctx.law.q = q  # the loop's state array: the law reads the measurement from it
+        return True
+
+    def output(ctx, pw, out):
+        out[:] = ctx.robot.output(ctx.state)
+
+    def rk4(ctx, pw, q, qd, tau, h, work, q_out, qd_out):
+        q1, qd1, _, ok = ctx.robot.advance(ctx.state, q, qd, tau, ctx.payload[0], h, 1)
+        q_out[:], qd_out[:] = q1, qd1
+        return bool(ok and np.isfinite(qd1).all())
+
+    return {"PLANT_BEGIN": begin, "PLANT_SOLVE": solve, "PLANT_OUTPUT": output, "RK4": rk4,
+            "CTRL_BEGIN": lambda cmodel, q0, P0: None, "CTRL_TERMS": None}
+
+
 def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_error, q0, qd0, X0, ctrl, inform_payload,
                 progress, rec):
-    """The loop in Python; fills ``rec`` and returns ``(status, k, controller error or None)``."""
-    n, Tc = t.size, plant_p.control_period
-    m = robot.dof
-    hist, v = np.empty((2, m)), np.empty(m)
-    ctrl_payload = 0.0
-    steps = range(n)
-    if progress:
-        steps = tqdm(steps, desc=f"simulate {_name(ctrl)}", unit="step", leave=False)
-    sub = plant_p.substeps
-    q, qd = q0.copy(), qd0.copy()
-    state = robot.begin(q, X0, pay[0])
-    X = robot.output(state)
-    tau = np.empty(m)
-    sat = np.empty(m, dtype=np.bool_)
-    for k in steps:
-        q_meas = q + noise[k]
-        if k == 0:
-            sk.velocity_reset(q_meas, qd, Tc, hist, v)
-        else:
-            sk.velocity_update(q_meas, Tc, filt, hist, v)
-        meas = Measurement(q_meas, v.copy())
-        sp = Setpoint(qref[k], qdref[k], qddref[k])
-        try:
-            if k == 0:
-                ctrl.reset(t[0], meas, sp)
-            if inform_payload and pay[k] != ctrl_payload:
-                ctrl.set_payload(float(pay[k]))
-                ctrl_payload = float(pay[k])
-            tau_cmd = np.asarray(ctrl(t[k], meas, sp), dtype=float)
-        except T3KRError as err:
-            return sk.Status.CONTROLLER_MODEL, k, err
-        rec.q[k], rec.qd[k], rec.q_meas[k], rec.qd_est[k], rec.X[k], rec.tau_cmd[k] = q, qd, q_meas, v, X, tau_cmd
-        if not np.isfinite(tau_cmd).all():
-            return sk.Status.NONFINITE_TORQUE, k, None
-        sk.saturate(tau_cmd, robot.limit, tau, sat)
-        rec.tau[k], rec.saturated[k] = tau, sat
-        if not np.abs(qref[k] - q).max() <= max_error:
-            return sk.Status.ERROR_TOO_LARGE, k, None
-        if k + 1 < n:
-            q, qd, X, ok = robot.advance(state, q, qd, tau, pay[k], Tc, sub)
-            if not ok or not np.isfinite(qd).all():
-                return sk.Status.PLANT_ASSEMBLY, k, None
-    return sk.Status.OK, n - 1, None
+    """The compiled loop's source run in Python with ``ctrl`` as its law; fills ``rec`` and returns
+    ``(status, k, controller error or None)``."""
+    steps = tqdm(total=t.size, desc=f"simulate {_name(ctrl)}", unit="step", leave=False) if progress else None
+    law = _PythonController(ctrl, qref, qdref, qddref, noise, pay, inform_payload, steps)
+    loop = sk.closed_loop_python(law, _python_hooks(robot, law))
+    try:
+        status, k = loop(t, qref, qdref, qddref, noise, plant_p.control_period, filt, plant_p.substeps, None, X0, pay,
+                         robot.limit, None, None, None, np.zeros(t.size), None, np.zeros(0), float(max_error), q0, qd0, rec)
+    finally:
+        if steps is not None:
+            steps.close()
+    return status, k, law.error
 
 
 def _failure(status, k, t, rec, qref, max_error, name) -> SimulationError:
