@@ -602,6 +602,17 @@ def _ltl_solve(L, par, n, x):
         x[i] /= L[i, i]
 
 
+@njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
+def _closure_error(cd, w, Q):
+    """``‖Φ(Q)‖∞`` [m, rad] on the kept rows, leaving the joint frames and columns at ``Q`` in ``w``."""
+    _forward(cd, Q, w.R, w.p, w.cols, w.m3, w.v3)
+    _residual(cd, w.R, w.p, w.r, w.m3, w.v3)
+    err = 0.0
+    for i in range(cd.rows.size):
+        err = max(err, abs(w.r[cd.rows[i]]))
+    return err
+
+
 # ---- closure ---------------------------------------------------------------------------------
 @njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
 def chain_close(cd, w, q, tol=1e-12, max_iter=30):
@@ -634,68 +645,44 @@ def chain_close(cd, w, q, tol=1e-12, max_iter=30):
         _integrate(cd, Q, dv)
     for a in range(cd.act.size):
         Q[cd.act_q[a]] = q[a]
-    if w.ok[1] == 1.0 and nr > 0:
-        # chord steps with the last projection's factor (its K, and Y with idle freedoms): from the
-        # warm start the residual is O(|Δq|²), and these cost no Jacobian and no factorisation
-        for _ in range(12):
-            _forward(cd, Q, w.R, w.p, w.cols, w.m3, w.v3)
-            _residual(cd, w.R, w.p, w.r, w.m3, w.v3)
-            err = 0.0
-            for i in range(nr):
-                err = max(err, abs(w.r[cd.rows[i]]))
-            if err < tol:
-                _jacobian(cd, w.R, w.p, w.cols, w.K, w.m3, w.v3)
-                for a in range(cd.act.size):
-                    w.q_prev[a] = q[a]
-                w.ok[0] = 1.0
-                return True
-            if not err < 1e-3:
-                break
-            for a in range(nr):
-                lam[a] = -w.r[cd.rows[a]]
-            _chol_solve(G, nr, lam)
-            for v in range(cd.nv):
-                dv[v] = 0.0
-            for k in range(npas):
-                s = 0.0
-                if cd.idle == 0:
-                    for a in range(nr):
-                        s += w.K[cd.rows[a], cd.pas[k]] * lam[a]
-                else:
-                    for a in range(nr):
-                        s += w.Y[k, a] * lam[a]
-                dv[cd.pas[k]] = s
-            _integrate(cd, Q, dv)
-    w.ok[1] = 0.0  # Newton's steps overwrite G
-    for it in range(max_iter + 1):
-        _forward(cd, Q, w.R, w.p, w.cols, w.m3, w.v3)
-        _residual(cd, w.R, w.p, w.r, w.m3, w.v3)
-        err = 0.0
-        for i in range(nr):
-            err = max(err, abs(w.r[cd.rows[i]]))
+    chord = w.ok[1] == 1.0 and nr > 0
+    # chord steps first, with the last projection's factor (its K, and Y with idle freedoms): from the
+    # warm start the residual is O(|Δq|²), and they cost no Jacobian and no factorisation; then Newton
+    # (which overwrites G) if they stall
+    it = 0
+    while it <= max_iter:
+        err = _closure_error(cd, w, Q)
         if err < tol:
             _jacobian(cd, w.R, w.p, w.cols, w.K, w.m3, w.v3)
             for a in range(cd.act.size):
                 w.q_prev[a] = q[a]
             w.ok[0] = 1.0
             return True
-        if it == max_iter or not err < 1.0:
-            break
-        _jacobian(cd, w.R, w.p, w.cols, w.K, w.m3, w.v3)
-        _gram(cd, w.K, G)
+        if chord and (it >= 12 or not err < 1e-3):
+            chord, it = False, 0
+            w.ok[1] = 0.0
+            continue
+        if not chord:
+            if it == max_iter or not err < 1.0:
+                break
+            _jacobian(cd, w.R, w.p, w.cols, w.K, w.m3, w.v3)
+            _gram(cd, w.K, G)
+            if not _cholesky(G, nr):
+                break
         for a in range(nr):
             lam[a] = -w.r[cd.rows[a]]
-        if not _cholesky(G, nr):
-            break
         _chol_solve(G, nr, lam)
         for v in range(cd.nv):
             dv[v] = 0.0
+        use_y = chord and cd.idle != 0
         for k in range(npas):
             s = 0.0
             for a in range(nr):
-                s += w.K[cd.rows[a], cd.pas[k]] * lam[a]
+                s += (w.Y[k, a] if use_y else w.K[cd.rows[a], cd.pas[k]]) * lam[a]
             dv[cd.pas[k]] = s
         _integrate(cd, Q, dv)
+        it += 1
+    w.ok[1] = 0.0
     w.ok[0] = 0.0
     return False
 
