@@ -19,6 +19,7 @@ from t3kr_pin.chain.kernels import (
     chain_data,
     chain_mass_bias,
     chain_point_state,
+    chain_point_states,
     chain_terms,
     chain_work,
 )
@@ -159,12 +160,15 @@ class ChainDynamics(Dynamics):
         return x, xd
 
     def points(self, q: np.ndarray, qd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`point` for every row of ``q`` (m, n) [and ``qd``]: positions and velocities (m, 3)."""
-        q = np.asarray(q, dtype=float)
-        qd = np.zeros_like(q) if qd is None else np.asarray(qd, dtype=float)
+        """:meth:`point` for every row of ``q`` (m, n) [and ``qd``], in one compiled pass: positions and velocities (m, 3)."""
+        q = np.ascontiguousarray(q, dtype=float)
+        qd = np.zeros_like(q) if qd is None else np.ascontiguousarray(qd, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.n or qd.shape != q.shape:
+            raise ParameterError(f"{self.source}: points(q, qd) of shapes {q.shape}, {qd.shape}; expected (m, {self.n}) each")
         X, Xd = np.zeros((len(q), 3)), np.zeros((len(q), 3))
-        for k in range(len(q)):
-            X[k], Xd[k] = self.point(q[k], qd[k])
+        k = chain_point_states(self.data, self._work, q, qd, X, Xd)
+        if k >= 0:
+            raise self._fail(q[k])
         return X, Xd
 
     def skeleton(self, q) -> np.ndarray:

@@ -51,6 +51,7 @@ __all__ = [
     "chain_terms",
     "chain_point",
     "chain_point_state",
+    "chain_point_states",
     "SUPPORTED_JOINTS",
 ]
 
@@ -1099,3 +1100,13 @@ def chain_point_state(cd, w, q, qd, x, xd):
         xd[1] += s * (c[1] + c[5] * x[0] - c[3] * x[2])
         xd[2] += s * (c[2] + c[3] * x[1] - c[4] * x[0])
     return True
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", _nrt=False)
+def chain_point_states(cd, w, q, qd, X, Xd):
+    """:func:`chain_point_state` for every row of ``q``, ``qd`` (m, na) into ``X``, ``Xd`` (m, 3); the
+    index of the first row whose loops did not close, else −1."""
+    for k in range(q.shape[0]):
+        if not chain_point_state(cd, w, q[k], qd[k], X[k], Xd[k]):
+            return k
+    return -1
