@@ -412,10 +412,44 @@ PLANT_KINDS = {
 }
 
 
-# ---- the closed loop ---------------------------------------------------------------------------
-LAW = None  # frozen per specialisation by closed_loop_for, with the plant kind's hooks and RK4
+# ---- the controller sample and the closed loop ----------------------------------------------------
+LAW = None  # frozen per specialisation by control_sample_for / closed_loop_for, with the plant kind's hooks and RK4
 MODEL_POINT = ModelPoint.NONE
-PLANT_BEGIN = PLANT_SOLVE = PLANT_OUTPUT = CTRL_BEGIN = CTRL_TERMS = RK4 = None
+PLANT_BEGIN = PLANT_SOLVE = PLANT_OUTPUT = CTRL_BEGIN = CTRL_TERMS = CONTROL_SAMPLE = RK4 = None
+
+
+def _control_sample(gains, state, cmodel, cp, t, first, qm, v0, qref, qdref, qddref, payload, T, filt, hist, v, e, ed,
+                    M, C, G, tau):
+    """One controller sample: what runs once per control period, in the simulator and in an exported controller.
+
+    From the measured angles ``qm`` [rad]: the rate estimate ``v`` [rad/s] (:func:`velocity_reset` from the
+    rate ``v0`` when ``first``, else :func:`velocity_update` with ``T`` [s], ``filt``, the history ``hist``),
+    the errors ``e = qref − qm``, ``ed = qdref − v``, the controller model's ``M, C, G`` (``CTRL_TERMS`` of
+    ``cmodel`` at the point ``cp``, its payload ``payload`` [kg]) at the measured or the desired state as
+    ``MODEL_POINT`` asks, then ``LAW`` writes ``tau`` [N·m] and advances ``state``. Returns False when the
+    model could not be evaluated (the law did not run; ``tau`` keeps the last command).
+    """
+    if first:
+        velocity_reset(qm, v0, T, hist, v)
+    else:
+        velocity_update(qm, T, filt, hist, v)
+    for j in range(qm.size):
+        e[j] = qref[j] - qm[j]
+        ed[j] = qdref[j] - v[j]
+    model_ok = True
+    if MODEL_POINT == ModelPoint.MEASURED:
+        model_ok = CTRL_TERMS(cmodel, cp, qm, v, payload, M, C, G)
+    elif MODEL_POINT == ModelPoint.DESIRED:
+        model_ok = CTRL_TERMS(cmodel, cp, qref, qdref, payload, M, C, G)
+    if model_ok:
+        LAW(gains, state, t, first, e, ed, v, qdref, qddref, M, C, G, tau)
+    return model_ok
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=False, no_cpython_wrapper=True)
+def _no_terms(cmodel, cp, q, qd, payload, M, C, G):
+    """The model terms of a law without a model: nothing to evaluate (``M, C, G`` stay zero)."""
+    return True
 
 
 def _closed_loop(
@@ -424,9 +458,9 @@ def _closed_loop(
 ):
     """The fixed-rate loop of :func:`t3kr_pin.sim.simulate` in one compiled call.
 
-    Per sample: solve the plant's closure (``PLANT_SOLVE``), measure (``q + noise``), estimate
-    the rate, evaluate the controller's model ``cmodel`` where the law asks (measured or
-    desired state, ``CTRL_TERMS``, warm-started from ``C0m`` / ``C0d``), run ``LAW``, record,
+    Per sample: solve the plant's closure (``PLANT_SOLVE``), measure (``q + noise``), run the
+    controller sample ``CONTROL_SAMPLE`` (:func:`_control_sample`: the rate estimate, the errors, the
+    controller's model ``cmodel`` where the law asks, warm-started from ``C0m`` / ``C0d``, the law), record,
     check, saturate at ``limit`` [N·m joint side], integrate ``nsub`` RK4 steps under
     zero-order hold. ``plant`` and ``P0`` (its closure at ``q0``: the T3KR's pose, a chain's
     tree configuration) are those of the plant kind (:data:`PLANT_KINDS`). Fills ``rec``
@@ -442,8 +476,8 @@ def _closed_loop(
     qm, v, e, ed = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
     tau, tau_app = np.zeros(m), np.zeros(m)
     sat = np.zeros(m, dtype=np.bool_)
-    cm = CTRL_BEGIN(cmodel, q0, C0m)  # the controller model's state, warm-started from the previous sample
-    cd = CTRL_BEGIN(cmodel, qref[0], C0d)
+    # the controller model's evaluation point, warm-started from the previous sample: at the measured or desired state
+    cp = CTRL_BEGIN(cmodel, q0, C0m) if MODEL_POINT != ModelPoint.DESIRED else CTRL_BEGIN(cmodel, qref[0], C0d)
     M, C, G = np.zeros((m, m)), np.zeros((m, m)), np.zeros(m)
     h = T / nsub
     for k in range(n):
@@ -451,20 +485,8 @@ def _closed_loop(
             return Status.PLANT_ASSEMBLY, k
         for j in range(m):
             qm[j] = q[j] + noise[k, j]
-        if k == 0:
-            velocity_reset(qm, qd, T, hist, v)
-        else:
-            velocity_update(qm, T, filt, hist, v)
-        for j in range(m):
-            e[j] = qref[k, j] - qm[j]
-            ed[j] = qdref[k, j] - v[j]
-        model_ok = True
-        if MODEL_POINT == ModelPoint.MEASURED:
-            model_ok = CTRL_TERMS(cmodel, cm, qm, v, ctrl_pay[k], M, C, G)
-        elif MODEL_POINT == ModelPoint.DESIRED:
-            model_ok = CTRL_TERMS(cmodel, cd, qref[k], qdref[k], ctrl_pay[k], M, C, G)
-        if model_ok:
-            LAW(gains, state, t[k], k == 0, e, ed, v, qdref[k], qddref[k], M, C, G, tau)
+        model_ok = CONTROL_SAMPLE(gains, state, cmodel, cp, t[k], k == 0, qm, qd, qref[k], qdref[k], qddref[k], ctrl_pay[k],
+                                  T, filt, hist, v, e, ed, M, C, G, tau)
         finite = True
         err = 0.0
         for j in range(m):
@@ -513,10 +535,12 @@ def _code_digest(code: types.CodeType, h) -> None:
 _SOURCES = sources_digest([Path(__file__).resolve().parents[1] / rel for rel in _KERNEL_SOURCES])
 
 
-def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates: bool = True):
+def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates: bool = True, inline: bool = False):
     """A cached compiled copy of ``template`` with the globals ``frozen`` fixed at compile time.
 
-    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.jit.FASTMATH`).
+    ``allocates=False`` compiles it without reference counting (see :data:`t3kr_pin.jit.FASTMATH`);
+    ``inline`` has numba inline it into its callers (no reference counting of its array arguments
+    around the call).
     """
     h = hashlib.sha1(_SOURCES + fingerprint)
     key = f"{name}_{h.hexdigest()[:16]}"
@@ -527,7 +551,8 @@ def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates
         fn = types.FunctionType(template.__code__, glb, key, template.__defaults__)
         fn.__qualname__ = key
         fn.__doc__ = template.__doc__
-        disp = _specialised[key] = njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=allocates)(fn)
+        disp = _specialised[key] = njit(cache=True, error_model="numpy", fastmath=_FM, _nrt=allocates,
+                                        inline="always" if inline else "never")(fn)
     return disp
 
 
@@ -547,13 +572,30 @@ def law_fingerprint(step) -> bytes:
 def closed_loop_for(step, model_point: int, plant_kind: str = "closed_form"):
     """The compiled loop specialised for the law ``step`` (an ``@njit`` function), its model point and the
     plant kind (a key of :data:`PLANT_KINDS`)."""
+    _check_kind(model_point, plant_kind)
+    name = f"closed_loop__{step.py_func.__name__}__{plant_kind}"
+    frozen = {"LAW": step, "MODEL_POINT": int(model_point), "RK4": _RK4[plant_kind], **PLANT_KINDS[plant_kind],
+              "CONTROL_SAMPLE": control_sample_for(step, model_point, plant_kind)}
+    return _specialise(_closed_loop, name, frozen, law_fingerprint(step) + bytes([model_point]) + plant_kind.encode())
+
+
+def _check_kind(model_point: int, plant_kind: str) -> None:
     if model_point not in (ModelPoint.NONE, ModelPoint.MEASURED, ModelPoint.DESIRED):
         raise ParameterError(f"model_point = {model_point!r}; expected one of {[int(m) for m in ModelPoint]} ({list(ModelPoint.__members__)})")
     if plant_kind not in PLANT_KINDS:
         raise ParameterError(f"plant_kind = {plant_kind!r}; expected one of {sorted(PLANT_KINDS)}")
-    name = f"closed_loop__{step.py_func.__name__}__{plant_kind}"
-    frozen = {"LAW": step, "MODEL_POINT": int(model_point), "RK4": _RK4[plant_kind], **PLANT_KINDS[plant_kind]}
-    return _specialise(_closed_loop, name, frozen, law_fingerprint(step) + bytes([model_point]) + plant_kind.encode())
+
+
+def control_sample_for(step, model_point: int, plant_kind: str = "closed_form"):
+    """:func:`_control_sample` compiled for the law ``step`` (an ``@njit`` function), its model point and the
+    controller model of the plant kind (a key of :data:`PLANT_KINDS`): the function the compiled loop calls
+    once per sample and the one :mod:`t3kr_pin.export` emits as C."""
+    _check_kind(model_point, plant_kind)
+    name = f"control_sample__{step.py_func.__name__}__{plant_kind}"
+    terms = PLANT_KINDS[plant_kind]["CTRL_TERMS"] if model_point != ModelPoint.NONE else _no_terms
+    frozen = {"LAW": step, "MODEL_POINT": int(model_point), "CTRL_TERMS": terms}
+    return _specialise(_control_sample, name, frozen, law_fingerprint(step) + bytes([model_point]) + plant_kind.encode(),
+                       allocates=False, inline=True)
 
 
 def closed_loop_python(law, hooks: dict):
@@ -565,6 +607,7 @@ def closed_loop_python(law, hooks: dict):
     glb = dict(_closed_loop.__globals__)
     glb.update(hooks)
     glb.update(LAW=law, MODEL_POINT=int(ModelPoint.NONE))
+    glb["CONTROL_SAMPLE"] = types.FunctionType(_control_sample.__code__, glb, "control_sample_python")
     return types.FunctionType(_closed_loop.__code__, glb, "closed_loop_python")
 
 
