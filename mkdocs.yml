@@ -17,6 +17,7 @@ nav:
   - Layout and layers: layout.md
   - Speed: speed.md
   - MuJoCo: mujoco.md
+  - Controllers in C: c_export.md
   - API reference: api.md
 plugins:
   - search

@@ -487,6 +487,47 @@ def _cmd_export_mjcf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export_controller(args: argparse.Namespace) -> int:
+    from t3kr_pin.errors import ExportError
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.run import build_controller
+    from t3kr_pin.export import build, export_controller
+    from t3kr_pin.output import check_directory, staged_directory
+    from t3kr_pin.params import T3KRParams
+    from t3kr_pin.t3kr.robot import T3KR
+
+    check_directory(args.out, args.force)  # before the work: a wrong --out loses nothing
+    sc = _with_gains(load_scenario(args.scenario), args.gains)
+    if args.model is not None:
+        if args.model.startswith("identified:"):
+            raise ExportError(f"--model {args.model}: identified models are not available yet (no identification in this version); "
+                              "expected codourey or exact")
+        if args.model not in ("codourey", "exact"):
+            raise ExportError(f"--model {args.model!r}; expected codourey or exact")
+        sc = sc.replace(controller_model=args.model)
+    params = T3KRParams()
+    ctrl = build_controller(sc, args.controller, params)
+    home = np.array([*sc.home, 0.0])  # the cycle starts and ends there (x, y, z [m], psi [rad])
+    start = time.perf_counter()
+    print(f"t3kr: compiling {args.controller} for C (numba, then LLVM; ~5 s)", file=sys.stderr, flush=True)
+    with staged_directory(args.out, args.force) as stage:  # all files or none (a failed build, Ctrl-C)
+        ex = export_controller(
+            ctrl, stage, control_period=sc.plant.control_period, gear_ratio=params.gear_ratio,
+            joint_torque_limit=params.joint_torque_limit, velocity_filter_cutoff=sc.plant.velocity_filter_cutoff,
+            pose_guess=home, start_angles=T3KR.from_params(params).kinematics.inverse_kinematics(home), cpu=args.cpu,
+            provenance={"scenario": sc.name, "gains_file": args.gains or "", "controller_model": sc.controller_model,
+                        "arm_inertia_error": sc.plant.arm_inertia_error, "gain_side": sc.gain_side},
+        )
+        built = ""
+        if not args.no_build:
+            build(stage)
+            built = ", built (libt3kr_ctrl.a, libt3kr_ctrl.so, example, bench)"
+    print(f"wrote {args.out}/: {ex.controller} ({ex.law}, model {ex.model}) for {ex.cpu}, a {8 * ex.struct_doubles}-byte "
+          f"t3kr_ctrl{built} in {time.perf_counter() - start:.1f} s")
+    print(f"  the kernel calls only: {', '.join(ex.externals) or 'nothing'} (the C maths library)")
+    return 0
+
+
 def _positive_float(text: str) -> float:
     """argparse type: a finite number > 0."""
     try:
@@ -613,18 +654,27 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--integrator", default="implicitfast", help="Euler, implicit, implicitfast (default) or RK4")
     p.add_argument("--impedance", type=_positive_float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
     p.add_argument("--force", action="store_true", help="replace an existing file")
+    p = sub.add_parser("export-controller", help="write a controller as a self-contained C99 library (gains and model baked in)")
+    p.add_argument("controller", help="pd, ffpd, pd+, ct, rise or erise+")
+    p.add_argument("--scenario", default="scenario1", help="the scenario whose gains, model and timing it takes (default scenario1)")
+    p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
+    p.add_argument("--model", default=None, help="the controller's model: codourey or exact (default: the scenario's)")
+    p.add_argument("--cpu", default="native", help="LLVM CPU of the object: native (default), generic, x86-64-v3...")
+    p.add_argument("--out", required=True, help="the folder to write")
+    p.add_argument("--no-build", action="store_true", help="write the files only (do not run make)")
+    p.add_argument("--force", action="store_true", help="write into an existing, non-empty --out")
     return parser.parse_args(argv)
 
 
 def _announce_compiling(command: str) -> None:
     """Say on stderr what ``command`` will compile on an empty numba cache, and for how long."""
     compiling = []  # (what, estimated seconds)
-    if command not in ("model", "export-mjcf", "check", "plan"):
+    if command not in ("model", "export-mjcf", "check", "plan", "export-controller"):
         from t3kr_pin.sim.kernels import COMPILE_ESTIMATE_S, kernels_cached
 
         if not kernels_cached():
             compiling.append(("the simulation kernels", COMPILE_ESTIMATE_S))
-    if command not in ("model", "export-mjcf"):  # every other command plans a cycle
+    if command not in ("model", "export-mjcf", "export-controller"):  # every other command plans a cycle
         from t3kr_pin.trajectories import release_search
 
         if not release_search.compiled_cached():
@@ -652,6 +702,7 @@ def main(argv: list[str] | None = None) -> int:
         "view": _cmd_view,
         "tune-delta": _cmd_tune,
         "export-mjcf": _cmd_export_mjcf,
+        "export-controller": _cmd_export_controller,
         "check": _cmd_check,
         "montecarlo": _cmd_montecarlo,
         "tune": _cmd_tune_gains,

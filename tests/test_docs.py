@@ -12,7 +12,7 @@ MODULES = [
     "t3kr_pin.experiments.delta_rule", "t3kr_pin.experiments.report", "t3kr_pin.plots", "t3kr_pin.viz",
     "t3kr_pin.control", "t3kr_pin.trajectories", "t3kr_pin.experiments.studies", "t3kr_pin.chain", "t3kr_pin.chain.mjcf",
     "t3kr_pin.t3kr", "t3kr_pin.output", "t3kr_pin.figures", "t3kr_pin.jit", "t3kr_pin.experiments.planning",
-    "t3kr_pin.experiments.studies.montecarlo",
+    "t3kr_pin.experiments.studies.montecarlo", "t3kr_pin.export", "t3kr_pin.export.c_library",
 ]
 
 
