@@ -7,6 +7,7 @@ from t3kr_pin import ScenarioError
 from t3kr_pin.control import ERISEPlus
 from t3kr_pin.experiments import load_scenario, plan_scenario, run
 from t3kr_pin.experiments.delta_rule import tune_delta
+from t3kr_pin.experiments.run import build_controller
 
 
 def test_shipped_scenarios_are_the_paper_s():
@@ -55,6 +56,9 @@ def test_run_records_landing_of_every_throw():
         ("[gains.lqr]\nk = 1\n", r"gains.lqr names no controller"),
         ("[motion\n", r"malformed TOML"),
         ("color = 'red'\n", r"color is not a key of the top level; expected one of \['controllers'"),
+        ("[robot]\nrear_arm_mas = 3.0\n", r"robot.rear_arm_mas is not a key of \[robot\]; expected one of \['actuator_inertia'"),
+        ("[robot]\nrear_arm_mass = -3.0\n", r"\[robot\]: T3KRParams.rear_arm_mass = -3.0 \[kg\] is not admissible"),
+        ("[robot]\nforearm_model = 'cable'\n", r"robot.forearm_model = 'cable'; expected 'rod' or 'dumbbell'"),
     ],
 )
 def test_malformed_scenarios_name_the_key(tmp_path, text, pattern):
@@ -67,3 +71,33 @@ def test_malformed_scenarios_name_the_key(tmp_path, text, pattern):
 def test_missing_scenario_file(tmp_path):
     with pytest.raises(ScenarioError, match=r"does not exist \(shipped scenarios: \['scenario1', 'scenario2'\]\)"):
         load_scenario(tmp_path / "nope.toml")
+
+
+def test_robot_table_changes_the_simulated_robot_only(tmp_path):
+    """[robot] makes the plant a heavier robot; the plan and the controllers keep the nominal one.
+
+    Reference: the same reference and nominal controller simulated by hand on T3KRParams with the
+    table's values: the run must give exactly that run's torques, and differ from the nominal run's.
+    """
+    import dataclasses
+
+    from t3kr_pin.params import T3KRParams
+    from t3kr_pin.sim import simulate
+
+    f = tmp_path / "heavy.toml"
+    f.write_text("[robot]\nrear_arm_mass = 4.264\nnacelle_mass = 6.8\n")
+    sc = load_scenario(f)
+    assert sc.robot == {"rear_arm_mass": 4.264, "nacelle_mass": 6.8}
+    true = sc.true_robot()
+    assert (true.rear_arm_mass, true.nacelle_mass, true.forearm_mass) == (4.264, 6.8, T3KRParams().forearm_mass)
+    planned = plan_scenario(sc)
+    heavy = run(sc, "ffpd", planned=planned).result
+    nominal = run(sc.replace(robot={}), "ffpd", planned=planned).result
+    by_hand = simulate(planned[1], build_controller(sc, "ffpd"), params=dataclasses.replace(T3KRParams(), **sc.robot),
+                       plant=sc.plant, model=sc.plant_model, seed=sc.seed)
+    np.testing.assert_array_equal(heavy.tau_cmd, by_hand.tau_cmd)
+    assert np.abs(heavy.tau_cmd - nominal.tau_cmd).max() > 1.0  # N m: 30 % heavier arms and nacelle
+    # the controller's model is the nominal one: its mass matrix does not see the table
+    M_ctrl = build_controller(sc, "ffpd").model.terms(planned[1].q[0], np.zeros(4))[0]
+    M_nom = build_controller(sc.replace(robot={}), "ffpd").model.terms(planned[1].q[0], np.zeros(4))[0]
+    np.testing.assert_array_equal(M_ctrl, M_nom)

@@ -139,7 +139,8 @@ def run(
     Args:
         scenario: The scenario.
         controller: Controller name (see :data:`t3kr_pin.control.CONTROLLERS`).
-        params: Robot parameters (default :class:`T3KRParams`).
+        params: The nominal robot (default :class:`T3KRParams`): the planner's and the controllers';
+            the simulated robot is it with the scenario's ``[robot]`` table (:meth:`Scenario.true_robot`).
         planned: ``(plan, reference)`` from :func:`plan_scenario`, to avoid re-planning.
         keep_result: Keep the full :class:`SimResult` time series in the record.
         progress: Show a progress bar.
@@ -154,7 +155,7 @@ def run(
         res = simulate(
             ref,
             ctrl,
-            params=params,
+            params=scenario.true_robot(params),  # the [robot] table changes the simulated robot only
             plant=scenario.plant,
             model=scenario.plant_model,
             seed=scenario.seed,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import Perturbations
-from t3kr_pin.params import PlantParams
+from t3kr_pin.params import PlantParams, T3KRParams
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS"]
 
@@ -31,6 +31,9 @@ class Scenario:
         controller_model: Dynamics model of the controllers; gain_side: ``"motor"`` or ``"joint"``.
         inform_payload: Whether controllers are told the payload.
         gains: Per-controller gain overrides ``{name: {gain: value}}``.
+        robot: The ``[robot]`` table: :class:`~t3kr_pin.params.T3KRParams` fields (SI units) in which the
+            simulated, true robot differs from the nominal one the planner and the controllers use
+            (``{}``: none); see :meth:`true_robot`.
         montecarlo: The ``[montecarlo]`` table of a study's perturbations (validated; see
             :mod:`t3kr_pin.experiments.perturbations`), ``{}`` for the defaults.
         source: How errors name the file it came from (``"scenario file 'x.toml'"``; ``""`` for one
@@ -54,8 +57,14 @@ class Scenario:
     gain_side: str = "motor"
     inform_payload: bool = False
     gains: dict = field(default_factory=dict)
+    robot: dict = field(default_factory=dict)
     montecarlo: dict = field(default_factory=dict)
     source: str = field(default="", compare=False)
+
+    def true_robot(self, params: T3KRParams | None = None) -> T3KRParams:
+        """The simulated robot: ``params`` (default :class:`T3KRParams`, the nominal robot the planner and
+        the controllers know) with the ``[robot]`` table's fields in its place."""
+        return dataclasses.replace(params or T3KRParams(), **self.robot) if self.robot else (params or T3KRParams())
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (``plant`` fields may be given as ``plant={...}``)."""
@@ -98,6 +107,11 @@ def load_scenario(source: str | Path) -> Scenario:
         plant_params = PlantParams(**plant)
     except T3KRError as err:
         raise ScenarioError(f"{where}: [plant]: {err}") from None
+    robot = {k: v for k, v in f.robot.model_dump().items() if v is not None}
+    try:
+        T3KRParams(**robot)
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: [robot]: {err}") from None
     _check_gains(f.gains, where)
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
     return Scenario(
@@ -118,6 +132,7 @@ def load_scenario(source: str | Path) -> Scenario:
         gain_side=f.controllers.gain_side,
         inform_payload=f.controllers.inform_payload,
         gains={k: dict(v) for k, v in f.gains.items()},
+        robot=robot,
         montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
         source=where,
     )

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, ValidationError, create_model, model_validator
 
-from t3kr_pin.params import PlantParams
+from t3kr_pin.params import PlantParams, T3KRParams
 
 __all__ = ["ScenarioFile", "format_error"]
 
@@ -61,6 +61,18 @@ def _plant_model() -> type[BaseModel]:
 Plant = _plant_model()
 
 
+def _robot_model() -> type[BaseModel]:
+    """``[robot]``: any :class:`T3KRParams` field, for the simulated (true) robot only (typed here; ranged by T3KRParams)."""
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(T3KRParams):
+        typ = Literal["rod", "dumbbell"] if f.name == "forearm_model" else Finite
+        fields[f.name] = (typ | None, None)
+    return create_model("Robot", __config__=_STRICT, **fields)
+
+
+Robot = _robot_model()
+
+
 class Controllers(BaseModel):
     """``[controllers]``: the controllers' model and setting."""
 
@@ -81,6 +93,7 @@ class ScenarioFile(BaseModel):
     description: StrictStr = ""
     motion: Motion = Motion()
     plant: Plant = Plant()  # type: ignore[valid-type]
+    robot: Robot = Robot()  # type: ignore[valid-type]
     controllers: Controllers = Controllers()
     gains: dict[str, dict[str, GainValue]] = {}
     montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.experiments.perturbations
@@ -90,6 +103,7 @@ _SECTION_KEYS = {
     (): sorted(ScenarioFile.model_fields),
     ("motion",): sorted(Motion.model_fields),
     ("plant",): sorted(Plant.model_fields),
+    ("robot",): sorted(Robot.model_fields),
     ("controllers",): sorted(Controllers.model_fields),
 }
 

@@ -50,6 +50,7 @@ class MonteCarloStudy:
                        list(sc.target), sc.dwell],
             "plant": dataclasses.asdict(sc.plant), "plant_model": sc.plant_model,
             "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
+            **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
         }
 
 
