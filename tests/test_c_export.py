@@ -201,3 +201,18 @@ def test_baseline_x86_64_object_equals_too(recorded, compiler, tmp_path):
     tau, status = lib.drive(lib.new(), res.t, res.q_meas, ref.q, ref.qd, ref.qdd)
     assert (status == 0).all()
     assert np.abs(tau - res.tau_cmd).max() / np.abs(res.tau_cmd).max() <= 1e-9
+
+
+def test_exact_closed_form_model_exports_too(compiler, tmp_path):
+    """--model exact: ERISE+ on the exact closed form (point-mass forearm middles), against its recorded run."""
+    sc = load_scenario("scenario2").replace(controller_model="exact")
+    planned = plan_scenario(sc)
+    res = run(sc, "erise+", planned=planned).result
+    ex = _export(sc, "erise+", tmp_path / "e")
+    assert ex.model == "exact"
+    build(ex.directory, targets=("lib",), cc=compiler)
+    lib = Library(ex.directory)
+    ref = planned[1]
+    tau, status = lib.drive(lib.new(), res.t, res.q_meas, ref.q, ref.qd, ref.qdd)
+    assert (status == 0).all()
+    assert np.abs(tau - res.tau_cmd).max() / np.abs(res.tau_cmd).max() <= 1e-9
