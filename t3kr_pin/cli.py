@@ -175,6 +175,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"  energy {m.energy:.1f} J (the integral of sum |tau_i qdot_i| dt: the work of the applied joint torques, both signs counted)")
     for t in rec.throws:
         print(f"  object {t.index + 1} ({1e3 * t.mass:.0f} g) released at {t.time:.4f} s lands {1e3 * t.simulated_miss:.2f} mm from the target")
+    if rec.throws:
+        print(f"  throughput {rec.throws_per_minute:.1f} throws/min ({len(rec.throws)} objects per {rec.cycle_time:.3f} s cycle), "
+              f"worst landing {rec.landing_misses_mm.max():.2f} mm")
     for w in rec.warnings:
         print(f"  warning: {w}")
     if written:
@@ -306,11 +309,14 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         bins = int(np.clip(args.runs // 60, 4, 15))  # about 60 cases per bin
         plots.failure_rate_against(rows, controllers, param, bins=bins, unit=unit).savefig(out / f"failure_vs_{param}.png", dpi=110)
     print(f"{sc.name}: {args.runs} cases x {len(controllers)} controllers in {wall:.1f} s ({out})")
-    print(f"{'controller':>10s} {'failed':>8s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
+    print(f"{'controller':>10s} {'failed':>8s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s} "
+          f"{'landing p50 / p95 / p99 [mm]':>30s} {'throws/min':>10s}")
     for r in summary:
         fx = "-" if r["rmse_x_mm_median"] is None else f"{r['rmse_x_mm_median']:.4f} / {r['rmse_x_mm_p95']:.4f}"
         fq = "-" if r["rmse_q_deg_median"] is None else f"{r['rmse_q_deg_median']:.5f} / {r['rmse_q_deg_p95']:.5f}"
-        print(f"{r['controller']:>10s} {100 * r['failure_rate']:7.1f}% {fx:>26s} {fq:>27s}")
+        fl = "-" if r["landing_mm_p50"] is None else f"{r['landing_mm_p50']:.3f} / {r['landing_mm_p95']:.3f} / {r['landing_mm_p99']:.3f}"
+        tp = "-" if r["throws_per_minute"] is None else f"{r['throws_per_minute']:.1f}"
+        print(f"{r['controller']:>10s} {100 * r['failure_rate']:7.1f}% {fx:>26s} {fq:>27s} {fl:>30s} {tp:>10s}")
     if summary and summary[0]["ordering_win_rate"] is not None:
         print(f"ERISE+ < FFPD < RISE in {100 * summary[0]['ordering_win_rate']:.1f} % of the cases")
     if summary and summary[0]["planning_failures"]:

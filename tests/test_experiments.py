@@ -41,6 +41,13 @@ def test_run_records_landing_of_every_throw():
         k = int(round(th.time / sc.plant.control_period))
         np.testing.assert_allclose(th.simulated_X, rec.result.X[k, :3])
         assert 0 < th.simulated_miss < 0.05
+    # the landing miss, in closed form: the release state flown without drag down to the target's height
+    target = np.array(sc.target)
+    for th, miss_mm in zip(rec.throws, rec.landing_misses_mm, strict=True):
+        (x, y, z), (vx, vy, vz) = th.simulated_X, th.simulated_Xd
+        t = (vz + np.sqrt(vz**2 + 2 * 9.81 * (z - target[2]))) / 9.81
+        assert miss_mm == pytest.approx(1e3 * np.hypot(x + vx * t - target[0], y + vy * t - target[1]), abs=1e-6)
+    assert rec.throws_per_minute == pytest.approx(60 * 3 / rec.cycle_time)
 
 
 @pytest.mark.parametrize(

@@ -83,8 +83,18 @@ def test_the_rows_a_study_returns_are_typed_as_they_were_written(reference_study
 
 def _numbers(path):
     rows = list(csv.DictReader(open(path / "runs.csv")))
-    return [[float(v) if v not in ("", "true", "false") and k not in ("controller", "failure", "warnings") else v
-             for k, v in r.items()] for r in rows]
+    out = []
+    for r in rows:
+        cells = []
+        for k, v in r.items():
+            if k == "landing_misses_mm":  # each object's miss, ';'-separated
+                cells += [float(x) for x in v.split(";") if x]
+            elif v not in ("", "true", "false") and k not in ("controller", "failure", "warnings"):
+                cells.append(float(v))
+            else:
+                cells.append(v)
+        out.append(cells)
+    return out
 
 
 def test_a_real_local_cluster_gives_the_same_table_with_1_and_2_workers(reference_study, tmp_path):
@@ -139,6 +149,23 @@ def test_the_summary_counts_failures_apart_and_the_ordering_on_complete_cases(re
     failed[0].update(failed=True, failure="commanded torque above 3x", rmse_x_mm=None)
     s2 = {r["controller"]: r for r in summarize(failed, CONTROLLERS)}
     assert s2[failed[0]["controller"]]["failures"] == 1 and s2[failed[0]["controller"]]["failure_rate"] == pytest.approx(0.2)
+
+
+def test_landing_is_in_every_row_and_its_percentiles_are_over_objects(reference_study):
+    _, _, rows = reference_study
+    for r in rows:
+        each = [float(x) for x in r["landing_misses_mm"].split(";")]
+        assert len(each) == 3 and r["max_landing_miss_mm"] == max(each)
+        assert r["mean_landing_miss_mm"] == pytest.approx(np.mean(each), rel=1e-12)
+        assert 0 < r["max_landing_miss_mm"] < 20 and r["throws_per_minute"] == pytest.approx(60 * 3 / 1.511, rel=2e-3)
+    # percentiles over objects, by hand: 100 objects missing by 1, 2, ..., 100 mm in 25 runs of 4 throws
+    synthetic = [{"run": k, "controller": "pd", "failed": False, "failure": "", "rmse_x_mm": 1.0, "rmse_q_deg": 1.0,
+                  "landing_misses_mm": ";".join(str(4 * k + j + 1.0) for j in range(4)), "max_landing_miss_mm": 4 * k + 4.0,
+                  "throws_per_minute": 120.0} for k in range(25)]
+    (s,) = summarize(synthetic, ("pd",))
+    assert (s["landing_mm_p50"], s["landing_mm_p95"], s["landing_mm_p99"]) == pytest.approx((50.5, 95.05, 99.01))
+    assert s["max_landing_mm_p95"] == pytest.approx(95.2)  # the runs' worst objects 4, 8, ..., 100: p95 at 22.8 of 24, 92 + 0.8 * 4
+    assert s["throws_per_minute"] == 120.0
 
 
 def test_gain_spaces_are_a_decade_around_table_2():

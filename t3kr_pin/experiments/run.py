@@ -85,6 +85,18 @@ class RunRecord:
         """Whether the run failed (``failure`` says why)."""
         return bool(self.failure)
 
+    @property
+    def landing_misses_mm(self) -> np.ndarray:
+        """Each thrown object's landing miss [mm]: its simulated release state flown ballistically to the
+        target's height, distance from the target (empty for a failed run: it throws nothing that counts)."""
+        return np.array([] if self.failed else [1e3 * t.simulated_miss for t in self.throws])
+
+    @property
+    def throws_per_minute(self) -> float:
+        """Throughput of the cell this run is one cycle of: objects per cycle over the cycle time, per minute."""
+        objects = len(self.plan.releases) if self.plan is not None else len(self.throws)
+        return 60.0 * objects / self.cycle_time if self.cycle_time > 0 else float("nan")
+
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
     """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""

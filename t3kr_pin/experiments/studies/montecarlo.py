@@ -26,7 +26,8 @@ __all__ = ["driving_parameter", "MonteCarloStudy", "run_case", "montecarlo", "su
 #: Columns of ``runs.csv`` before the sampled parameters.
 METRIC_COLUMNS = (
     "run", "controller", "failed", "failure", "rmse_x_mm", "rmse_q_deg", "max_error_x_mm", "peak_motor_torque_nm",
-    "saturated_fraction", "mean_landing_miss_mm", "warnings",
+    "saturated_fraction", "mean_landing_miss_mm", "max_landing_miss_mm", "landing_misses_mm", "throws_per_minute",
+    "warnings",
 )
 
 
@@ -84,13 +85,18 @@ def run_case(case, controllers, planned=None) -> list[dict]:
 def _row(case, controller, rec, failure, n_samples) -> dict:
     row = {"run": case.index, "controller": controller, "failed": bool(failure), "failure": failure or ""}
     m = None if rec is None or rec.metrics is None or failure else rec.metrics
+    misses = rec.landing_misses_mm if m is not None else np.array([])
     row.update(
         rmse_x_mm=m.rmse_x_mm if m else None,
         rmse_q_deg=m.rmse_q_deg if m else None,
         max_error_x_mm=m.max_x_mm if m else None,
         peak_motor_torque_nm=m.torque_peak_motor if m else None,
         saturated_fraction=(m.saturations / (4 * n_samples)) if m else None,
-        mean_landing_miss_mm=(1e3 * float(np.mean([t.simulated_miss for t in rec.throws])) if m and rec.throws else None),
+        mean_landing_miss_mm=float(np.mean(misses)) if misses.size else None,
+        max_landing_miss_mm=float(np.max(misses)) if misses.size else None,
+        # each object's miss, ';'-separated (the summary's percentiles are over objects, not runs)
+        landing_misses_mm=";".join(repr(float(x)) for x in misses),
+        throws_per_minute=rec.throws_per_minute if rec is not None else None,
         warnings="; ".join(rec.warnings) if rec is not None else "",
     )
     row.update(case.sampled)
@@ -107,7 +113,7 @@ def _cell(v) -> str:
     return str(v)
 
 
-_TEXT_COLUMNS = ("controller", "failure", "warnings")
+_TEXT_COLUMNS = ("controller", "failure", "warnings", "landing_misses_mm")
 
 
 def _typed(column: str, text: str):
@@ -229,10 +235,20 @@ def _f(x) -> float | None:
     return None if x in ("", None) else float(x)
 
 
+def _landing(good: list[dict]) -> dict:
+    """Landing p50 / p95 / p99 [mm] over every object thrown in the runs that count, and the p95 of each run's worst object."""
+    each = np.array([float(x) for r in good for x in str(r.get("landing_misses_mm") or "").split(";") if x])
+    worst = np.array([_f(r["max_landing_miss_mm"]) for r in good if _f(r.get("max_landing_miss_mm")) is not None])
+    out = {f"landing_mm_p{p}": float(np.percentile(each, p)) if each.size else None for p in (50, 95, 99)}
+    out["max_landing_mm_p95"] = float(np.percentile(worst, 95)) if worst.size else None
+    return out
+
+
 def summarize(rows: list[dict], controllers) -> list[dict]:
     """Per name in ``controllers``, from a study's ``rows``: runs, failures (planning failures apart), failure rate, median and p95 of RMSE_x and
-    RMSE_q over the runs that count, and the win rate of the paper's ordering ERISE+ < FFPD < RISE
-    (share of the cases where the three all ran and the ordering held)."""
+    RMSE_q over the runs that count, the landing miss's p50 / p95 / p99 over their thrown objects [mm] and the p95
+    of each run's worst object, the median throughput [throws/min], and the win rate of the paper's ordering
+    ERISE+ < FFPD < RISE (share of the cases where the three all ran and the ordering held)."""
     def failed(r):
         return bool(r["failed"])
 
@@ -261,6 +277,8 @@ def summarize(rows: list[dict], controllers) -> list[dict]:
                 "rmse_x_mm_p95": float(np.percentile(ex, 95)) if ex.size else None,
                 "rmse_q_deg_median": float(np.median(eq)) if eq.size else None,
                 "rmse_q_deg_p95": float(np.percentile(eq, 95)) if eq.size else None,
+                **_landing(good),
+                "throws_per_minute": float(np.median([r["throws_per_minute"] for r in good])) if good else None,
                 "ordering_win_rate": (wins / len(cases_all)) if cases_all and set(order) <= set(controllers) else None,
             }
         )
