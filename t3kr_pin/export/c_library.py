@@ -19,6 +19,7 @@ emitted function's parameter list against what the C wrapper passes and refuses 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 import subprocess
@@ -144,8 +145,12 @@ class _Builder:
         return f"carray({arg}, {shape})[0]" if scalar else f"carray({arg}, {shape})"
 
     def bind(self, var: str, obj, prefix: str, section: str, note: str = "") -> None:
-        """``var = <obj rebuilt from struct members named prefix_...>`` in the entry point."""
-        self.lines.append(f"    {var} = {self._expr(obj, (prefix,), section, note)}")
+        """``var = <obj rebuilt from struct members named prefix_...>`` in the entry point; ``note`` comments
+        the first of its members in the header."""
+        first = len(self.fields)
+        self.lines.append(f"    {var} = {self._expr(obj, (prefix,), section, '')}")
+        if note and len(self.fields) > first:
+            self.fields[first] = dataclasses.replace(self.fields[first], note=note)
 
     def signature(self):
         P = {"double": types.CPointer(types.float64), "int64_t": types.CPointer(types.int64)}
@@ -329,7 +334,9 @@ def export_controller(
         if X0.shape != (4,) or not np.isfinite(X0).all():
             raise ExportError(f"export: pose_guess = {pose_guess!r}; expected 4 finite values (x, y, z [m], psi [rad])")
         b.bind("cmodel", cmodel, "model", "model", "closed-form T3KR: geometry [m, rad], mass constants [kg, kg m^2, m/s^2]")
-        b.bind("point", _t3kr_point(cmodel, np.zeros(n), X0), "point", "state", "the model's pose warm start X [m, rad] and its scratch")
+        b.bind("point", _t3kr_point(cmodel, np.zeros(n), X0), "point", "state", "the model's scratch (kinematics, Jacobians)")
+        b.fields = [dataclasses.replace(f, note="the pose [m, rad] its forward kinematics starts from: the last one")
+                    if f.name == "point_X" else f for f in b.fields]
     else:
         b.lines.append("    cmodel = 0.0\n    point = 0.0")
     b.bind("state", np.zeros(law.state_length(n)), "law_state", "state", "the law's state vector")
@@ -439,8 +446,7 @@ def _header(fields: list[_Field], facts: dict) -> str:
         if f.section != section:
             section = f.section
             lines.append(f"    /* ---- {_SECTIONS[section]} ---- */")
-        shape = "" if f.scalar else f" ({' x '.join(map(str, f.values.shape))})"
-        lines.append(f"    {_member(f):<40} /* {f.note or f.name}{shape} */" if f.note else f"    {_member(f)}")
+        lines.append(f"    {_member(f):<40} /* {f.note} */" if f.note else f"    {_member(f)}")
     members = "\n".join(lines)
     return f"""/* t3kr_ctrl.h: the {facts['controller']} controller ({facts['law']}, model: {facts['model']}) exported by t3kr-pin.
  *
