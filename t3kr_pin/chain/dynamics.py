@@ -96,7 +96,10 @@ class ExactDynamics(Dynamics):
         )
 
     # ---- core -----------------------------------------------------------------------
-    def _state(self, q, qd):
+    def tree_state(self, q, qd):
+        """``(Q, S, Q̇, K_p⁺)``: the closed tree configuration of the actuated angles ``q`` [rad], the
+        projection ``S`` (``Q̇ = S q̇``), the tree velocity at the rates ``qd`` [rad/s] and the factor that
+        :meth:`~t3kr_pin.chain.closure.ClosedChain.acceleration_correction` takes at that ``Q``."""
         Q = self.chain.closure(np.asarray(q, dtype=float), verify=False)
         S, factor = self.chain.projection_and_factor(Q)
         Qd = S @ np.asarray(qd, dtype=float)
@@ -113,7 +116,7 @@ class ExactDynamics(Dynamics):
         return Mt
 
     def mass_and_bias(self, q, qd):
-        Q, S, Qd, factor = self._state(q, qd)
+        Q, S, Qd, factor = self.tree_state(q, qd)
         c = self.chain.acceleration_correction(Q, Qd, factor)
         h = S.T @ pin.rnea(self.model, self.data, Q, Qd, c)
         M = self._project(self._tree_mass(Q), S)
@@ -122,7 +125,7 @@ class ExactDynamics(Dynamics):
         return M, h
 
     def terms(self, q, qd):
-        Q, S, Qd, factor = self._state(q, qd)
+        Q, S, Qd, factor = self.tree_state(q, qd)
         Sd = self.chain.projection_derivative(Q, Qd, S, factor)
         Mt = self._tree_mass(Q)
         Ct = pin.computeCoriolisMatrix(self.model, self.data, Q, Qd)

@@ -128,11 +128,8 @@ class ChainRegressor:
         for name, a in (("q", q), ("qd", qd), ("qdd", qdd)):
             if a.shape != (self._n,) or not np.isfinite(a).all():
                 raise ParameterError(f"ChainRegressor.matrix: {name} = {a!r}; expected {self._n} finite values")
-        chain = self.dynamics.chain
-        Q = chain.closure(q, verify=False)
-        S, factor = chain.projection_and_factor(Q)
-        Qd = S @ qd
-        Qdd = S @ qdd + chain.acceleration_correction(Q, Qd, factor)
+        Q, S, Qd, factor = self.dynamics.tree_state(q, qd)
+        Qdd = S @ qdd + self.dynamics.chain.acceleration_correction(Q, Qd, factor)
         Y = np.asarray(pin.computeJointTorqueRegressor(self._model, self._data, Q, Qd, Qdd))
         bodies = S.T @ Y
         n = self._n

@@ -126,12 +126,11 @@ class _Builder:
         self.namespace: dict = {"carray": carray}
         self.lines: list[str] = []
 
-    def _expr(self, obj, path, section, note):
+    def _expr(self, obj, path, section):
         if isinstance(obj, tuple) and hasattr(obj, "_fields"):
-            cls = type(obj)
             key = f"_T{len(self.namespace)}"
-            self.namespace[key] = cls
-            parts = [self._expr(getattr(obj, f), path + (f,), section, note) for f in obj._fields]
+            self.namespace[key] = type(obj)
+            parts = [self._expr(getattr(obj, f), path + (f,), section) for f in obj._fields]
             return f"{key}({', '.join(parts)})"
         ((_, arr, scalar),) = list(_leaves(obj, path))
         if arr.size == 0:  # no member (C has no empty arrays): an empty view of any pointer of the same type
@@ -140,7 +139,7 @@ class _Builder:
             return f"carray(qm_p, {tuple(int(s) for s in arr.shape)!r})"
         name = "_".join(path)
         arg = f"a{len(self.fields)}"
-        self.fields.append(_Field(name, np.ascontiguousarray(arr).copy(), _ctype(path, arr), scalar, section, note))
+        self.fields.append(_Field(name, np.ascontiguousarray(arr).copy(), _ctype(path, arr), scalar, section))
         shape = "(1,)" if scalar else repr(tuple(int(s) for s in arr.shape))
         return f"carray({arg}, {shape})[0]" if scalar else f"carray({arg}, {shape})"
 
@@ -148,7 +147,7 @@ class _Builder:
         """``var = <obj rebuilt from struct members named prefix_...>`` in the entry point; ``note`` comments
         the first of its members in the header."""
         first = len(self.fields)
-        self.lines.append(f"    {var} = {self._expr(obj, (prefix,), section, '')}")
+        self.lines.append(f"    {var} = {self._expr(obj, (prefix,), section)}")
         if note and len(self.fields) > first:
             self.fields[first] = dataclasses.replace(self.fields[first], note=note)
 
