@@ -140,5 +140,6 @@ def test_the_project_does_not_install_a_top_level_control_or_trajectories_packag
     for name, origin in specs.items():
         # python-control may be installed (then 'control' is its package); ours never is
         assert origin is None or Path(origin).resolve().parent != root / name, (name, origin)
-    assert Path(ctrl_file).parent == root / "control"
-    assert Path(traj_file).parent == root / "trajectories"
+    # the repository's own folders (imported through the t3kr_pin/control and t3kr_pin/trajectories links)
+    assert Path(ctrl_file).resolve().parent == root / "control"
+    assert Path(traj_file).resolve().parent == root / "trajectories"
