@@ -47,6 +47,12 @@ _LAZY = {
     "T3KRParams": ".params",
     "describe": ".params",
     "T3KR": ".t3kr.robot",
+    "IdentificationParams": ".params",
+    "LumpedDynamics": ".t3kr.lumped",
+    "LumpedRegressor": ".t3kr.lumped",
+    "IdentifiedModel": ".t3kr.identified",
+    "load_identified_model": ".t3kr.identified",
+    "ChainRegressor": ".chain.regressor",
 }
 
 
@@ -69,6 +75,12 @@ __all__ = [
     "T3KRParams",
     "PlantParams",
     "FailureCriteria",
+    "IdentificationParams",
+    "LumpedDynamics",
+    "LumpedRegressor",
+    "IdentifiedModel",
+    "load_identified_model",
+    "ChainRegressor",
     "describe",
     "T3KRKinematics",
     "ClosedChain",
