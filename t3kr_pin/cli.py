@@ -18,12 +18,13 @@ __all__ = ["main"]
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from t3kr_pin.params import PlantParams, describe
+    from t3kr_pin.params import IdentificationParams, PlantParams, describe
     from t3kr_pin.t3kr.robot import T3KR
 
     robot = T3KR.load()
     p = robot.params
-    for title, ps in (("T3KR model parameters (SI units)", p), ("Plant perturbations and timing", PlantParams())):
+    for title, ps in (("T3KR model parameters (SI units)", p), ("Plant perturbations and timing", PlantParams()),
+                      ("Identification (t3kr identify)", IdentificationParams())):
         print(title)
         for name, value, unit, reason in describe(ps):
             print(f"  {name:24s} {value!s:>10} {unit:9s} {reason}")
@@ -153,6 +154,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model:
         sc = sc.replace(plant_model=args.model)
+    if args.controller_model:
+        sc = sc.replace(controller_model=_controller_model_option(args.controller_model))
     planned, what = None, ""
     if args.plan:
         planned = _tracked_plan(sc, args.plan)
@@ -289,6 +292,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments.studies.montecarlo import driving_parameter
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
+    if args.controller_model:
+        sc = sc.replace(controller_model=_controller_model_option(args.controller_model))
     controllers = _controller_list(args.controllers, "--controllers")
     out = _study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the cases finished so far are kept in {out / 'runs.csv'}; rerun with --resume to complete the study"
@@ -505,12 +510,7 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
     check_directory(args.out, args.force)  # before the work: a wrong --out loses nothing
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model is not None:
-        if args.model.startswith("identified:"):
-            raise ExportError(f"--model {args.model}: identified models are not available yet (no identification in this version); "
-                              "expected codourey or exact")
-        if args.model not in ("codourey", "exact"):
-            raise ExportError(f"--model {args.model!r}; expected codourey or exact")
-        sc = sc.replace(controller_model=args.model)
+        sc = sc.replace(controller_model=_controller_model_option(args.model, ExportError, "--model"))
     params = T3KRParams()
     ctrl = build_controller(sc, args.controller, params)
     home = np.array([*sc.home, 0.0])  # the cycle starts and ends there (x, y, z [m], psi [rad])
@@ -532,6 +532,63 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
           f"t3kr_ctrl{built} in {time.perf_counter() - start:.1f} s")
     print(f"  the kernel calls only: {', '.join(ex.externals) or 'nothing'} (the C maths library)")
     return 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from t3kr_pin import plots
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.identify import identify, report_markdown, report_rows
+    from t3kr_pin.output import check_directory, staged_directory
+
+    check_directory(args.out, args.force)  # before the work: a wrong --out loses nothing
+    sc = load_scenario(args.scenario)
+    start = time.perf_counter()
+    res = identify(sc, seed=args.seed, progress=lambda msg: print(f"t3kr: {msg}", file=sys.stderr, flush=True))
+    with staged_directory(args.out, args.force) as stage:  # all files or none
+        (stage / "model.toml").write_text(res.model().to_toml(), encoding="utf-8")
+        _write_csv(stage / "report.csv", report_rows(res))
+        (stage / "report.md").write_text(report_markdown(res), encoding="utf-8")
+        t, measured, predicted = res.figures_data
+        plots.identification_validation(t, measured, predicted, res.validation["identified"][1],
+                                        title=f"{sc.name}: cross-validation on the pick-and-throw cycle").savefig(
+            stage / "validation_torques.png", dpi=110)
+        ex = res.excitation.excitation
+        te = np.linspace(0.0, ex.period, 400)
+        from t3kr_pin.t3kr.robot import T3KR
+
+        qe = ex.motion(te)[0]
+        plots.excitation(te, qe, T3KR.load().kinematics.forward_kinematics_batch(qe),
+                         title=f"optimised excitation, one period (cond(W) of its measurement: {res.condition_number:.1f})").savefig(
+            stage / "excitation.png", dpi=110)
+    e = res.estimate
+    print(f"{sc.name}: cond(W) = {res.condition_number:.1f} (SI; {res.scaled_condition_number:.0f} in relative parameters), "
+          f"largest %sigma {e.rel_std_pct.max():.2f} %")
+    print(f"{'parameter':>10s} {'identified':>12s} {'%sigma':>7s} {'true':>12s} {'error':>8s} {'nominal':>12s}  unit")
+    for row in report_rows(res):
+        print(f"{row['parameter']:>10s} {row['consistent']:12.6g} {row['rel_std_pct']:7.2f} {row['true']:12.6g} "
+              f"{row['error_pct']:+7.2f}% {row['nominal']:12.6g}  {row['unit']}")
+    print("cycle torque error (cross-validation): " + ", ".join(f"{k} {v[1]:.2f} %" for k, v in res.validation.items()))
+    print("mass matrix vs the true robot's, max over the box: "
+          + ", ".join(f"{k} {100 * v[1]:.2f} %" for k, v in res.mass_matrix_error.items()))
+    c = res.chain
+    print(f"closed chain: {len(c.names)} base parameters, cond {c.condition_number:.0f}, LMI-consistent residual "
+          f"{c.consistent.cost_pct:+.2f} % vs least squares")
+    print(f"wrote {args.out}/: model.toml, report.csv, report.md, validation_torques.png, excitation.png "
+          f"in {time.perf_counter() - start:.1f} s; use it with [controllers] model = \"identified:{Path(args.out) / 'model.toml'}\"")
+    return 0
+
+
+def _controller_model_option(text: str, error=T3KRError, option: str = "--controller-model") -> str:
+    """``--model``: codourey, exact, or identified:PATH (a model file, relative to the current directory, read now)."""
+    from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, load_identified_model
+
+    if text.startswith(IDENTIFIED_PREFIX):
+        path = Path(text[len(IDENTIFIED_PREFIX):]).expanduser().resolve()
+        load_identified_model(path)  # a missing or bad file: one line naming it
+        return IDENTIFIED_PREFIX + str(path)
+    if text not in ("codourey", "exact"):
+        raise error(f"{option} {text!r}; expected codourey, exact or identified:PATH (a `t3kr identify` model.toml)")
+    return text
 
 
 def _positive_float(text: str) -> float:
@@ -599,6 +656,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
     p.add_argument("--controller", required=True, help=f"one of {sorted(CONTROLLERS)}")
     p.add_argument("--model", choices=["exact", "codourey"], default=None, help="plant model (overrides the file)")
+    p.add_argument("--controller-model", default=None,
+                   help="the controllers' model: codourey, exact or identified:PATH (overrides the file's [controllers] model)")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
     p.add_argument("--plan", default=None, help="track this plan.json (from `t3kr plan`) instead of the scenario's S-curve")
     p.add_argument("--out", default=None, help="also write the run's time series, metrics.json and figures into this directory")
@@ -629,6 +688,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
+    p.add_argument("--controller-model", default=None,
+                   help="the controllers' model: codourey, exact or identified:PATH (overrides the file's [controllers] model)")
     p.add_argument("--out", required=True, help="the study's directory")
     p.add_argument("--resume", action="store_true", help="complete an interrupted study in --out")
     p.add_argument("--force", action="store_true", help="discard a previous study in --out")
@@ -660,11 +721,18 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--integrator", default="implicitfast", help="Euler, implicit, implicitfast (default) or RK4")
     p.add_argument("--impedance", type=_positive_float, default=0.9999, help="loop constraints' solimp, <= 0.9999 (default)")
     p.add_argument("--force", action="store_true", help="replace an existing file")
+    p = sub.add_parser("identify", help="identify the true robot of a scenario: excitation, measurement, estimation; model.toml")
+    p.add_argument("scenario", nargs="?", default="identification",
+                   help="a scenario TOML file whose [robot] table is the true robot (default: the shipped 'identification')")
+    p.add_argument("--out", required=True, help="directory for model.toml, report.csv, report.md and the figures")
+    p.add_argument("--seed", type=int, default=0, help="seed of the excitation's start, the encoder and the torque noise")
+    p.add_argument("--force", action="store_true", help="replace an existing --out directory")
     p = sub.add_parser("export-controller", help="write a controller as a self-contained C99 library (gains and model baked in)")
     p.add_argument("controller", help="pd, ffpd, pd+, ct, rise or erise+")
     p.add_argument("--scenario", default="scenario1", help="the scenario whose gains, model and timing it takes (default scenario1)")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
-    p.add_argument("--model", default=None, help="the controller's model: codourey or exact (default: the scenario's)")
+    p.add_argument("--model", default=None,
+                   help="the controller's model: codourey, exact or identified:PATH (a t3kr identify model.toml; default: the scenario's)")
     p.add_argument("--cpu", default="native", help="LLVM CPU of the object: native (default), generic, x86-64-v3...")
     p.add_argument("--out", required=True, help="the folder to write")
     p.add_argument("--no-build", action="store_true", help="write the files only (do not run make)")
@@ -714,6 +782,7 @@ def main(argv: list[str] | None = None) -> int:
         "tune": _cmd_tune_gains,
         "plan": _cmd_plan,
         "precompile": _cmd_precompile,
+        "identify": _cmd_identify,
     }
     args = None
     try:

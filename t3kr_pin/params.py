@@ -24,7 +24,7 @@ from typing import Any
 
 from t3kr_pin.errors import ParameterError
 
-__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "describe"]
+__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "IdentificationParams", "describe"]
 
 
 def _f(value: Any, unit: str, reason: str) -> Any:
@@ -320,7 +320,66 @@ class FailureCriteria:
                 )
 
 
-def describe(params: T3KRParams | PlantParams | FailureCriteria) -> list[tuple[str, Any, str, str]]:
+@dataclass(frozen=True)
+class IdentificationParams:
+    """How ``t3kr identify`` excites, measures and processes (SI units, joint side unless said)."""
+
+    base_frequency: float = _f(
+        0.5, "Hz", "assumed: the excitation's period is 2 s; five harmonics reach 2.5 Hz, well below the 40 Hz filter"
+    )
+    harmonics: int = _f(5, "-", "assumed: Fourier harmonics per joint (Swevers' usual 5: 36 free coefficients)")
+    periods: int = _f(
+        4, "-", "assumed: the excitation is measured over 4 periods (8 s, 20000 samples at 0.4 ms): noise averages as 1/sqrt(4)"
+    )
+    optimisation_points: int = _f(100, "-", "assumed: samples per period at which the condition number and the limits are evaluated")
+    optimisation_iterations: int = _f(
+        60, "-", "assumed: SLSQP iterations (about 8 s here); measured on the shipped scenario: cond(W) 832 at the starting guess, 42 after 60"
+    )
+    speed_fraction: float = _f(0.8, "-", "assumed: the excitation keeps |qd| within 80 % of the joint speed limit")
+    acceleration_limit: float = _f(
+        600.0, "rad/s^2", "assumed: |qdd| of the excitation; the cycles peak at ~450 rad/s^2 (9 G), so this covers them"
+    )
+    torque_fraction: float = _f(
+        0.7, "-", "assumed: the nominal torque of the excitation stays within 70 % of the joint torque limit: 30 % for feedback and model error"
+    )
+    torque_noise_std: float = _f(
+        0.1,
+        "N*m",
+        "assumed: white noise on each measured motor torque (motor side; x N at the joint), 0.35 % of the 28.9 N*m "
+        "limit: the current measurement of a servo drive",
+    )
+    filter_cutoff: float = _f(
+        40.0,
+        "Hz",
+        "assumed: zero-phase Butterworth cut-off of positions and torques; 16x the excitation's top harmonic, and high "
+        "enough for the cycle's 20 ms jerk ramps in the cross-validation",
+    )
+    filter_order: int = _f(4, "-", "assumed: Butterworth order, applied forward and backward (8 in effect, no lag)")
+    decimation: int = _f(5, "-", "assumed: one sample in 5 is kept (500 Hz, Nyquist 250 Hz above the 40 Hz cut-off)")
+    controller: str = _f(
+        "ffpd", "-", "assumed: the controller that tracks the excitation (any stable one will do; FFPD on the nominal model)"
+    )
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name == "controller":
+                ok, expected = isinstance(value, str) and bool(value), "a controller name"
+            elif f.name in ("harmonics", "periods", "optimisation_points", "optimisation_iterations", "filter_order", "decimation"):
+                low = 2 if f.name == "harmonics" else 1
+                ok, expected = isinstance(value, int) and not isinstance(value, bool) and value >= low, f"an integer >= {low}"
+            elif f.name in ("speed_fraction", "torque_fraction"):
+                ok, expected = isinstance(value, (int, float)) and 0 < value <= 1, "a fraction in (0, 1]"
+            else:
+                ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+                ok, expected = ok and (value >= 0 if f.name == "torque_noise_std" else value > 0), "a finite number > 0"
+            if not ok:
+                raise ParameterError(
+                    f"IdentificationParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected {expected}"
+                )
+
+
+def describe(params: T3KRParams | PlantParams | FailureCriteria | IdentificationParams) -> list[tuple[str, Any, str, str]]:
     """Rows ``(name, value, unit, reason)`` for every field of ``params`` (a parameter set)."""
     return [
         (f.name, getattr(params, f.name), f.metadata["unit"], f.metadata["reason"])

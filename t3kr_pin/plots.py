@@ -8,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against", "plan_comparison"]
+__all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against", "plan_comparison",
+           "identification_validation", "excitation"]
 
 _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
@@ -210,3 +211,57 @@ def plan_comparison(plans, limit: float, title="Planned cycles") -> Figure:
     fig.suptitle(f"{title}\nmotor limit {limit} N m (red dashes)", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def identification_validation(t, measured, predicted, error_pct: float, title="Cross-validation on the pick-and-throw cycle") -> Figure:
+    """Measured and predicted joint torques [N·m] against time [s] (one panel per joint, the error below each).
+
+    Args:
+        t: Times [s] (m,); measured, predicted: torques (m, 4) [N·m, joint side].
+        error_pct: The RMS error in % of the RMS torque, for the title.
+        title: Figure title.
+    """
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(4, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]})
+    for j in range(4):
+        axes[j, 0].plot(t, measured[:, j], color="k", lw=1.4, label="measured (filtered)")
+        axes[j, 0].plot(t, predicted[:, j], color="tab:orange", lw=0.8, ls="--", label="identified model")
+        axes[j, 1].plot(t, measured[:, j] - predicted[:, j], color="tab:red", lw=0.7)
+        axes[j, 0].set_ylabel(f"$\\tau_{j + 1}$ [N m]")
+        axes[j, 1].set_ylabel("measured − model [N m]", fontsize=8)
+        for ax in axes[j]:
+            ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"{title}: RMS error {error_pct:.2f} % of the RMS torque", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+def excitation(t, q, X, title="Optimised excitation") -> Figure:
+    """The exciting motion: joint angles [rad] and the TCP position [m] against time [s].
+
+    Args:
+        t: Times [s] (m,); q: joint angles (m, 4) [rad]; X: TCP poses (m, 4) [m, rad].
+        title: Figure title.
+    """
+    fig = Figure(figsize=(10, 5))
+    a, b = fig.subplots(1, 2)
+    for j in range(4):
+        a.plot(t, q[:, j], lw=1.0, label=f"$q_{j + 1}$")
+    a.set_xlabel("t [s]")
+    a.set_ylabel("joint angle [rad]")
+    a.legend(fontsize=8)
+    for i, name in enumerate(("x", "y", "z")):
+        b.plot(t, X[:, i], lw=1.0, label=name)
+    b.plot(t, X[:, 3], lw=1.0, ls="--", label="ψ [rad]")
+    b.set_xlabel("t [s]")
+    b.set_ylabel("TCP [m]")
+    b.legend(fontsize=8)
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig
+

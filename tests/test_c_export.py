@@ -172,8 +172,11 @@ def test_cli_export_controller(tmp_path, capsys):
     assert main(["export-controller", "pd", "--out", str(tmp_path / "pd"), "--no-build"]) == 0
     assert (tmp_path / "pd" / "t3kr_ctrl.h").read_text().count("t3kr_ctrl_step") >= 1
     capsys.readouterr()
-    assert main(["export-controller", "ct", "--model", "identified:model.toml", "--out", str(tmp_path / "x")]) == 2
-    assert "identified models are not available" in capsys.readouterr().err
+    assert main(["export-controller", "ct", "--model", "identified:no-such.toml", "--out", str(tmp_path / "x")]) == 2
+    assert "no-such.toml' does not exist" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+    assert main(["export-controller", "ct", "--model", "lumped", "--out", str(tmp_path / "x")]) == 2
+    assert "expected codourey, exact or identified:PATH" in capsys.readouterr().err
     # an --out holding results is refused before any work, and left as it was
     before = sorted(p.name for p in (tmp_path / "pd").iterdir())
     assert main(["export-controller", "rise", "--out", str(tmp_path / "pd"), "--no-build"]) == 2
@@ -203,16 +206,31 @@ def test_baseline_x86_64_object_equals_too(recorded, compiler, tmp_path):
     assert np.abs(tau - res.tau_cmd).max() / np.abs(res.tau_cmd).max() <= 1e-9
 
 
-def test_exact_closed_form_model_exports_too(compiler, tmp_path):
-    """--model exact: ERISE+ on the exact closed form (point-mass forearm middles), against its recorded run."""
-    sc = load_scenario("scenario2").replace(controller_model="exact")
+def _identified_model_file(tmp_path):
+    """A model.toml holding the identification scenario's true robot's constants."""
+    from t3kr_pin.t3kr.identified import IdentifiedModel
+    from t3kr_pin.t3kr.lumped import LUMPED_NAMES, lumped_constants
+
+    path = tmp_path / "model.toml"
+    true = load_scenario("identification").true_robot()
+    path.write_text(IdentifiedModel(dict(zip(LUMPED_NAMES, lumped_constants(true), strict=True))).to_toml())
+    return f"identified:{path}"
+
+
+@pytest.mark.parametrize("scenario,model", [("scenario2", "exact"), ("identification", "identified")])
+def test_other_models_export_too(compiler, tmp_path, scenario, model):
+    """--model exact (point-mass forearm middles) and --model identified:FILE (a model file's constants):
+    ERISE+ on that model, against its recorded run."""
+    name = _identified_model_file(tmp_path) if model == "identified" else model
+    sc = load_scenario(scenario).replace(controller_model=name)
     planned = plan_scenario(sc)
     res = run(sc, "erise+", planned=planned).result
     ex = _export(sc, "erise+", tmp_path / "e")
-    assert ex.model == "exact"
+    assert ex.model == model
     build(ex.directory, targets=("lib",), cc=compiler)
     lib = Library(ex.directory)
     ref = planned[1]
     tau, status = lib.drive(lib.new(), res.t, res.q_meas, ref.q, ref.qd, ref.qdd)
     assert (status == 0).all()
     assert np.abs(tau - res.tau_cmd).max() / np.abs(res.tau_cmd).max() <= 1e-9
+

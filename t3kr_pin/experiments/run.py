@@ -20,9 +20,10 @@ from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.sim import Metrics, SimResult, simulate
 from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
+from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, cached_identified_model
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "run", "run_many", "warm_up", "pool_map"]
+__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "controller_dynamics", "run", "run_many", "warm_up", "pool_map"]
 
 
 @dataclass
@@ -126,16 +127,28 @@ def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = 
     from t3kr_pin.control import CONTROLLERS, make_controller
 
     params = params or T3KRParams()
-    robot = T3KR.from_params(params)
     gains = dict(scenario.gains.get(name, {}))
     cls = CONTROLLERS.get(name)
     if cls is not None and "feedback_scale" not in gains and "feedback_scale" in inspect.signature(cls).parameters:
         gains["feedback_scale"] = params.gear_ratio if scenario.gain_side == "motor" else 1.0
     model = None
     if cls is not None and cls.model_based:
-        backend = "closed_form" if scenario.controller_model == "exact" else "pinocchio"
-        model = robot.dynamics(scenario.controller_model, arm_inertia_error=scenario.plant.arm_inertia_error, backend=backend)
+        model = controller_dynamics(scenario, params)
     return make_controller(name, model, **gains)
+
+
+def controller_dynamics(scenario: Scenario, params: T3KRParams | None = None):
+    """The model-based controllers' dynamics model of ``scenario`` on the nominal robot ``params``.
+
+    ``"codourey"`` and ``"exact"`` carry the plant's ``arm_inertia_error`` on I_arm (the paper's
+    model error); an ``"identified:PATH"`` model is the file's constants as they are.
+    """
+    params = params or T3KRParams()
+    name = scenario.controller_model
+    if name.startswith(IDENTIFIED_PREFIX):
+        return cached_identified_model(name[len(IDENTIFIED_PREFIX):]).dynamics(params)
+    backend = "closed_form" if name == "exact" else "pinocchio"
+    return T3KR.from_params(params).dynamics(name, arm_inertia_error=scenario.plant.arm_inertia_error, backend=backend)
 
 
 def run(

@@ -12,11 +12,16 @@ from pathlib import Path
 from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import Perturbations
 from t3kr_pin.params import PlantParams, T3KRParams
+from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, load_identified_model
 
-__all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS"]
+__all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS"]
 
-#: Scenario files shipped with the package (the paper's two scenarios).
+#: The paper's two scenarios (shipped with the package).
 PAPER_SCENARIOS = ("scenario1", "scenario2")
+#: Every scenario shipped with the package, by name: the paper's, ``identification`` (scenario 1 on a true
+#: robot whose masses and inertias differ from the nominal ones; the default of ``t3kr identify``) and
+#: ``identification-9g`` (the same robot on scenario 2's 9 G cycle).
+SHIPPED_SCENARIOS = PAPER_SCENARIOS + ("identification", "identification-9g")
 
 
 @dataclass(frozen=True)
@@ -28,7 +33,10 @@ class Scenario:
         acceleration_g: Cap on ‖Ẍ‖ [G]; velocity: per-axis limit [m/s]; jerk_ramp_time: [s].
         home, picks, masses, target, dwell: The cycle (see :class:`t3kr_pin.trajectories.CycleSpec`).
         plant_model: ``"exact"`` or ``"codourey"``; plant: perturbations; seed: noise seed.
-        controller_model: Dynamics model of the controllers; gain_side: ``"motor"`` or ``"joint"``.
+        controller_model: Dynamics model of the controllers: ``"codourey"`` (the paper's, with
+            ``plant.arm_inertia_error`` on I_arm), ``"exact"`` (the nominal robot's, likewise) or
+            ``"identified:PATH"`` (a ``t3kr identify`` model file, an absolute path once loaded; the
+            I_arm error is not applied to it); gain_side: ``"motor"`` or ``"joint"``.
         inform_payload: Whether controllers are told the payload.
         gains: Per-controller gain overrides ``{name: {gain: value}}``.
         robot: The ``[robot]`` table: :class:`~t3kr_pin.params.T3KRParams` fields (SI units) in which the
@@ -113,6 +121,7 @@ def load_scenario(source: str | Path) -> Scenario:
     except T3KRError as err:
         raise ScenarioError(f"{where}: [robot]: {err}") from None
     _check_gains(f.gains, where)
+    controller_model = _controller_model(f.controllers.model, source, where)
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
     return Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
@@ -128,7 +137,7 @@ def load_scenario(source: str | Path) -> Scenario:
         plant_model=f.plant.model,
         plant=plant_params,
         seed=f.plant.seed,
-        controller_model=f.controllers.model,
+        controller_model=controller_model,
         gain_side=f.controllers.gain_side,
         inform_payload=f.controllers.inform_payload,
         gains={k: dict(v) for k, v in f.gains.items()},
@@ -136,6 +145,20 @@ def load_scenario(source: str | Path) -> Scenario:
         montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
         source=where,
     )
+
+
+def _controller_model(name: str, source, where: str) -> str:
+    """The controllers' model name, an ``identified:PATH`` resolved against the scenario file's folder and read once."""
+    if not name.startswith(IDENTIFIED_PREFIX):
+        return name
+    path = Path(name[len(IDENTIFIED_PREFIX):]).expanduser()
+    if not path.is_absolute() and not (isinstance(source, str) and source in SHIPPED_SCENARIOS):
+        path = Path(source).resolve().parent / path
+    try:
+        load_identified_model(path)
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: controllers.model = {name!r}: {err}") from None
+    return IDENTIFIED_PREFIX + str(path.resolve())
 
 
 @functools.lru_cache(maxsize=1)
@@ -186,7 +209,7 @@ def load_gains(source: str | Path) -> dict:
 
 
 def _read(source: str | Path, what: str = "scenario file") -> tuple[str, str]:
-    if isinstance(source, str) and source in PAPER_SCENARIOS:
+    if isinstance(source, str) and source in SHIPPED_SCENARIOS:
         ref = resources.files("t3kr_pin").joinpath("scenarios", f"{source}.toml")
         return ref.read_text(), f"scenario '{source}' (shipped)"
     path = Path(source)
@@ -198,7 +221,7 @@ def _read(source: str | Path, what: str = "scenario file") -> tuple[str, str]:
         raise ScenarioError(f"{what} '{path}' is a directory; expected a TOML file") from None
     except FileNotFoundError:
         raise ScenarioError(
-            f"{what} '{path}' does not exist" + (f" (shipped scenarios: {list(PAPER_SCENARIOS)})" if what == "scenario file" else "")
+            f"{what} '{path}' does not exist" + (f" (shipped scenarios: {list(SHIPPED_SCENARIOS)})" if what == "scenario file" else "")
         ) from None
     except OSError as err:
         raise ScenarioError(f"{what} '{path}' cannot be read: {err}") from None

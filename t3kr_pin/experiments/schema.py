@@ -77,7 +77,7 @@ class Controllers(BaseModel):
     """``[controllers]``: the controllers' model and setting."""
 
     model_config = _STRICT
-    model: Literal["exact", "codourey"] = "codourey"
+    model: Literal["exact", "codourey"] | Annotated[StrictStr, Field(pattern=r"^identified:.+")] = "codourey"
     gain_side: Literal["motor", "joint"] = "motor"
     inform_payload: StrictBool = False
 

@@ -20,6 +20,7 @@ from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.output import replace_atomically
+from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, cached_identified_model
 
 __all__ = ["driving_parameter", "MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
 
@@ -52,7 +53,16 @@ class MonteCarloStudy:
             "plant": dataclasses.asdict(sc.plant), "plant_model": sc.plant_model,
             "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
             **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
+            **_identified_key(sc.controller_model),
         }
+
+
+def _identified_key(model: str) -> dict:
+    """An identified model's constants (a study resumes only on the same model file content)."""
+    if not model.startswith(IDENTIFIED_PREFIX):
+        return {}
+    m = cached_identified_model(model[len(IDENTIFIED_PREFIX):])
+    return {"controller_constants": m.constants}
 
 
 def _with_masses(planned, masses):
