@@ -11,7 +11,18 @@ from __future__ import annotations
 import dataclasses
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, ValidationError, create_model, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
 from t3kr_pin.params import PlantParams, T3KRParams
 
@@ -77,9 +88,16 @@ class Controllers(BaseModel):
     """``[controllers]``: the controllers' model and setting."""
 
     model_config = _STRICT
-    model: Literal["exact", "codourey"] | Annotated[StrictStr, Field(pattern=r"^identified:.+")] = "codourey"
+    model: StrictStr = "codourey"
     gain_side: Literal["motor", "joint"] = "motor"
     inform_payload: StrictBool = False
+
+    @field_validator("model")
+    @classmethod
+    def _model_name(cls, value: str) -> str:
+        if value in ("exact", "codourey") or (value.startswith("identified:") and len(value) > len("identified:")):
+            return value
+        raise ValueError(f"controllers.model = {value!r}; expected 'codourey', 'exact' or 'identified:PATH' (a t3kr identify model.toml)")
 
 
 GainValue = Finite | Annotated[list[Finite], Field(min_length=4, max_length=4)]
