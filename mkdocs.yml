@@ -18,6 +18,7 @@ nav:
   - Speed: speed.md
   - MuJoCo: mujoco.md
   - Controllers in C: c_export.md
+  - Identification: identification.md
   - API reference: api.md
 plugins:
   - search

@@ -344,3 +344,10 @@ def test_report_rows_name_units_and_the_truth(identified):
     rows = report_rows(identified)
     assert [r["parameter"] for r in rows] == list(identified.names)
     assert rows[0]["unit"] == "kg*m^2" and rows[0]["true"] == pytest.approx(lumped_constants(TRUE)[0], rel=1e-12)
+
+
+def test_an_unknown_controller_model_is_refused_naming_the_valid_ones(tmp_path):
+    sc = tmp_path / "sc.toml"
+    sc.write_text(load_scenario_text().replace('model = "codourey"', 'model = "lumped"'))
+    with pytest.raises(ScenarioError, match=r"controllers.model = 'lumped'; expected 'codourey', 'exact' or 'identified:PATH'"):
+        load_scenario(sc)
