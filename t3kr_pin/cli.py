@@ -561,6 +561,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
                          title=f"optimised excitation, one period (cond(W) of its measurement: {res.condition_number:.1f})").savefig(
             stage / "excitation.png", dpi=110)
     e = res.estimate
+    for note in res.notes:
+        print(f"t3kr: note: {note}", file=sys.stderr)
     print(f"{sc.name}: cond(W) = {res.condition_number:.1f} (SI; {res.scaled_condition_number:.0f} in relative parameters), "
           f"largest %sigma {e.rel_std_pct.max():.2f} %")
     print(f"{'parameter':>10s} {'identified':>12s} {'%sigma':>7s} {'true':>12s} {'error':>8s} {'nominal':>12s}  unit")

@@ -21,7 +21,7 @@ from t3kr_pin.chain import ExactDynamics
 from t3kr_pin.chain.loader import build_closed_chain
 from t3kr_pin.chain.regressor import ChainRegressor
 from t3kr_pin.experiments import load_scenario
-from t3kr_pin.experiments.identify import identify, report_rows
+from t3kr_pin.experiments.identify import identify, report_markdown, report_rows
 from t3kr_pin.experiments.run import build_controller
 from t3kr_pin.identification import (
     ExcitationLimits,
@@ -351,3 +351,25 @@ def test_an_unknown_controller_model_is_refused_naming_the_valid_ones(tmp_path):
     sc.write_text(load_scenario_text().replace('model = "codourey"', 'model = "lumped"'))
     with pytest.raises(ScenarioError, match=r"controllers.model = 'lumped'; expected 'codourey', 'exact' or 'identified:PATH'"):
         load_scenario(sc)
+
+
+def test_the_identification_table_is_read_and_checked(tmp_path):
+    sc = tmp_path / "sc.toml"
+    base = load_scenario_text()
+    sc.write_text(base + "\n[identification]\nperiods = 2\ntorque_noise_std = 0.05\n")
+    ip = load_scenario(sc).identification_params()
+    assert (ip.periods, ip.torque_noise_std, ip.harmonics) == (2, 0.05, 5)
+    for extra, message in (("periods = 0", r"IdentificationParams.periods = 0 \[-\] is not admissible; expected an integer >= 1"),
+                           ("controller = 'lqr'", r"identification.controller = 'lqr' names no controller; valid: \["),
+                           ("cutoff = 3.0", r"identification.cutoff is not a key of \[identification\]; expected one of \[")):
+        sc.write_text(base + f"\n[identification]\n{extra}\n")
+        with pytest.raises(ScenarioError, match=message):
+            load_scenario(sc)
+
+
+def test_a_true_robot_of_another_geometry_is_identified_with_a_note():
+    sc = load_scenario("identification")
+    sc = sc.replace(robot={**sc.robot, "forearm_length": 0.905}, identification={"periods": 1, "optimisation_iterations": 5})
+    r = identify(sc)
+    assert len(r.notes) == 1 and "forearm_length" in r.notes[0]
+    assert "forearm_length" in report_markdown(r)

@@ -49,7 +49,12 @@ from t3kr_pin.t3kr.identified import IdentifiedModel
 from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LumpedDynamics, LumpedRegressor
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["Identification", "ChainIdentification", "identify", "measure", "mass_matrix_error", "report_rows", "report_markdown"]
+#: The T3KRParams fields the lumped constants absorb exactly (masses, inertias, centres of mass, their split);
+#: a true robot differing in any other field (lengths, layout, drive) is identified on the nominal geometry.
+INERTIAL_FIELDS = frozenset({"rear_arm_mass", "forearm_mass", "nacelle_mass", "actuator_inertia", "rear_arm_inertia",
+                             "rear_arm_com", "plate_mass_fraction", "forearm_model", "rear_arm_radius"})
+
+__all__ = ["INERTIAL_FIELDS", "Identification", "ChainIdentification", "identify", "measure", "mass_matrix_error", "report_rows", "report_markdown"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,8 @@ class Identification:
         chain: The chain-level identification.
         figures_data: Validation torques ``(t, measured, predicted)`` for the figure.
         seconds: Wall time [s] of each stage.
+        notes: What the reader must know about this identification (one line each), e.g. a true robot whose
+            geometry differs from the nominal one (see :data:`INERTIAL_FIELDS`).
     """
 
     scenario: str
@@ -109,6 +116,7 @@ class Identification:
     chain: ChainIdentification
     figures_data: tuple
     seconds: dict
+    notes: tuple = ()
 
     def model(self) -> IdentifiedModel:
         """The identified model (the consistent solution) as ``model.toml`` holds it."""
@@ -187,14 +195,14 @@ def identify(scenario: Scenario, params: T3KRParams | None = None, ip: Identific
     Args:
         scenario: Its ``[robot]`` table is the true robot (the nominal one when empty), its plant the measurement.
         params: The nominal robot (default :class:`~t3kr_pin.params.T3KRParams`): planning and the prior.
-        ip: Excitation and processing settings (default :class:`~t3kr_pin.params.IdentificationParams`).
+        ip: Excitation and processing settings (default: the scenario's, :meth:`~t3kr_pin.experiments.scenario.Scenario.identification_params`).
         seed: Seeds the excitation's starting guess, the encoder noise and the torque noise.
         progress: Called with a one-line description as each stage starts (e.g. ``print``); ``None`` for silence.
     """
     say = progress or (lambda _msg: None)
     nominal = params or T3KRParams()
     true = scenario.true_robot(nominal)
-    ip = ip or IdentificationParams()
+    ip = ip or scenario.identification_params()
     pp = scenario.plant
     T = pp.control_period
     robot = T3KR.from_params(nominal)
@@ -204,6 +212,11 @@ def identify(scenario: Scenario, params: T3KRParams | None = None, ip: Identific
     true_values = reg.parameters(true, pp.coulomb_friction, pp.viscous_friction)
     nominal_model = ClosedFormDynamics(nominal)
     seconds = {}
+    other = sorted(k for k, v in scenario.robot.items() if k not in INERTIAL_FIELDS and v != getattr(nominal, k))
+    notes = () if not other else (
+        f"the true robot's {', '.join(other)} differ from the nominal: the lumped model keeps the nominal geometry and "
+        "drive, so the constants absorb the difference only approximately (on a real robot, calibrate the kinematics first)",
+    )
 
     # 1. excitation, on the nominal robot
     t0 = time.perf_counter()
@@ -296,6 +309,7 @@ def identify(scenario: Scenario, params: T3KRParams | None = None, ip: Identific
     return Identification(
         scenario.name, seed, reg.names, reg.units, opt, cond, float(s2[0] / s2[-1]), est, consistent, true_values,
         nominal_values, shares, validation, mme, chain, (val.t, val.tau, (Wv @ consistent + tpv).reshape(-1, 4)), seconds,
+        notes,
     )
 
 
@@ -324,6 +338,7 @@ def report_markdown(result: Identification) -> str:
         f"- measured regressor: cond(W) = {r.condition_number:.1f} in SI units; {r.scaled_condition_number:.0f} with each "
         "column scaled by its nominal value (relative parameters)",
         f"- residual RMS per joint [N m]: {', '.join(f'{v:.3f}' for v in e.residual_rms)}", "",
+        *(f"- **note**: {n}" for n in r.notes), *([""] if r.notes else []),
         "| parameter | unit | identified | %σ | torque share [%] | true | error [%] | nominal |",
         "|---|---|---|---|---|---|---|---|",
     ]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import Perturbations
-from t3kr_pin.params import PlantParams, T3KRParams
+from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
 from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, load_identified_model
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS"]
@@ -42,6 +42,8 @@ class Scenario:
         robot: The ``[robot]`` table: :class:`~t3kr_pin.params.T3KRParams` fields (SI units) in which the
             simulated, true robot differs from the nominal one the planner and the controllers use
             (``{}``: none); see :meth:`true_robot`.
+        identification: The ``[identification]`` table: :class:`~t3kr_pin.params.IdentificationParams`
+            fields for ``t3kr identify`` (``{}``: the defaults); see :meth:`identification_params`.
         montecarlo: The ``[montecarlo]`` table of a study's perturbations (validated; see
             :mod:`t3kr_pin.experiments.perturbations`), ``{}`` for the defaults.
         source: How errors name the file it came from (``"scenario file 'x.toml'"``; ``""`` for one
@@ -66,6 +68,7 @@ class Scenario:
     inform_payload: bool = False
     gains: dict = field(default_factory=dict)
     robot: dict = field(default_factory=dict)
+    identification: dict = field(default_factory=dict)
     montecarlo: dict = field(default_factory=dict)
     source: str = field(default="", compare=False)
 
@@ -73,6 +76,10 @@ class Scenario:
         """The simulated robot: ``params`` (default :class:`T3KRParams`, the nominal robot the planner and
         the controllers know) with the ``[robot]`` table's fields in its place."""
         return dataclasses.replace(params or T3KRParams(), **self.robot) if self.robot else (params or T3KRParams())
+
+    def identification_params(self) -> IdentificationParams:
+        """How ``t3kr identify`` excites and processes: the defaults with the ``[identification]`` table's fields."""
+        return IdentificationParams(**self.identification)
 
     def replace(self, **changes) -> Scenario:
         """A copy with some fields changed (``plant`` fields may be given as ``plant={...}``)."""
@@ -120,6 +127,12 @@ def load_scenario(source: str | Path) -> Scenario:
         T3KRParams(**robot)
     except T3KRError as err:
         raise ScenarioError(f"{where}: [robot]: {err}") from None
+    identification = {k: v for k, v in f.identification.model_dump().items() if v is not None}
+    try:
+        IdentificationParams(**identification)
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: [identification]: {err}") from None
+    _check_identification_controller(IdentificationParams(**identification).controller, where)
     _check_gains(f.gains, where)
     controller_model = _controller_model(f.controllers.model, source, where)
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
@@ -142,6 +155,7 @@ def load_scenario(source: str | Path) -> Scenario:
         inform_payload=f.controllers.inform_payload,
         gains={k: dict(v) for k, v in f.gains.items()},
         robot=robot,
+        identification=identification,
         montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
         source=where,
     )
@@ -167,6 +181,13 @@ def _gain_check_model():
     from t3kr_pin.t3kr.robot import T3KR
 
     return T3KR.load().dynamics("codourey")
+
+
+def _check_identification_controller(name: str, where: str) -> None:
+    from t3kr_pin.control import CONTROLLERS
+
+    if name not in CONTROLLERS:
+        raise ScenarioError(f"{where}: identification.controller = {name!r} names no controller; valid: {sorted(CONTROLLERS)}")
 
 
 def _check_gains(gains: dict, where: str) -> None:

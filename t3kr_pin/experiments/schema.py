@@ -24,7 +24,7 @@ from pydantic import (
     model_validator,
 )
 
-from t3kr_pin.params import PlantParams, T3KRParams
+from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
 
 __all__ = ["ScenarioFile", "format_error"]
 
@@ -72,6 +72,18 @@ def _plant_model() -> type[BaseModel]:
 Plant = _plant_model()
 
 
+def _identification_model() -> type[BaseModel]:
+    """``[identification]``: every :class:`IdentificationParams` field (typed here; ranged by IdentificationParams)."""
+    fields: dict[str, Any] = {}
+    for f in dataclasses.fields(IdentificationParams):
+        typ = StrictInt if f.type in (int, "int") else (StrictStr if f.type in (str, "str") else Finite)
+        fields[f.name] = (typ | None, None)
+    return create_model("Identification", __config__=_STRICT, **fields)
+
+
+Identification = _identification_model()
+
+
 def _robot_model() -> type[BaseModel]:
     """``[robot]``: any :class:`T3KRParams` field, for the simulated (true) robot only (typed here; ranged by T3KRParams)."""
     fields: dict[str, Any] = {}
@@ -112,6 +124,7 @@ class ScenarioFile(BaseModel):
     motion: Motion = Motion()
     plant: Plant = Plant()  # type: ignore[valid-type]
     robot: Robot = Robot()  # type: ignore[valid-type]
+    identification: Identification = Identification()  # type: ignore[valid-type]
     controllers: Controllers = Controllers()
     gains: dict[str, dict[str, GainValue]] = {}
     montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.experiments.perturbations
@@ -122,6 +135,7 @@ _SECTION_KEYS = {
     ("motion",): sorted(Motion.model_fields),
     ("plant",): sorted(Plant.model_fields),
     ("robot",): sorted(Robot.model_fields),
+    ("identification",): sorted(Identification.model_fields),
     ("controllers",): sorted(Controllers.model_fields),
 }
 
