@@ -5,8 +5,9 @@ imports neither :mod:`t3kr_pin.control` nor :mod:`t3kr_pin.trajectories`. Its co
 kernels are in :mod:`t3kr_pin.sim.kernels`.
 """
 
+from t3kr_pin.sim.consistent import zoh_consistent
 from t3kr_pin.sim.loop import simulate
 from t3kr_pin.sim.plant import Plant
 from t3kr_pin.sim.result import Metrics, SimRelease, SimResult
 
-__all__ = ["simulate", "Plant", "SimResult", "SimRelease", "Metrics"]
+__all__ = ["simulate", "Plant", "SimResult", "SimRelease", "Metrics", "zoh_consistent"]
