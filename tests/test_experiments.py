@@ -6,7 +6,7 @@ import pytest
 from t3kr_pin import ScenarioError
 from t3kr_pin.control import ERISEPlus
 from t3kr_pin.experiments import load_scenario, plan_scenario, run
-from t3kr_pin.experiments.delta_rule import tune_delta
+from t3kr_pin.experiments.delta_rule import delta_boundary, tune_delta
 from t3kr_pin.experiments.run import build_controller
 
 
@@ -28,6 +28,25 @@ def test_default_delta_follows_the_tuning_rule():
     (_, r1), (_, r2), (_, r5) = t.rows
     assert all(sat == 0 for _, sat in r1.values()) and all(sat == 0 for _, sat in r2.values())
     assert any(sat != 0 for _, sat in r5.values())
+
+
+def test_delta_boundary_brackets_the_first_failing_delta():
+    """The bracket's ends, re-run on their own, pass and fail; it narrowed as many times as asked."""
+    from t3kr_pin import ParameterError
+
+    sc = load_scenario("scenario2")
+    planned = plan_scenario(sc)
+    b = delta_boundary(sc, planned, low=1e12, high=1e14, steps=4)
+    assert b.unstable / b.stable == pytest.approx(100.0 ** (1 / 16), rel=1e-9)
+
+    def with_delta(d):
+        return sc.replace(gains={"erise+": {"delta": d}})
+
+    assert not run(with_delta(b.stable), "erise+", planned=planned).failed
+    assert run(with_delta(b.unstable), "erise+", planned=planned).failed
+    assert 0 < b.rms_error <= b.max_error < 0.2 and b.product == pytest.approx(b.stable * b.max_error**2)
+    with pytest.raises(ParameterError, match=r"high = 2e\+12 passes; expected a bracket"):
+        delta_boundary(sc, planned, low=1e12, high=2e12, steps=1)
 
 
 def test_run_records_landing_of_every_throw():

@@ -17,7 +17,7 @@ from t3kr_pin.experiments.run import plan_scenario, pool_map, run
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 
-__all__ = ["DeltaTuning", "tune_delta", "delta_grid", "RULE"]
+__all__ = ["DeltaTuning", "tune_delta", "delta_grid", "RULE", "DeltaBoundary", "delta_boundary"]
 
 #: The selection rule, in words (printed with the tuning table).
 RULE = (
@@ -81,3 +81,67 @@ def tune_delta(scenarios: list[Scenario], grid=None, params: T3KRParams | None =
         if ok[i] and (i + 1 == len(rows) or ok[i + 1]):
             chosen = d
     return DeltaTuning(rows, chosen)
+
+
+@dataclass(frozen=True)
+class DeltaBoundary:
+    """Where ERISE+ stops working as δ grows (:func:`delta_boundary`).
+
+    Attributes:
+        stable, unstable: The bracket [N·m/(rad³·s)]: the run at ``stable`` passes, the run at ``unstable`` fails.
+        failure: Why the run at ``unstable`` failed (the failure criterion and its time).
+        max_error: Largest joint-error norm ‖e‖ [rad] of the run at ``stable``.
+        rms_error: RMS of the joint-error norm [rad] of the run at ``stable``.
+    """
+
+    stable: float
+    unstable: float
+    failure: str
+    max_error: float
+    rms_error: float
+
+    @property
+    def product(self) -> float:
+        """``δ·‖e‖²max`` at the stable end [N·m/(rad·s)]: the δ term's gain on ``e2`` at the worst error (before the feedback scale)."""
+        return self.stable * self.max_error**2
+
+
+def delta_boundary(scenario: Scenario, planned=None, low: float = 1e9, high: float = 1e16, steps: int = 10,
+                   params: T3KRParams | None = None) -> DeltaBoundary:
+    """Bisect (on log δ) for the smallest δ at which ERISE+ fails on ``scenario`` (any failure criterion).
+
+    Args:
+        scenario: The scenario (its gains for ERISE+ apart from δ, its model and plant).
+        planned: ``(plan, reference)`` from :func:`~t3kr_pin.experiments.run.plan_scenario`, to reuse.
+        low, high: The starting bracket [N·m/(rad³·s)]: ``low`` must pass and ``high`` fail.
+        steps: Bisections: the bracket's ratio ends at ``(high/low)**(1/2**steps)``.
+        params: The nominal robot (default :class:`~t3kr_pin.params.T3KRParams`).
+
+    Raises:
+        ParameterError: ``low`` fails or ``high`` passes (no bracket), or ``steps`` < 0.
+    """
+    from t3kr_pin.errors import ParameterError
+
+    if not (isinstance(steps, int) and steps >= 0 and 0 < low < high):
+        raise ParameterError(f"delta_boundary: low = {low!r}, high = {high!r}, steps = {steps!r}; expected 0 < low < high, steps >= 0")
+    planned = planned or plan_scenario(scenario, params)
+
+    def attempt(delta):
+        gains = {k: dict(v) for k, v in scenario.gains.items()}
+        gains.setdefault("erise+", {})["delta"] = float(delta)
+        return run(scenario.replace(gains=gains), "erise+", params, planned, keep_result=True)
+
+    good, bad = attempt(low), attempt(high)
+    if good.failed or not bad.failed:
+        which = f"low = {low:g} fails ({good.failure})" if good.failed else f"high = {high:g} passes"
+        raise ParameterError(f"delta_boundary on {scenario.name}: {which}; expected a bracket (low passes, high fails)")
+    for _ in range(steps):
+        mid = float(np.sqrt(low * high))
+        rec = attempt(mid)
+        if rec.failed:
+            high, bad = mid, rec
+        else:
+            low, good = mid, rec
+    e = np.linalg.norm(good.result.q_d - good.result.q, axis=1)
+    return DeltaBoundary(float(low), float(high), bad.failure, float(e.max()), float(np.sqrt(np.mean(e**2))))
+
