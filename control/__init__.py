@@ -13,7 +13,7 @@ import inspect
 from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
 from t3kr_pin.control.model_based import ComputedTorque, PDPlus
 from t3kr_pin.control.pd import FFPD, PD
-from t3kr_pin.control.rise import RISE, ERISEPlus
+from t3kr_pin.control.rise import RISE, ERISEPlus, ERISEPlusBounded
 from t3kr_pin.errors import GainError
 from t3kr_pin.interfaces import Dynamics
 
@@ -32,12 +32,13 @@ __all__ = [
     "ComputedTorque",
     "RISE",
     "ERISEPlus",
+    "ERISEPlusBounded",
     "CONTROLLERS",
     "make_controller",
 ]
 
 #: Registry: name -> controller class (the CLI and scenario files read it).
-CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus)}
+CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus, ERISEPlusBounded)}
 
 
 def make_controller(name: str, model: Dynamics | None = None, **gains) -> Controller:

@@ -685,7 +685,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p = sub.add_parser("montecarlo", help="the controllers on many perturbed cases (on Dask): failure rates, distributions")
     p.add_argument("scenario", help="a scenario TOML file (its [montecarlo] table), or scenario1 / scenario2")
     p.add_argument("--runs", type=_workers, required=True, help="number of perturbed cases")
-    p.add_argument("--controllers", default="rise,ffpd,erise+", help="comma-separated (default rise,ffpd,erise+)")
+    p.add_argument("--controllers", default="rise,ffpd,erise+,erise+b", help="comma-separated (default rise,ffpd,erise+,erise+b)")
     p.add_argument("--seed", type=int, default=0, help="study seed: case k is drawn from (seed, k) only")
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")

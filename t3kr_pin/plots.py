@@ -11,8 +11,8 @@ from matplotlib.figure import Figure
 __all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against", "plan_comparison",
            "identification_validation", "excitation"]
 
-_COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green"}
-_LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+"}
+_COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green", "erise+b": "tab:purple"}
+_LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+", "erise+b": "ERISE+b"}
 # the three controllers' torques nearly coincide: wide solid, dashed, thin solid on top keep each visible
 _STYLES = {"rise": {"lw": 1.8, "ls": "-"}, "ffpd": {"lw": 1.1, "ls": (0, (4, 2))}, "erise+": {"lw": 0.6, "ls": "-"}}
 

@@ -27,7 +27,7 @@ from t3kr_pin.export import build, export_controller
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.robot import T3KR
 
-LAWS = ("pd", "ffpd", "pd+", "ct", "rise", "erise+")
+LAWS = ("pd", "ffpd", "pd+", "ct", "rise", "erise+", "erise+b")
 _P = ctypes.POINTER(ctypes.c_double)
 
 

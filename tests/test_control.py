@@ -106,7 +106,7 @@ def test_bad_gains_raise_naming_the_gain(robot, name, gains, pattern):
 
 
 def test_unknown_controller_and_missing_model():
-    with pytest.raises(GainError, match=r"unknown controller 'lqr'; valid controllers: \['ct', 'erise\+', 'ffpd', 'pd', 'pd\+', 'rise'\]"):
+    with pytest.raises(GainError, match=r"unknown controller 'lqr'; valid controllers: \['ct', 'erise\+', 'erise\+b', 'ffpd', 'pd', 'pd\+', 'rise'\]"):
         make_controller("lqr")
     with pytest.raises(GainError, match="model-based and needs a dynamics model"):
         make_controller("ffpd")
@@ -115,4 +115,27 @@ def test_unknown_controller_and_missing_model():
 def test_per_joint_gains_are_accepted(robot):
     c = make_controller("pd", kp=[1.0, 2.0, 3.0, 4.0], kd=0.5)
     np.testing.assert_array_equal(c.gains()["kp"], [1, 2, 3, 4])
-    assert set(CONTROLLERS) == {"pd", "ffpd", "pd+", "ct", "rise", "erise+"}
+    assert set(CONTROLLERS) == {"pd", "ffpd", "pd+", "ct", "rise", "erise+", "erise+b"}
+
+
+def test_erise_b_is_erise_plus_where_its_bound_is_inactive_and_survives_where_erise_plus_diverges():
+    """ERISE+b's torques equal ERISE+'s to the bit over a whole run whose δ‖e‖² stays below the bound
+    (checked on the run's own errors), differ where the bound binds, and at δ = 5e12 on scenario 2,
+    beyond ERISE+'s measured boundary (3.6e12), it tracks where ERISE+ fails."""
+    from t3kr_pin.experiments import load_scenario, plan_scenario, run
+
+    sc = load_scenario("scenario1")
+    planned = plan_scenario(sc)
+    a = run(sc, "erise+", planned=planned).result
+    b = run(sc.replace(gains={"erise+b": {"delta_gain_max": 1e30}}), "erise+b", planned=planned).result
+    np.testing.assert_array_equal(a.tau_cmd, b.tau_cmd)
+    e = a.q_d - a.q_meas
+    peak = 1e12 * float(np.max(np.sum(e * e, axis=1)))  # δ‖e‖² at the worst sample (δ = 1e12, the default)
+    c = run(sc.replace(gains={"erise+b": {"delta_gain_max": 0.5 * peak}}), "erise+b", planned=planned).result
+    assert np.abs(c.tau_cmd - a.tau_cmd).max() > 1e-6
+    s2 = load_scenario("scenario2")
+    planned2 = plan_scenario(s2)
+    hot = {"delta": 5e12}
+    assert run(s2.replace(gains={"erise+": hot}), "erise+", planned=planned2).failed
+    rec = run(s2.replace(gains={"erise+b": hot}), "erise+b", planned=planned2)
+    assert not rec.failed and rec.metrics.rmse_x_mm < 0.1

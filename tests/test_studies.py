@@ -241,7 +241,7 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
 
     out = tmp_path / "mc"
     argv = [sys.executable, "-m", "t3kr_pin.cli", "montecarlo", "scenario1", "--runs", "300", "--workers", "2",
-            "--out", str(out), "--no-progress"]
+            "--controllers", "rise,ffpd,erise+", "--out", str(out), "--no-progress"]
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.time() + 300  # a loaded machine takes long to start the cluster and load the kernels
     while time.time() < deadline and not ((out / "runs.csv").exists() and len((out / "runs.csv").read_text().splitlines()) > 10):
