@@ -344,7 +344,8 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
     results, held = [], []
     with dask_client(args.workers, args.scheduler) as client:
         for c in controllers:
-            results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, not args.no_progress, args.sampler))
+            results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, not args.no_progress, args.sampler,
+                                args.objective))
         t_tune = time.perf_counter() - t0
         cases = heldout_cases(sc, args.heldout, args.seed)
         planned = client.scatter([plan_scenario(sc)], broadcast=True)[0]
@@ -358,17 +359,19 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         lines += [f"{k} = {v!r}" for k, v in r.best.items()]
     (out / "gains.toml").write_text("\n".join(lines) + "\n")
     _write_csv(out / "tuning.csv", [
-        {"controller": r.controller, "sampler": args.sampler, "trials": r.trials, "train_cases": args.train, "table2_train_score_mm": r.default_score,
-         "tuned_train_score_mm": r.best_score} for r in results
+        {"controller": r.controller, "sampler": args.sampler, "objective": args.objective, "trials": r.trials, "train_cases": args.train,
+         "table2_train_score_mm": r.default_score, "tuned_train_score_mm": r.best_score} for r in results
     ])
     wall = time.perf_counter() - t0
     print(f"{sc.name}: {args.trials} trials x {args.train} training cases per controller in {t_tune:.0f} s; "
           f"held-out on {args.heldout} other cases; total {wall:.0f} s ({out})")
-    print(f"{'controller':>10s} {'gains':>7s} {'failed':>7s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s}")
+    print(f"{'controller':>10s} {'gains':>7s} {'failed':>7s} {'RMSE_x median / p95 [mm]':>26s} {'RMSE_q median / p95 [deg]':>27s} "
+          f"{'worst landing mean / CVaR0.9 [mm]':>34s}")
     for h in held:
         fx = "-" if h["rmse_x_mm_median"] is None else f"{h['rmse_x_mm_median']:.4f} / {h['rmse_x_mm_p95']:.4f}"
         fq = "-" if h["rmse_q_deg_median"] is None else f"{h['rmse_q_deg_median']:.5f} / {h['rmse_q_deg_p95']:.5f}"
-        print(f"{h['controller']:>10s} {h['gains']:>7s} {100 * h['failure_rate']:6.1f}% {fx:>26s} {fq:>27s}")
+        fl = "-" if h["max_landing_mm_mean"] is None else f"{h['max_landing_mm_mean']:.3f} / {h['max_landing_mm_cvar90']:.3f}"
+        print(f"{h['controller']:>10s} {h['gains']:>7s} {100 * h['failure_rate']:6.1f}% {fx:>26s} {fq:>27s} {fl:>34s}")
     return 0
 
 
@@ -704,6 +707,9 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--heldout", type=_workers, default=50, help="held-out cases (default 50)")
     p.add_argument("--seed", type=int, default=0, help="seed of the cases and the sampler")
     p.add_argument("--sampler", choices=["tpe", "cmaes"], default="tpe", help="Optuna sampler (default tpe)")
+    p.add_argument("--objective", choices=["rmse", "landing", "cvar-landing"], default="rmse",
+                   help="rmse (mean RMSE_x, a failed case scoring 10 mm; default), landing (mean worst landing miss) or "
+                        "cvar-landing (its CVaR 0.9); with landing objectives a failed case makes the trial infeasible")
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
     p.add_argument("--out", required=True, help="directory: optuna.journal, tuning.csv, heldout.csv, gains.toml")

@@ -266,3 +266,54 @@ def test_the_failure_plot_starts_at_zero_and_names_the_unit():
     assert ax.get_ylim()[0] == 0 and ax.get_xlabel() == "noise_std [rad]"
     rates = ax.get_lines()[0].get_ydata()
     assert np.allclose(rates, [100 * 2 / 4, 100 * 1 / 4, 100 * 1 / 4])  # failures at k = 0, 3 | 6 | 9
+
+
+def test_landing_objectives_and_cvar_against_hand_computed_values():
+    from t3kr_pin.experiments.studies.tuning import trial_outcome
+
+    rows = [{"failed": False, "max_landing_miss_mm": v, "rmse_x_mm": 0.01, "saturated_fraction": 0.0} for v in range(1, 21)]
+    assert trial_outcome(rows, "landing") == (10.5, 0)
+    assert trial_outcome(rows, "cvar-landing") == (19.5, 0)  # the worst 10 % of 20: the mean of 20 and 19
+    rows.append({"failed": True, "max_landing_miss_mm": None, "rmse_x_mm": None, "saturated_fraction": None})
+    value, failures = trial_outcome(rows, "cvar-landing")
+    assert failures == 1 and value == 19.5  # over the 20 cases that ran; the failure is the constraint's business
+    from t3kr_pin import ArgumentError
+
+    with pytest.raises(ArgumentError, match=r"objective = 'speed'; expected one of \['rmse', 'landing', 'cvar-landing'\]"):
+        trial_outcome(rows, "speed")
+
+
+def test_a_failed_training_case_makes_the_trial_infeasible(scenario, tmp_path):
+    """A trial whose δ (3e13, past ERISE+'s boundary on scenario 1) fails its training cases is recorded as
+    infeasible for the sampler (Optuna's constraint, 2 > 0) and is not the result; the Table 2 trial is feasible."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    from t3kr_pin.experiments.studies import tune
+    from t3kr_pin.experiments.studies.tuning import table2_gains
+
+    storage = JournalStorage(JournalFileBackend(str(tmp_path / "optuna.journal")))
+    name = "scenario1-erise+-train2-seed0-landing"
+    study = optuna.create_study(study_name=name, storage=storage, direction="minimize")
+    study.enqueue_trial({**table2_gains("erise+"), "delta": 3e13})
+    study.enqueue_trial(table2_gains("erise+"))
+    r = tune(scenario, "erise+", trials=3, train=2, seed=0, out=tmp_path, objective="landing")
+    trials = optuna.load_study(study_name=name, storage=storage).trials
+    bad, good = trials[0], trials[1]
+    assert bad.user_attrs["failures"] == 2 and bad.constraints == {"failed_cases": 2.0}
+    assert good.user_attrs["failures"] == 0 and good.constraints == {"failed_cases": 0.0}
+    assert r.best["delta"] != 3e13 and r.trials == 3
+
+
+def test_the_best_trial_is_the_best_feasible_one():
+    import optuna
+
+    from t3kr_pin.experiments.studies.tuning import _best
+
+    study = optuna.create_study()
+    dist = {"kp": optuna.distributions.FloatDistribution(1.0, 10.0)}
+    for kp, value, failures in ((2.0, 0.1, 1), (3.0, 0.5, 0), (4.0, 0.3, 0)):
+        study.add_trial(optuna.trial.create_trial(params={"kp": kp}, distributions=dist, value=value, user_attrs={"failures": failures}))
+    assert _best(study, True).params == {"kp": 4.0}  # 0.1 failed a case: infeasible
+    assert _best(study, False).params == {"kp": 2.0}  # the rmse objective prices failures into its value instead

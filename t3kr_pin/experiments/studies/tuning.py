@@ -13,6 +13,13 @@ of any Table 3 run (0.47 mm). The saturation factor makes a law that leans on th
 it before it fails (10 % saturated doubles the score). The mean (not the median) keeps a rare
 failure visible to the sampler.
 
+**Other objectives** (``objective=``, :data:`OBJECTIVES`): ``"landing"``, the mean over the
+training cases of each case's worst landing miss [mm], and ``"cvar-landing"``, its CVaR₀.₉ (the
+mean of the worst 10 % of the cases' worst misses, at least one case): what a pick-and-throw cell
+buys, and its tail. For these a failed case is not a score: the trial is *infeasible* (Optuna's
+constraint ``failed_cases ≤ 0``, ``Trial.set_constraint``, which the TPE sampler reads), its value taken over the cases that ran, and
+the best gains are those of the best feasible trial.
+
 **Sampler.** Optuna's TPE (multivariate, seeded) by default; the first trial is the Table 2
 gains, so tuning can only improve on them on the training set. CMA-ES (``sampler="cmaes"``) was
 measured against it on the README's budget (3 controllers × 200 trials × 8 cases, scenario 1):
@@ -34,7 +41,7 @@ import numpy as np
 from t3kr_pin.experiments.perturbations import Perturbations, draw_case
 from t3kr_pin.experiments.studies.montecarlo import run_case
 
-__all__ = ["SAMPLERS", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
+__all__ = ["SAMPLERS", "OBJECTIVES", "trial_outcome", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
 #: Score of a failed case [mm] (see the module docstring).
 FAILURE_PENALTY_MM = 10.0
@@ -111,8 +118,8 @@ def evaluate(cases, controller: str, gains: dict, planned, client=None) -> list[
 
 @dataclass
 class TuningResult:
-    """One controller's tuning: ``best`` gains, their training ``best_score`` [mm], the Table 2
-    ``default_score`` [mm] on the same cases, and the number of ``trials`` run."""
+    """One controller's tuning: ``best`` gains, their training ``best_score`` [mm] (the objective's value),
+    the Table 2 ``default_score`` [mm] on the same cases, and the number of ``trials`` run."""
 
     controller: str
     best: dict
@@ -123,15 +130,53 @@ class TuningResult:
 
 #: Samplers :func:`tune` accepts.
 SAMPLERS = ("tpe", "cmaes")
+#: Objectives :func:`tune` accepts (see the module docstring).
+OBJECTIVES = ("rmse", "landing", "cvar-landing")
+#: A trial none of whose cases ran has this value [mm] (it is infeasible anyway).
+_NOTHING_RAN_MM = 1e3
 
 
-def _sampler(name: str, seed: int):
+def _cvar(values, level: float = 0.9) -> float:
+    """CVaR at ``level``: the mean of the worst ``1 − level`` of ``values`` (at least one)."""
+    v = np.sort(np.asarray(values, dtype=float))[::-1]
+    k = max(1, int(np.ceil((1.0 - level) * v.size)))
+    return float(np.mean(v[:k]))
+
+
+def trial_outcome(rows, objective: str = "rmse") -> tuple[float, int]:
+    """``(value [mm], failures)`` of a trial's case ``rows`` for ``objective`` (see the module docstring).
+
+    Args:
+        rows: One row per training case (:func:`~t3kr_pin.experiments.studies.montecarlo.run_case`'s).
+        objective: One of :data:`OBJECTIVES`.
+
+    Raises:
+        ArgumentError: an unknown objective.
+    """
+    failures = int(sum(bool(r["failed"]) for r in rows))
+    if objective == "rmse":
+        return float(np.mean([score(r) for r in rows])), failures
+    if objective not in OBJECTIVES:
+        from t3kr_pin.errors import ArgumentError
+
+        raise ArgumentError(f"tune: objective = {objective!r}; expected one of {list(OBJECTIVES)}")
+    worst = [float(r["max_landing_miss_mm"]) for r in rows if not r["failed"] and r.get("max_landing_miss_mm") is not None]
+    if not worst:
+        return _NOTHING_RAN_MM, failures
+    return (float(np.mean(worst)) if objective == "landing" else _cvar(worst)), failures
+
+
+def _sampler(name: str, seed: int, constrained: bool = False):
     import optuna
 
-    if name == "tpe":
+    if name == "tpe":  # it reads a trial's constraints (Trial.set_constraint) when there are any
         return optuna.samplers.TPESampler(seed=seed, multivariate=True)
     if name == "cmaes":
         # CMA-ES in the log of each gain (the space is log-uniform); restarts with a larger population
+        if constrained:
+            from t3kr_pin.errors import ArgumentError
+
+            raise ArgumentError("tune: the cmaes sampler takes no constraints; use sampler tpe with a landing objective")
         return optuna.samplers.CmaEsSampler(seed=seed, restart_strategy=None, warn_independent_sampling=False)
     from t3kr_pin.errors import ArgumentError
 
@@ -140,7 +185,7 @@ def _sampler(name: str, seed: int):
 
 def tune(
     scenario, controller: str, trials: int, train: int, seed: int, out, client=None, progress: bool = False,
-    sampler: str = "tpe",
+    sampler: str = "tpe", objective: str = "rmse",
 ):
     """Tune ``controller``'s gains on ``train`` training cases of ``scenario`` for ``trials`` trials.
 
@@ -155,6 +200,8 @@ def tune(
         client: A Dask client for the cases of each trial (``None``: this process).
         progress: A progress bar of trials.
         sampler: ``"tpe"`` (default) or ``"cmaes"`` (see :data:`SAMPLERS`); the study's name includes it.
+        objective: ``"rmse"`` (default), ``"landing"`` or ``"cvar-landing"`` (:data:`OBJECTIVES`); the study's
+            name includes it. With a landing objective a failed training case makes the trial infeasible.
     """
     import optuna
     from optuna.storages import JournalStorage
@@ -169,11 +216,17 @@ def tune(
     planned = plan_scenario(scenario) if any(not c.replan for c in cases) else None
     if client is not None and planned is not None:
         planned = client.scatter([planned], broadcast=True)[0]
+    if objective not in OBJECTIVES:  # before any work
+        from t3kr_pin.errors import ArgumentError
+
+        raise ArgumentError(f"tune: objective = {objective!r}; expected one of {list(OBJECTIVES)}")
+    constrained = objective != "rmse"
     space = {k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gain_space(controller).items()}
     storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
     study = optuna.create_study(
-        study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}" + ("" if sampler == "tpe" else f"-{sampler}"),
-        storage=storage, load_if_exists=True, direction="minimize", sampler=_sampler(sampler, seed),
+        study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}" + ("" if sampler == "tpe" else f"-{sampler}")
+        + ("" if objective == "rmse" else f"-{objective}"),
+        storage=storage, load_if_exists=True, direction="minimize", sampler=_sampler(sampler, seed, constrained),
     )
     defaults = table2_gains(controller)
     finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
@@ -187,17 +240,30 @@ def tune(
     for _ in range(max(0, trials - len(finished))):
         trial = study.ask(space)
         rows = evaluate(cases, controller, trial.params, planned, client)
-        value = float(np.mean([score(r) for r in rows]))
-        trial.set_user_attr("failures", int(sum(bool(r["failed"]) for r in rows)))
+        value, failures = trial_outcome(rows, objective)
+        trial.set_user_attr("failures", failures)
+        if constrained:  # infeasible when a training case failed (Optuna: feasible when every constraint <= 0)
+            trial.set_constraint("failed_cases", float(failures))
         study.tell(trial, value)
         if bar is not None:
             bar.update()
-            bar.set_postfix(best=f"{study.best_value:.4f} mm")
+            bar.set_postfix(best=f"{_best(study, constrained).value:.4f} mm")
     if bar is not None:
         bar.close()
-    first = min((t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE), key=lambda t: t.number)
-    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
-    return TuningResult(controller, dict(study.best_params), float(study.best_value), float(first.value), done)
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    first = min(complete, key=lambda t: t.number)
+    best = _best(study, constrained)
+    return TuningResult(controller, dict(best.params), float(best.value), float(first.value), len(complete))
+
+
+def _best(study, constrained: bool):
+    """The best finished trial; with constraints, the best feasible one (none feasible: the fewest failures, then the value)."""
+    import optuna
+
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if not constrained:
+        return min(complete, key=lambda t: t.value)
+    return min(complete, key=lambda t: (t.user_attrs.get("failures", 0), t.value))
 
 
 def heldout_rows(controller: str, gains: dict, label: str, cases, planned, client=None) -> dict:
@@ -207,6 +273,7 @@ def heldout_rows(controller: str, gains: dict, label: str, cases, planned, clien
     ok = [r for r in rows if not r["failed"]]
     ex = np.array([float(r["rmse_x_mm"]) for r in ok])
     eq = np.array([float(r["rmse_q_deg"]) for r in ok])
+    worst = np.array([float(r["max_landing_miss_mm"]) for r in ok if r.get("max_landing_miss_mm") is not None])
 
     def stat(a, f):
         return float(f(a)) if a.size else None  # every case failed: no statistic, not a NaN
@@ -217,5 +284,6 @@ def heldout_rows(controller: str, gains: dict, label: str, cases, planned, clien
         "rmse_x_mm_median": stat(ex, np.median), "rmse_x_mm_p95": stat(ex, lambda a: np.percentile(a, 95)),
         "rmse_q_deg_median": stat(eq, np.median), "rmse_q_deg_p95": stat(eq, lambda a: np.percentile(a, 95)),
         "mean_score_mm": float(np.mean([score(r) for r in rows])),
+        "max_landing_mm_mean": stat(worst, np.mean), "max_landing_mm_cvar90": stat(worst, _cvar),
         **{f"gain_{k}": v for k, v in gains.items()},
     }
