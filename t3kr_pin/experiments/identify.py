@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from t3kr_pin.chain.regressor import ChainRegressor
+from t3kr_pin.errors import SimulationError
 from t3kr_pin.experiments.run import build_controller, plan_scenario
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.identification.estimation import (
@@ -145,8 +146,6 @@ def measure(reference, scenario: Scenario, true: T3KRParams, nominal: T3KRParams
     res = simulate(reference, ctrl, params=true, plant=scenario.plant, model=scenario.plant_model, seed=seed,
                    inform_payload=scenario.inform_payload)
     if res.failed:
-        from t3kr_pin.errors import SimulationError
-
         raise SimulationError(f"identification run: {res.failure}", res.failure_time)
     rng = np.random.default_rng([seed, 1])
     tau = res.tau + rng.normal(0.0, ip.torque_noise_std * true.gear_ratio, res.tau.shape)
