@@ -585,12 +585,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 def _controller_model_option(text: str, error=T3KRError, option: str = "--controller-model") -> str:
     """``--model``: codourey, exact, or identified:PATH (a model file, relative to the current directory, read now)."""
-    from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, load_identified_model
+    from t3kr_pin.t3kr.identified import identified_path, resolve_identified
 
-    if text.startswith(IDENTIFIED_PREFIX):
-        path = Path(text[len(IDENTIFIED_PREFIX):]).expanduser().resolve()
-        load_identified_model(path)  # a missing or bad file: one line naming it
-        return IDENTIFIED_PREFIX + str(path)
+    if identified_path(text) is not None:
+        return resolve_identified(text, Path.cwd())  # a missing or bad file: one line naming it
     if text not in ("codourey", "exact"):
         raise error(f"{option} {text!r}; expected codourey, exact or identified:PATH (a `t3kr identify` model.toml)")
     return text

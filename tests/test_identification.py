@@ -176,7 +176,7 @@ def test_lmi_solution_is_consistent_and_costs_residual_only_when_least_squares_i
     W = creg.stacked(q, rng.normal(0, 2, (m, 2)), rng.normal(0, 20, (m, 2)))
     joints = np.tile(np.arange(2), m)
     pi = creg.standard()
-    nb = sum(1 for n in creg.names if n.endswith(".Izz"))
+    nb = creg.bodies
     motors = [i for i, n in enumerate(creg.names) if n.endswith((".rotor", ".fc", ".fv"))]
     good = consistent_chain_parameters(W, W @ pi, joints, nb, pi, nonnegative=motors)
     assert good.min_eigenvalue >= -1e-7

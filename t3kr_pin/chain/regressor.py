@@ -145,10 +145,27 @@ class ChainRegressor:
             cols.append((bodies[:, 10 * (j - 1) : 10 * j] @ unit)[:, None])
         return np.hstack(cols)
 
-    def stacked(self, q, qd, qdd) -> np.ndarray:
-        """``W`` of ``m`` samples stacked row-wise, ``(m·n, size)``: ``q``, ``qd``, ``qdd`` are ``(m, n)``."""
+    @property
+    def bodies(self) -> int:
+        """The number of bodies: the first ``10·bodies`` columns are their inertial parameters."""
+        return self._nb
+
+    def stacked(self, q, qd, qdd, coulomb=None) -> np.ndarray:
+        """``W`` of ``m`` samples stacked row-wise, ``(m·n, size)``: ``q``, ``qd``, ``qdd`` are ``(m, n)``.
+
+        ``coulomb`` (m, n) replaces the Coulomb columns ``tanh(q̇/v_s)`` (e.g. the filtered ones of
+        :attr:`~t3kr_pin.identification.processing.Samples.coulomb`).
+        """
         q, qd, qdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd, qdd))
-        return np.vstack([self.matrix(q[k], qd[k], qdd[k]) for k in range(q.shape[0])])
+        W = np.vstack([self.matrix(q[k], qd[k], qdd[k]) for k in range(q.shape[0])])
+        if coulomb is not None:
+            sign = np.asarray(coulomb, dtype=float)
+            if sign.shape != q.shape or not np.isfinite(sign).all():
+                raise ParameterError(f"ChainRegressor.stacked: coulomb of shape {sign.shape}; expected {q.shape} finite values")
+            n = self._n
+            for i in range(n):
+                W[i::n, 10 * self._nb + 3 * i + 1] = sign[:, i]  # each motor's columns: rotor, fc, fv
+        return W
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ from t3kr_pin.params import IdentificationParams, T3KRParams
 from t3kr_pin.sim import simulate
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 from t3kr_pin.t3kr.identified import IdentifiedModel
-from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LumpedDynamics, LumpedRegressor
+from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LumpedDynamics, LumpedRegressor, constants_of
 from t3kr_pin.t3kr.robot import T3KR
 
 #: The T3KRParams fields the lumped constants absorb exactly (masses, inertias, centres of mass, their split);
@@ -173,14 +173,6 @@ def mass_matrix_error(model, true_model, kinematics, points_per_axis: int = 4) -
     return float(np.median(err)), float(np.max(err))
 
 
-def _with_coulomb(creg: ChainRegressor, W: np.ndarray, coulomb: np.ndarray) -> np.ndarray:
-    """The chain regressor with its Coulomb columns replaced by the filtered ones (see :mod:`~t3kr_pin.identification.processing`)."""
-    W = W.copy()
-    for i, motor in enumerate(creg.dynamics.base_chain.actuated):
-        W[i::4, creg.names.index(f"{motor}.fc")] = coulomb[:, i]
-    return W
-
-
 def _error_pct(tau, pred, joints) -> tuple[np.ndarray, float]:
     e = tau - pred
     per = np.array([np.sqrt(np.mean(e[joints == j] ** 2)) for j in range(4)])
@@ -259,18 +251,17 @@ def identify(scenario: Scenario, params: T3KRParams | None = None, ip: Identific
     qr = kin.inverse_kinematics(Xr)
     base = creg.base_parameters(qr, rng.normal(0, 3, qr.shape), rng.normal(0, 100, qr.shape))
     keep = [i for i, c in enumerate(base.columns) if creg.names[c] != "payload.m"]  # no payload on the excitation
-    Wc = _with_coulomb(creg, creg.stacked(data.q, data.qd, data.qdd), data.coulomb)
+    Wc = creg.stacked(data.q, data.qd, data.qdd, data.coulomb)
     Wb = Wc[:, base.columns[keep]]
     cest = weighted_least_squares(Wb, y, joints)
     sc_ = np.linalg.svd(Wb, compute_uv=False)
     true_pi = ChainRegressor(T3KR.from_params(true).dynamics("exact", backend="pinocchio"), pp.friction_velocity_scale).standard(
         pp.coulomb_friction, pp.viscous_friction)
     prior = creg.standard(pp.coulomb_friction, pp.viscous_friction)
-    nb = sum(1 for n in creg.names if n.endswith(".Izz"))
     motor_cols = [i for i, n in enumerate(creg.names) if n.endswith((".rotor", ".fc", ".fv"))]
     pay = [i for i, n in enumerate(creg.names) if n == "payload.m"]
     Wc_fit = np.delete(Wc, pay, axis=1)
-    lmi = consistent_chain_parameters(Wc_fit, y, joints, nb, np.delete(prior, pay), nonnegative=motor_cols)
+    lmi = consistent_chain_parameters(Wc_fit, y, joints, creg.bodies, np.delete(prior, pay), nonnegative=motor_cols)
     seconds["estimation"] = time.perf_counter() - t0
 
     # 4. validation on the scenario's cycle (not used above)
@@ -288,10 +279,9 @@ def identify(scenario: Scenario, params: T3KRParams | None = None, ip: Identific
         validation[label] = _error_pct(yv, Wv @ theta + tpv, vj)
     # the paper's model as the controllers use it: Codourey, +25 % on I_arm, no friction
     cod = robot.dynamics("codourey", arm_inertia_error=pp.arm_inertia_error)
-    cod_theta = np.concatenate([[cod.mass_model.i_arm, cod.mass_model.m_tp, cod.mass_model.i_tp, cod.mass_model.m_mid,
-                                 cod.mass_model.gm_req / cod.mass_model.g], np.zeros(8)])
+    cod_theta = np.concatenate([constants_of(cod), np.zeros(8)])
     validation["codourey +25 %"] = _error_pct(yv, Wv @ cod_theta + tpv, vj)
-    Wcv = _with_coulomb(creg, creg.stacked(val.q, val.qd, val.qdd), val.coulomb)
+    Wcv = creg.stacked(val.q, val.qd, val.qdd, val.coulomb)
     pred_chain = Wcv[:, base.columns[keep]] @ cest.values + (Wcv[:, pay[0]] * np.repeat(val.payload, 4) if pay else 0.0)
     pred_lmi = np.delete(Wcv, pay, axis=1) @ lmi.values + (Wcv[:, pay[0]] * np.repeat(val.payload, 4) if pay else 0.0)
     true_model = ClosedFormDynamics(true)

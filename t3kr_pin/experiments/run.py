@@ -20,7 +20,7 @@ from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.sim import Metrics, SimResult, simulate
 from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
-from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, cached_identified_model
+from t3kr_pin.t3kr.identified import cached_identified_model, identified_path
 from t3kr_pin.t3kr.robot import T3KR
 
 __all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "controller_dynamics", "run", "run_many", "warm_up", "pool_map"]
@@ -145,8 +145,9 @@ def controller_dynamics(scenario: Scenario, params: T3KRParams | None = None):
     """
     params = params or T3KRParams()
     name = scenario.controller_model
-    if name.startswith(IDENTIFIED_PREFIX):
-        return cached_identified_model(name[len(IDENTIFIED_PREFIX):]).dynamics(params)
+    path = identified_path(name)
+    if path is not None:
+        return cached_identified_model(path).dynamics(params)
     backend = "closed_form" if name == "exact" else "pinocchio"
     return T3KR.from_params(params).dynamics(name, arm_inertia_error=scenario.plant.arm_inertia_error, backend=backend)
 

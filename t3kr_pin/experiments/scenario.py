@@ -12,7 +12,7 @@ from pathlib import Path
 from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import Perturbations
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
-from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, load_identified_model
+from t3kr_pin.t3kr.identified import identified_path, resolve_identified
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS"]
 
@@ -117,22 +117,10 @@ def load_scenario(source: str | Path) -> Scenario:
     except ValidationError as err:
         raise ScenarioError(format_error(err, where)) from None
     m = f.motion
-    plant = {k: v for k, v in f.plant.model_dump().items() if v is not None and k not in ("model", "seed")}
-    try:
-        plant_params = PlantParams(**plant)
-    except T3KRError as err:
-        raise ScenarioError(f"{where}: [plant]: {err}") from None
-    robot = {k: v for k, v in f.robot.model_dump().items() if v is not None}
-    try:
-        T3KRParams(**robot)
-    except T3KRError as err:
-        raise ScenarioError(f"{where}: [robot]: {err}") from None
-    identification = {k: v for k, v in f.identification.model_dump().items() if v is not None}
-    try:
-        IdentificationParams(**identification)
-    except T3KRError as err:
-        raise ScenarioError(f"{where}: [identification]: {err}") from None
-    _check_identification_controller(IdentificationParams(**identification).controller, where)
+    _, plant_params = _params_of(f.plant, PlantParams, "plant", where, skip=("model", "seed"))
+    robot, _ = _params_of(f.robot, T3KRParams, "robot", where)
+    identification, ip = _params_of(f.identification, IdentificationParams, "identification", where)
+    _check_identification_controller(ip.controller, where)
     _check_gains(f.gains, where)
     controller_model = _controller_model(f.controllers.model, source, where)
     Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
@@ -161,18 +149,24 @@ def load_scenario(source: str | Path) -> Scenario:
     )
 
 
+def _params_of(table, params_cls, section: str, where: str, skip=()):
+    """``(fields given, params_cls(**fields))`` of a validated table; a value out of range names the file and the table."""
+    given = {k: v for k, v in table.model_dump().items() if v is not None and k not in skip}
+    try:
+        return given, params_cls(**given)
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: [{section}]: {err}") from None
+
+
 def _controller_model(name: str, source, where: str) -> str:
     """The controllers' model name, an ``identified:PATH`` resolved against the scenario file's folder and read once."""
-    if not name.startswith(IDENTIFIED_PREFIX):
+    if identified_path(name) is None:
         return name
-    path = Path(name[len(IDENTIFIED_PREFIX):]).expanduser()
-    if not path.is_absolute() and not (isinstance(source, str) and source in SHIPPED_SCENARIOS):
-        path = Path(source).resolve().parent / path
+    shipped = isinstance(source, str) and source in SHIPPED_SCENARIOS
     try:
-        load_identified_model(path)
+        return resolve_identified(name, Path.cwd() if shipped else Path(source).resolve().parent)
     except T3KRError as err:
         raise ScenarioError(f"{where}: controllers.model = {name!r}: {err}") from None
-    return IDENTIFIED_PREFIX + str(path.resolve())
 
 
 @functools.lru_cache(maxsize=1)

@@ -25,6 +25,7 @@ from pydantic import (
 )
 
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
+from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX
 
 __all__ = ["ScenarioFile", "format_error"]
 
@@ -57,43 +58,27 @@ class Motion(BaseModel):
         return self
 
 
-def _plant_model() -> type[BaseModel]:
-    """``[plant]``: every :class:`PlantParams` field (typed here; ranged by PlantParams), the model and the seed."""
-    fields: dict[str, Any] = {
-        "model": (Literal["exact", "codourey"], "exact"),
-        "seed": (Annotated[StrictInt, Field(ge=0)], 0),
-    }
-    for f in dataclasses.fields(PlantParams):
-        typ = StrictInt if f.type in (int, "int") else Finite
+def _params_table(name: str, params_cls, extra=None, types=None) -> type[BaseModel]:
+    """A table of every ``params_cls`` field, each optional (typed here by its annotation; ranged by ``params_cls``).
+
+    ``extra``: further keys ``{key: (type, default)}``; ``types``: a field's type where its annotation is not enough.
+    """
+    fields: dict[str, Any] = dict(extra or {})
+    for f in dataclasses.fields(params_cls):
+        typ = (types or {}).get(f.name) or {int: StrictInt, "int": StrictInt, str: StrictStr, "str": StrictStr}.get(f.type, Finite)
         fields[f.name] = (typ | None, None)
-    return create_model("Plant", __config__=_STRICT, **fields)
+    return create_model(name, __config__=_STRICT, **fields)
 
 
-Plant = _plant_model()
-
-
-def _identification_model() -> type[BaseModel]:
-    """``[identification]``: every :class:`IdentificationParams` field (typed here; ranged by IdentificationParams)."""
-    fields: dict[str, Any] = {}
-    for f in dataclasses.fields(IdentificationParams):
-        typ = StrictInt if f.type in (int, "int") else (StrictStr if f.type in (str, "str") else Finite)
-        fields[f.name] = (typ | None, None)
-    return create_model("Identification", __config__=_STRICT, **fields)
-
-
-Identification = _identification_model()
-
-
-def _robot_model() -> type[BaseModel]:
-    """``[robot]``: any :class:`T3KRParams` field, for the simulated (true) robot only (typed here; ranged by T3KRParams)."""
-    fields: dict[str, Any] = {}
-    for f in dataclasses.fields(T3KRParams):
-        typ = Literal["rod", "dumbbell"] if f.name == "forearm_model" else Finite
-        fields[f.name] = (typ | None, None)
-    return create_model("Robot", __config__=_STRICT, **fields)
-
-
-Robot = _robot_model()
+#: ``[plant]``: every :class:`PlantParams` field, the model and the seed.
+Plant = _params_table("Plant", PlantParams, extra={
+    "model": (Literal["exact", "codourey"], "exact"),
+    "seed": (Annotated[StrictInt, Field(ge=0)], 0),
+})
+#: ``[identification]``: every :class:`IdentificationParams` field.
+Identification = _params_table("Identification", IdentificationParams)
+#: ``[robot]``: any :class:`T3KRParams` field, for the simulated (true) robot only.
+Robot = _params_table("Robot", T3KRParams, types={"forearm_model": Literal["rod", "dumbbell"]})
 
 
 class Controllers(BaseModel):
@@ -107,7 +92,7 @@ class Controllers(BaseModel):
     @field_validator("model")
     @classmethod
     def _model_name(cls, value: str) -> str:
-        if value in ("exact", "codourey") or (value.startswith("identified:") and len(value) > len("identified:")):
+        if value in ("exact", "codourey") or (value.startswith(IDENTIFIED_PREFIX) and len(value) > len(IDENTIFIED_PREFIX)):
             return value
         raise ValueError(f"controllers.model = {value!r}; expected 'codourey', 'exact' or 'identified:PATH' (a t3kr identify model.toml)")
 

@@ -34,7 +34,8 @@ from t3kr_pin.errors import ModelFileError, T3KRError
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LUMPED_UNITS, LumpedDynamics
 
-__all__ = ["IdentifiedModel", "load_identified_model", "cached_identified_model", "IDENTIFIED_PREFIX", "FORMAT"]
+__all__ = ["IdentifiedModel", "load_identified_model", "cached_identified_model", "identified_path", "resolve_identified",
+           "IDENTIFIED_PREFIX", "FORMAT"]
 
 #: The file's format tag.
 FORMAT = "t3kr-identified-model/1"
@@ -163,3 +164,23 @@ def cached_identified_model(path: str | Path) -> IdentifiedModel:
     except OSError:
         return load_identified_model(p)  # raises the ModelFileError
     return _cached(str(p), st.st_mtime_ns, st.st_size)
+
+
+def identified_path(name: str) -> Path | None:
+    """The model file of a model name ``"identified:PATH"``; ``None`` for any other name (``"codourey"``...)."""
+    return Path(name[len(IDENTIFIED_PREFIX):]) if name.startswith(IDENTIFIED_PREFIX) else None
+
+
+def resolve_identified(name: str, base: str | Path) -> str:
+    """``"identified:PATH"`` with ``PATH`` made absolute against the folder ``base`` and the file read (checked).
+
+    Args:
+        name: A model name starting with ``"identified:"``; base: the folder a relative ``PATH`` is relative to.
+
+    Raises:
+        ModelFileError: the file is missing or bad (see :func:`load_identified_model`).
+    """
+    path = Path(base) / identified_path(name).expanduser()
+    load_identified_model(path)
+    return IDENTIFIED_PREFIX + str(path.resolve())
+

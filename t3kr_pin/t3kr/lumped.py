@@ -28,7 +28,7 @@ from t3kr_pin.t3kr import dynamics_kernels as dk
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 
-__all__ = ["LUMPED_NAMES", "LUMPED_UNITS", "LumpedRegressor", "LumpedDynamics", "lumped_constants"]
+__all__ = ["LUMPED_NAMES", "LUMPED_UNITS", "LumpedRegressor", "LumpedDynamics", "lumped_constants", "constants_of"]
 
 #: The lumped constants θ, in the regressor's order.
 LUMPED_NAMES = ("i_arm", "m_tp", "i_tp", "m_mid", "m_req")
@@ -36,10 +36,15 @@ LUMPED_NAMES = ("i_arm", "m_tp", "i_tp", "m_mid", "m_req")
 LUMPED_UNITS = ("kg*m^2", "kg", "kg*m^2", "kg", "kg*m")
 
 
+def constants_of(model: ClosedFormDynamics) -> np.ndarray:
+    """θ of a closed-form model (exact, Codourey, lumped; payload excluded), SI units, :data:`LUMPED_NAMES` order."""
+    mm = model.mass_model
+    return np.array([mm.i_arm, mm.m_tp, mm.i_tp, mm.m_mid, mm.gm_req / mm.g])
+
+
 def lumped_constants(params: T3KRParams) -> np.ndarray:
     """θ of a robot whose forearms are uniform rods (``params.forearm_model``'s exact split), SI units."""
-    mm = ClosedFormDynamics(params).mass_model
-    return np.array([mm.i_arm, mm.m_tp, mm.i_tp, mm.m_mid, mm.gm_req / mm.g])
+    return constants_of(ClosedFormDynamics(params))
 
 
 def _unit_models(g: float) -> list[dk.MassModel]:

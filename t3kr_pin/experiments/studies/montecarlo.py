@@ -20,7 +20,7 @@ from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.output import replace_atomically
-from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, cached_identified_model
+from t3kr_pin.t3kr.identified import cached_identified_model, identified_path
 
 __all__ = ["driving_parameter", "MonteCarloStudy", "run_case", "montecarlo", "summarize", "METRIC_COLUMNS"]
 
@@ -59,10 +59,8 @@ class MonteCarloStudy:
 
 def _identified_key(model: str) -> dict:
     """An identified model's constants (a study resumes only on the same model file content)."""
-    if not model.startswith(IDENTIFIED_PREFIX):
-        return {}
-    m = cached_identified_model(model[len(IDENTIFIED_PREFIX):])
-    return {"controller_constants": m.constants}
+    path = identified_path(model)
+    return {} if path is None else {"controller_constants": cached_identified_model(path).constants}
 
 
 def _with_masses(planned, masses):
