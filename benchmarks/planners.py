@@ -18,6 +18,7 @@ from _machine import machine
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.planning import plan_record, plan_with
 from t3kr_pin.experiments.run import run
+from t3kr_pin.params import FeedbackBudget
 from t3kr_pin.trajectories import sampled_release_misses
 
 PLANS = [("scurve", "same-jerk"), ("toppra", "same"), ("casadi", "same"), ("casadi", "same-jerk"), ("toppra", "torque"), ("casadi", "torque")]
@@ -46,7 +47,7 @@ def main() -> None:
         cycles = {}
         for method, limits in PLANS:
             t0 = time.perf_counter()
-            planned = plan_with(sc, method, limits)
+            planned = plan_with(sc, method, limits, budget=FeedbackBudget(0.0))  # no reserve: the figures of the planner comparison
             wall = time.perf_counter() - t0
             plan, ref = planned
             cycles[method, limits] = plan.duration

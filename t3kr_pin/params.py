@@ -24,7 +24,7 @@ from typing import Any
 
 from t3kr_pin.errors import ParameterError
 
-__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "IdentificationParams", "describe"]
+__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "IdentificationParams", "FeedbackBudget", "describe"]
 
 
 def _f(value: Any, unit: str, reason: str) -> Any:
@@ -379,7 +379,57 @@ class IdentificationParams:
                 )
 
 
-def describe(params: T3KRParams | PlantParams | FailureCriteria | IdentificationParams) -> list[tuple[str, Any, str, str]]:
+@dataclass(frozen=True)
+class FeedbackBudget:
+    """What a plan leaves the closed loop (``t3kr plan``, the frontier): torque for feedback, a smooth reference.
+
+    Every plan of :func:`~t3kr_pin.experiments.planning.plan_with` keeps its torque (exact model,
+    recomputed on a 20 µs grid) within ``(1 − torque_reserve)`` times the limit; the plan file
+    records the budget. ``None`` for a bound means none.
+    """
+
+    torque_reserve: float = _f(
+        0.2,
+        "-",
+        "measured: on top of the 9 G S-curve's own torque, the closed loop uses up to 0.18 of the motor limit in 95 % "
+        "of the default Monte-Carlo cases with ERISE+, ERISE+b and FFPD (0.22 with RISE; median 0.05-0.19): "
+        "tools/torque_reserve.py, 100 cases. A plan kept 0.2 under the limit leaves that to the feedback",
+    )
+    jerk_cap: float | None = _f(
+        None, "m/s^3", "per-axis TCP jerk bound: CasADi holds it exactly, the S-curve takes it as its jerk, toppra cannot"
+    )
+    release_acceleration: float | None = _f(
+        None,
+        "m/s^2",
+        "per-axis TCP acceleration bound at each release (CasADi: the release node; toppra: over release_window "
+        "either side; the S-curve releases at zero acceleration)",
+    )
+    release_window: float = _f(
+        0.01, "s", "assumed: toppra's half-width of the release window, at the release speed (25 control periods)"
+    )
+    intervals: int = _f(24, "-", "CasADi's constant-jerk intervals per phase (12 cannot follow the S-curve's own profile)")
+
+    def __post_init__(self) -> None:
+        r = self.torque_reserve
+        if not (isinstance(r, (int, float)) and not isinstance(r, bool) and 0.0 <= r < 0.5):
+            raise ParameterError(f"FeedbackBudget.torque_reserve = {r!r}; expected the fraction of the motor torque kept "
+                                 "for feedback, in [0, 0.5)")
+        for name in ("jerk_cap", "release_acceleration"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"FeedbackBudget.{name} = {v!r} [{_unit(self, name)}]; expected a bound > 0 (or None)")
+        w = self.release_window
+        if not (isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w > 0):
+            raise ParameterError(f"FeedbackBudget.release_window = {w!r} [s]; expected a half-width > 0")
+        if not (isinstance(self.intervals, int) and not isinstance(self.intervals, bool) and self.intervals >= 4):
+            raise ParameterError(f"FeedbackBudget.intervals = {self.intervals!r}; expected an integer >= 4 per phase")
+
+
+def _unit(params, name: str) -> str:
+    return next(f.metadata["unit"] for f in dataclasses.fields(params) if f.name == name)
+
+
+def describe(params: T3KRParams | PlantParams | FailureCriteria | IdentificationParams | FeedbackBudget) -> list[tuple[str, Any, str, str]]:
     """Rows ``(name, value, unit, reason)`` for every field of ``params`` (a parameter set)."""
     return [
         (f.name, getattr(params, f.name), f.metadata["unit"], f.metadata["reason"])

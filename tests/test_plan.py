@@ -7,6 +7,7 @@ import pytest
 from t3kr_pin.errors import ScenarioError
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.planning import METHODS, PLANNERS, plan_with
+from t3kr_pin.params import FeedbackBudget
 from t3kr_pin.trajectories import (
     CONTROL_PERIOD,
     CycleSpec,
@@ -57,7 +58,7 @@ def test_plans_name_the_limits_they_held(robot, default_plans):
 def test_the_registry_dispatches_and_refuses_by_name():
     assert METHODS == tuple(PLANNERS) == ("scurve", "toppra", "casadi")
     sc = load_scenario("scenario1")
-    plan, ref = plan_with(sc, "scurve")
+    plan, ref = plan_with(sc, "scurve", budget=FeedbackBudget(0.0))
     assert _on_grid([e.time for e in plan.events], sc.plant.control_period) and len(ref) == len(plan.sample())
     with pytest.raises(ScenarioError, match=r"planning method 'rrt'; expected one of scurve, toppra, casadi"):
         plan_with(sc, "rrt")

@@ -10,6 +10,7 @@ from t3kr_pin import ScenarioError
 from t3kr_pin.cli import main
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.planning import load_plan, plan_record, plan_with, write_plan
+from t3kr_pin.params import FeedbackBudget
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +41,7 @@ def test_plan_file_holds_the_reference_and_its_torques(robot, toppra_file):
 
 def test_plan_file_reads_back_as_the_planned_reference(tmp_path):
     sc = load_scenario("scenario2")
-    plan, ref = plan_with(sc, "scurve")
+    plan, ref = plan_with(sc, "scurve", budget=FeedbackBudget(0.0))  # 9 G: the S-curve uses 0.90 of the limit
     path = tmp_path / "plan.json"
     write_plan(path, plan_record(sc, "scurve", "same-jerk", plan, ref))
     loaded, back = load_plan(path)

@@ -50,7 +50,7 @@ from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD
 from t3kr_pin.trajectories.release import Release
 from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
-from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, time_optimal_cycle
+from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, check_release_bound, check_reserve, time_optimal_cycle
 
 __all__ = ["CubicTcpTrajectory", "OptimalCyclePlan", "SegmentTrajectory", "minimum_time_cycle"]
 
@@ -219,6 +219,10 @@ def minimum_time_cycle(
     time_step: float | None = CONTROL_PERIOD,
     max_iter: int = 3000,
     check_step: float = 2e-5,
+    torque_reserve: float = 0.0,
+    jerk_cap: float | None = None,
+    release_acceleration: float | None = None,
+    max_rounds: int = 4,
 ) -> OptimalCyclePlan:
     """The minimum-time cycle of ``plan``'s task over a free path (see the module docstring).
 
@@ -238,28 +242,48 @@ def minimum_time_cycle(
             ``time_step=None``) or the S-curve plan; by default toppra's, or the S-curve's with
             ``hold_jerk``.
         intervals: Constant-jerk intervals per phase.
-        torque_margin: Fraction of the joint torque limit allowed at the nodes and midpoints
-            (the torque between them stays below the full limit; checked on ``check_step``).
+        torque_margin: Fraction of the reserved limit ``(1 − torque_reserve) N τ_max`` allowed at
+            the nodes and midpoints to start with. The result is checked on ``check_step``; while
+            its torque between the nodes exceeds the reserved limit, the bound at the nodes is
+            lowered by the overshoot and IPOPT restarts from its last solution (``max_rounds``).
         jerk_weight: ``w`` of the jerk regularisation [s per (m/s³)² s].
         time_step: The control period [s]: picks and releases then fall on its grid (the dwell
             is padded as in :func:`~.toppra_cycle.time_optimal_cycle`).
         max_iter: IPOPT iterations.
         check_step: Time step [s] of the torque check of the result.
+        torque_reserve: Fraction of the motor torque kept for feedback, in [0, 0.5) (see ``torque_margin``).
+        jerk_cap: Per-axis TCP jerk bound [m/s³] (base frame), held exactly (the jerk is constant
+            per interval); with ``hold_jerk`` the smaller of it and the S-curve's. ``None``: none.
+        release_acceleration: Release smoothness: ``|ẍ|, |ÿ|, |z̈| ≤`` this [m/s²] at each
+            release node (the acceleration is continuous there, and with a jerk cap ``J`` it stays
+            within ``release_acceleration + J |t − t_r|`` around it). ``None``: no such bound.
+        max_rounds: IPOPT restarts allowed by the torque check.
 
     Raises:
-        TrajectoryError: bad arguments (``intervals``, ``torque_margin``, ``jerk_weight``,
-            ``hold_jerk`` without ``tcp_limits``, a dynamics model that is not closed-form).
-        PlanningError: the warm start cannot be planned.
+        TrajectoryError: bad arguments (``intervals``, ``torque_margin``, ``jerk_weight``, ``torque_reserve``,
+            ``jerk_cap``, ``release_acceleration``, ``hold_jerk`` without ``tcp_limits``, a dynamics model that is
+            not closed-form).
+        PlanningError: the warm start cannot be planned, or the torque check still fails after ``max_rounds``.
     """
     params = params or T3KRParams()
+    check_reserve(torque_reserve)
+    check_release_bound(release_acceleration, 1.0)
+    if jerk_cap is not None and not (isinstance(jerk_cap, (int, float)) and np.isfinite(jerk_cap) and jerk_cap > 0):
+        raise TrajectoryError(f"jerk_cap = {jerk_cap!r} m/s^3; expected a per-axis bound > 0 (or None)")
     held = {
-        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_margin": float(torque_margin),
+        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_reserve": float(torque_reserve),
+        "torque_margin": float(torque_margin),
         "motor_speed_rad_s": params.motor_speed_limit, "joint_acceleration_rad_s2": params.joint_acceleration_limit,
     }
+    jerk_bound = jerk_cap
     if tcp_limits is not None:
         held.update(tcp_velocity_per_axis_m_s=tcp_limits.velocity, tcp_acceleration_per_axis_m_s2=tcp_limits.acceleration)
         if hold_jerk:
-            held["tcp_jerk_per_axis_m_s3"] = tcp_limits.jerk
+            jerk_bound = tcp_limits.jerk if jerk_cap is None else min(jerk_cap, tcp_limits.jerk)
+    if jerk_bound is not None:
+        held["tcp_jerk_per_axis_m_s3"] = float(jerk_bound)
+    if release_acceleration is not None:
+        held["release_acceleration_per_axis_m_s2"] = float(release_acceleration)
     if not isinstance(dynamics, ClosedFormDynamics):
         raise TrajectoryError(
             f"minimum_time_cycle needs the closed-form model (robot.dynamics('exact', backend='closed_form') or "
@@ -276,7 +300,7 @@ def minimum_time_cycle(
     t_build = _time.perf_counter()
     if warm_start is None:  # toppra under the same limits; with the jerk cap held, the S-curve (toppra breaks it)
         warm_start = plan if hold_jerk else time_optimal_cycle(kinematics, plan, dynamics, params, tcp_limits=tcp_limits,
-                                                               time_step=None)
+                                                               time_step=None, torque_reserve=torque_reserve)
     warm_pieces = _scurve_pieces(kinematics, warm_start) if isinstance(warm_start, PickAndThrowPlan) else warm_start.pieces
     warm_duration = warm_start.duration
     phases = _phases(warm_pieces, plan)
@@ -286,13 +310,15 @@ def minimum_time_cycle(
     lo, hi = kinematics.workspace_box()
     margin = np.array([spec.path_margin, spec.path_margin, spec.path_margin / 2])
     plo, phi = lo[:3] - margin, hi[:3] + margin
-    tau_max = params.joint_torque_limit * torque_margin
+    reserved = params.joint_torque_limit * (1.0 - torque_reserve)
     qd_max = params.motor_speed_limit / params.gear_ratio
     qdd_max = params.joint_acceleration_limit
     g = params.gravity
     F = np.asarray(spec.target, float)
 
     opti = ca.Opti()
+    tau_max = opti.parameter()  # the bound at the nodes [N·m], lowered by the torque check
+    opti.set_value(tau_max, reserved * torque_margin)
     durations, states, jerks, flights, cost_jerk = [], [], [], [], 0
     for _kind, payload, start, end, piece in phases:
         T = opti.variable()
@@ -326,8 +352,8 @@ def minimum_time_cycle(
         if tcp_limits is not None:
             opti.subject_to(opti.bounded(-tcp_limits.velocity, ca.vec(Vp), tcp_limits.velocity))
             opti.subject_to(opti.bounded(-tcp_limits.acceleration, ca.vec(Ap), tcp_limits.acceleration))
-        if tcp_limits is not None and hold_jerk:
-            opti.subject_to(opti.bounded(-tcp_limits.jerk / _J_SCALE, Js, tcp_limits.jerk / _J_SCALE))
+        if jerk_bound is not None:
+            opti.subject_to(opti.bounded(-jerk_bound / _J_SCALE, Js, jerk_bound / _J_SCALE))
         for k in range(3):
             opti.subject_to(opti.bounded(plo[k], Pp[k, :], phi[k]))
         for node, point in ((0, start), (n, end)):
@@ -364,6 +390,8 @@ def minimum_time_cycle(
         opti.subject_to(Pb[:, 0] == pr)
         opti.subject_to(Vb[:, 0] == vr)
         opti.subject_to(Ab[:, 0] == At[:, n])
+        if release_acceleration is not None:
+            opti.subject_to(opti.bounded(-release_acceleration / _A_SCALE, At[:, n], release_acceleration / _A_SCALE))
         Tf = opti.variable()
         flights.append(Tf)
         opti.subject_to(opti.bounded(0.05, Tf, 3.0))
@@ -380,27 +408,66 @@ def minimum_time_cycle(
     opti.solver("ipopt", {"print_time": False}, {"max_iter": max_iter, "print_level": 0, "sb": "yes", "tol": 1e-8})
     build_s = _time.perf_counter() - t_build
     t_solve = _time.perf_counter()
-    fell_back, status, iterations = "", "", 0
-    try:
-        sol = opti.solve()
-        value = sol.value
-        status = opti.stats()["return_status"]
-    except RuntimeError:
-        status = opti.stats()["return_status"]
-        value, fell_back = None, f"IPOPT did not converge ({status})"
-    iterations = int(opti.stats().get("iter_count", 0))
-    solve_s = _time.perf_counter() - t_solve
+    fell_back, status, iterations, rounds, margin = "", "", 0, 0, torque_margin
     moving_warm = sum(p[4].duration for p in phases)  # the warm start's motion, without its dwell
-    if value is not None and float(value(cycle)) > moving_warm:
-        fell_back = f"IPOPT's cycle ({float(value(cycle)):.4f} s of motion) is slower than its warm start's ({moving_warm:.4f} s)"
+    warm_items, broken = None, None
+
+    def warm_broken() -> list:
+        """The limits the warm start does not hold (a faster warm start that breaks one is no fall-back)."""
+        nonlocal warm_items, broken
+        if broken is None:
+            warm_items = _items([p[4] for p in phases], plan, dynamics, check_step, kinematics)
+            broken = [name for name, bad in (
+                ("the reserved torque", warm_items[1] > reserved * (1 + 1e-9)),
+                ("jerk_cap", jerk_cap is not None and not (isinstance(warm_start, PickAndThrowPlan) and spec.limits.jerk <= jerk_cap)),
+                ("release_acceleration", release_acceleration is not None and not isinstance(warm_start, PickAndThrowPlan)),
+            ) if bad]
+        return broken
+
+    while True:
+        rounds += 1
+        try:
+            sol = opti.solve()
+            value = sol.value
+            status = opti.stats()["return_status"]
+        except RuntimeError:
+            status = opti.stats()["return_status"]
+            value, fell_back = None, f"IPOPT did not converge ({status})"
+        iterations += int(opti.stats().get("iter_count", 0))
+        if value is not None and float(value(cycle)) > moving_warm and not warm_broken():
+            fell_back = f"IPOPT's cycle ({float(value(cycle)):.4f} s of motion) is slower than its warm start's ({moving_warm:.4f} s)"
+        if fell_back:
+            break
+        pieces, releases = _solution(kinematics, phases, durations, states, jerks, flights, value, n, len(spec.picks))
+        items = _items(pieces, plan, dynamics, check_step, kinematics)
+        if items[1] <= reserved:
+            break
+        if rounds > max_rounds:
+            raise PlanningError(
+                f"minimum_time_cycle: the torque between the nodes still reaches {items[1] / params.gear_ratio:.3f} N m at "
+                f"the motor after {max_rounds} restarts (reserved limit {reserved / params.gear_ratio:.3f} N m = "
+                f"(1 - {torque_reserve:g}) x {params.motor_torque_limit} N m); raise intervals"
+            )
+        margin *= 0.999 * reserved / items[1]  # lower the nodes' bound by the overshoot, restart from the solution
+        opti.set_value(tau_max, reserved * margin)
+        opti.set_initial(sol.value_variables())
+    solve_s = _time.perf_counter() - t_solve
     stats = opti.stats()
     eval_s = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))  # CasADi's function and derivative evaluations
-    solver = {"status": status, "iterations": iterations, "build_s": build_s, "solve_s": solve_s, "eval_s": float(eval_s)}
-    if fell_back:  # the warm start itself, aligned to the control grid like any result
-        moving = [p[4] for p in phases]
+    solver = {"status": status, "iterations": iterations, "build_s": build_s, "solve_s": solve_s, "eval_s": float(eval_s),
+              "rounds": rounds}
+    if fell_back:  # the warm start itself, aligned to the control grid like any result, if it holds the limits
         releases = warm_start.releases if not isinstance(warm_start, PickAndThrowPlan) else list(plan.releases)
-        return _result(moving, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, list(releases),
-                       warm_duration, fell_back, solver)
+        if warm_broken():
+            raise PlanningError(f"minimum_time_cycle: {fell_back}, and its warm start does not hold {' and '.join(broken)}; "
+                                "try more intervals or looser limits")
+        return _result(warm_items, plan, kinematics, time_step, held, torque_margin, list(releases), warm_duration, fell_back,
+                       solver)
+    return _result(items, plan, kinematics, time_step, held, margin, releases, warm_duration, "", solver)
+
+
+def _solution(kinematics, phases, durations, states, jerks, flights, value, n, objects):
+    """``(pieces, releases)`` of IPOPT's solution ``value``: one :class:`CubicTcpTrajectory` piece per phase."""
     pieces, releases = [], []
     for (kind, payload, *_), T, (P, V, A), Js in zip(phases, durations, states, jerks):
         Tv = float(value(T))
@@ -409,18 +476,17 @@ def minimum_time_cycle(
             _J_SCALE * np.array(value(Js)).T.reshape(n, 3),
         )
         pieces.append(TimedPiece(kind, Tv, payload, traj, None, 0.0))
-    for k in range(len(spec.picks)):
+    for k in range(objects):
         throw, brake = pieces[1 + 2 * k], pieces[2 + 2 * k]
         X, Xd, _ = throw.trajectory.tcp(throw.duration)
         releases.append(Release(X[0, :3], Xd[0, :3], float(value(flights[k])), throw.duration, brake.duration))
-    return _result(pieces, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, releases, warm_duration, "",
-                   solver)
+    return pieces, releases
 
 
-def _result(moving, plan, dynamics, check_step, kinematics, time_step, held, torque_margin, releases, warm_duration,
+def _result(items, plan, kinematics, time_step, held, torque_margin, releases, warm_duration,
             fell_back, solver) -> OptimalCyclePlan:
-    """The moving pieces assembled with the S-curve's dwells into the plan, events on the ``time_step`` grid."""
-    out = assemble(_items(moving, plan, dynamics, check_step, kinematics), plan.duration, time_step, kinematics, held,
+    """The moving pieces (``items`` of :func:`_items`) assembled into the plan, events on the ``time_step`` grid."""
+    out = assemble(items, plan.duration, time_step, kinematics, held,
                    OptimalCyclePlan, warm_start_duration=warm_duration, fell_back=fell_back, solver=solver)
     out.torque_margin, out.releases = torque_margin, releases
     return out

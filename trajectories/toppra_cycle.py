@@ -39,9 +39,9 @@ from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD
 from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
 
-__all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle"]
+__all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle", "check_reserve", "check_release_bound"]
 
-ta.setup_logging("WARNING")
+ta.setup_logging("ERROR")  # an uncontrollable instance is reported by PlanningError, with its segment
 
 
 @dataclass
@@ -97,14 +97,18 @@ def time_optimal_cycle(
     max_rounds: int = 5,
     time_step: float | None = CONTROL_PERIOD,
     tcp_limits: Limits | None = None,
+    torque_reserve: float = 0.0,
+    release_acceleration: float | None = None,
+    release_window: float = 0.01,
 ) -> TimeOptimalPlan:
     """Re-time ``plan`` along its own geometric path as fast as the limits allow.
 
     toppra enforces the limits at its gridpoints; between them its constant-acceleration
     interpolation can exceed the torque limit, most where the path leaves a rest point
     curving. So each piece is checked on a ``check_step`` time grid and, while its torque
-    exceeds the limit, re-solved with the limit given to toppra lowered by the overshoot
-    (at most ``max_rounds`` times per piece): only the pieces that need it are slowed.
+    exceeds ``(1 − torque_reserve)`` times the limit, re-solved with the limit given to toppra
+    lowered by the overshoot (at most ``max_rounds`` times per piece): only the pieces that need
+    it are slowed.
 
     Args:
         kinematics: The robot's closed-form kinematics.
@@ -114,7 +118,8 @@ def time_optimal_cycle(
         params: Limits (motor torque and speed through the gear ratio, joint acceleration);
             default :class:`T3KRParams`.
         gridpoints_per_second: TOPP-RA grid points per second of the segment's S-curve duration.
-        torque_margin: Initial fraction of the torque limit given to toppra (per piece).
+        torque_margin: Initial fraction of the reserved torque limit ``(1 − torque_reserve) N τ_max``
+            given to toppra (per piece; lowered by the check).
         path_points: Spline knots per segment.
         check_step: Time step [s] of the torque check (within each piece, ends included).
         max_rounds: Re-solves allowed before giving up.
@@ -132,6 +137,14 @@ def time_optimal_cycle(
             ``gridpoints_per_second`` (``benchmarks/planning.py`` prints it). Lowering the cap
             there, as is done for the torque, leaves the release speed unreachable: the S-curve
             reaches it on this path at the cap. ``None``: torque and joint limits only.
+        torque_reserve: Fraction of the motor torque kept for feedback, in [0, 0.5): the
+            torque checked on ``check_step`` stays within ``(1 − torque_reserve) N τ_max``.
+        release_acceleration: Release smoothness: ``|ẍ|, |ÿ|, |z̈| ≤`` this [m/s²] (per axis, base
+            frame) at toppra's gridpoints within ``release_window`` of each release, on both
+            sides (the throw's end, the brake's start), so the acceleration the controllers
+            track changes by at most twice it across the release. ``None``: no such bound.
+        release_window: Half-width [s] of that window, measured at the release speed (the path
+            length ``|v_r| × release_window`` either side of the release point).
 
     Raises:
         PlanningError: a segment cannot be re-timed (e.g. the release velocity itself
@@ -142,15 +155,21 @@ def time_optimal_cycle(
     params = params or T3KRParams()
     if time_step is not None and not (isinstance(time_step, (int, float)) and np.isfinite(time_step) and time_step > 0):
         raise TrajectoryError(f"time_step = {time_step!r} s; expected a control period > 0 (or None)")
+    check_reserve(torque_reserve)
+    check_release_bound(release_acceleration, release_window)
     timed = _retime(
-        kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits
+        kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits,
+        torque_reserve, release_acceleration, release_window,
     )
     held = {
-        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_margin": float(torque_margin),
+        "motor_torque_nm": params.motor_torque_limit, "gear_ratio": params.gear_ratio, "torque_reserve": float(torque_reserve),
+        "torque_margin": float(torque_margin),
         "motor_speed_rad_s": params.motor_speed_limit, "joint_acceleration_rad_s2": params.joint_acceleration_limit,
     }
     if tcp_limits is not None:
         held.update(tcp_velocity_per_axis_m_s=tcp_limits.velocity, tcp_acceleration_per_axis_m_s2=tcp_limits.acceleration)
+    if release_acceleration is not None:
+        held.update(release_acceleration_per_axis_m_s2=float(release_acceleration), release_window_s=float(release_window))
     out = assemble(timed, plan.duration, time_step, kinematics, held, TimeOptimalPlan)
     # same release states as the S-curve's (same path, same end speed), toppra's durations
     moving = [p for p in out.pieces if p.kind in ("throw", "brake")]
@@ -161,14 +180,58 @@ def time_optimal_cycle(
     return out
 
 
-def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits=None):
+class _WindowedSecondOrder(constraint.SecondOrderConstraint):
+    """toppra's second-order constraint with ``g`` a function of the path position ``s`` [m] (toppra's own takes ``g(q)``)."""
+
+    def __init__(self, inv_dyn, F, g_at, dof):
+        super().__init__(inv_dyn, lambda _q: F, lambda _q: g_at(0.0), dof)
+        self._g_at = g_at
+
+    def compute_constraint_params(self, path, gridpoints):
+        values = iter([self._g_at(float(s)) for s in gridpoints])  # toppra maps constraint_g over the gridpoints in order
+        default, self.constraint_g = self.constraint_g, lambda _q: next(values)
+        try:
+            return super().compute_constraint_params(path, gridpoints)
+        finally:
+            self.constraint_g = default
+
+
+#: The share of the (reserved) limit each piece's checked torque must stay under: another grid of the same
+#: plan (a recomputation at other instants) finds up to 0.03 % more at the peak.
+_CHECK_TARGET = 0.999
+#: A per-axis TCP bound that does not bind [m/s², (m/s)²], where only the release window has one.
+_UNBOUNDED = 1e6
+
+
+def check_reserve(torque_reserve) -> float:
+    """``torque_reserve`` as a float in [0, 0.5), else :class:`TrajectoryError` (what every planner takes)."""
+    if not (isinstance(torque_reserve, (int, float)) and not isinstance(torque_reserve, bool) and 0.0 <= torque_reserve < 0.5):
+        raise TrajectoryError(
+            f"torque_reserve = {torque_reserve!r}; expected the fraction of the motor torque kept for feedback, in [0, 0.5)"
+        )
+    return float(torque_reserve)
+
+
+def check_release_bound(release_acceleration, release_window) -> None:
+    """Refuse a release-smoothness bound that is not a positive acceleration [m/s²] over a positive window [s]."""
+    if release_acceleration is not None and not (
+        isinstance(release_acceleration, (int, float)) and np.isfinite(release_acceleration) and release_acceleration > 0
+    ):
+        raise TrajectoryError(f"release_acceleration = {release_acceleration!r} m/s^2; expected a bound > 0 (or None)")
+    if not (isinstance(release_window, (int, float)) and np.isfinite(release_window) and release_window > 0):
+        raise TrajectoryError(f"release_window = {release_window!r} s; expected a half-width > 0")
+
+
+def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds,
+            tcp_limits=None, torque_reserve=0.0, release_acceleration=None, release_window=0.01):
     """``(items, peak, margin)``: each S-curve piece re-timed, as ``(piece, pick, release)`` with the
     pick event at its start and the release event at its end (or None)."""
     N = params.gear_ratio
     vlim = np.tile([-1.0, 1.0], (4, 1)) * params.motor_speed_limit / N
     alim = np.tile([-1.0, 1.0], (4, 1)) * params.joint_acceleration_limit
     F_w = np.vstack([np.eye(8), -np.eye(8)])
-    if tcp_limits is not None:
+    tcp_rows = tcp_limits is not None or release_acceleration is not None
+    if tcp_rows:
         # w = [τ; q̈; Ẍ_xyz; Ẋ_xyz²]: ±Ẍ_k ≤ a_max and Ẋ_k² ≤ v_max² (Ẋ² has no q̈ part and a zero
         # c term, so toppra's a = 0, b = (J q′)²: exactly (J q′)_k² ṡ² ≤ v_max²)
         F_w = np.block([
@@ -177,8 +240,9 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
             [np.zeros((3, 8)), -np.eye(3), np.zeros((3, 3))],
             [np.zeros((3, 11)), np.eye(3)],
         ])
-        g_tcp = np.concatenate([np.full(6, tcp_limits.acceleration), np.full(3, tcp_limits.velocity**2)])
-    limit = params.joint_torque_limit
+        a_cap = tcp_limits.acceleration if tcp_limits is not None else _UNBOUNDED
+        v2_cap = tcp_limits.velocity**2 if tcp_limits is not None else _UNBOUNDED
+    limit = params.joint_torque_limit * (1.0 - torque_reserve)
     worst, margins = 0.0, []
     releases = {round(e.time, 9) for e in plan.events if e.kind == "release"}
     picks = {round(e.time, 9): e for e in plan.events if e.kind == "pick"}
@@ -207,7 +271,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
             Xd = J @ v
             return np.concatenate([dyn.inverse_dynamics(q, v, a), a, (J @ a + Jdqd)[:3], Xd[:3] ** 2])
 
-        inv_dyn = torque_and_acceleration if tcp_limits is None else with_tcp
+        inv_dyn = with_tcp if tcp_rows else torque_and_acceleration
 
         # cosine spacing: dense where the path starts or stops (where the constant-acceleration
         # interpolation between gridpoints deviates most), coarse in between
@@ -215,34 +279,46 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         grid = 0.5 * length * (1.0 - np.cos(np.pi * np.arange(n_grid + 1) / n_grid))
         sd_start = float(np.linalg.norm(piece.start_velocity))
         sd_end = float(np.linalg.norm(piece.end_velocity)) if end_is_release else 0.0
+        # the release window, in path length either side of the release (at the release speed)
+        lo_s, hi_s = -1.0, -1.0
+        if release_acceleration is not None and end_is_release:
+            lo_s, hi_s = length - sd_end * release_window, length
+        elif release_acceleration is not None and start_moving:
+            lo_s, hi_s = 0.0, sd_start * release_window
         margin = torque_margin
         for _ in range(max_rounds):
             w_max = np.concatenate([np.full(4, limit * margin), alim[:, 1]])
-            g_w = np.concatenate([w_max, w_max] + ([] if tcp_limits is None else [g_tcp]))
+
+            def g_at(s, w_max=w_max, lo_s=lo_s, hi_s=hi_s):
+                if not tcp_rows:
+                    return np.concatenate([w_max, w_max])
+                a = min(a_cap, release_acceleration) if lo_s <= s <= hi_s else a_cap
+                return np.concatenate([w_max, w_max, np.full(6, a), np.full(3, v2_cap)])
+
             # Torque and acceleration limits share one second-order constraint w = [τ; q̈],
             # |w| <= [τ_max; q̈_max]: toppra's seidel solver fails on this problem when the
             # acceleration limit is a separate JointAccelerationConstraint next to the velocity one.
-            cons = [
-                constraint.JointVelocityConstraint(vlim),
-                constraint.SecondOrderConstraint(inv_dyn, lambda _q, F=F_w: F, lambda _q, g=g_w: g, 4),
-            ]
+            cons = [constraint.JointVelocityConstraint(vlim), _WindowedSecondOrder(inv_dyn, F_w, g_at, 4)]
             inst = algo.TOPPRA(cons, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
             traj = inst.compute_trajectory(sd_start, sd_end)
             if traj is None:
                 raise PlanningError(
                     f"toppra found no torque-feasible timing for the {kind} segment starting at t = {t_old:.4f} s "
                     f"of the S-curve plan (boundary path speeds {sd_start:.3f} -> {sd_end:.3f} m/s: the release "
-                    "velocity may exceed what the torque limit allows)"
+                    "velocity may exceed what the torque limit allows"
+                    + (f", or the path's curvature at the release speed the release_acceleration bound of "
+                       f"{release_acceleration:g} m/s^2)" if lo_s >= 0 else ")")
                 )
             timed = TimedPiece(kind, float(traj.duration), carried, traj, None, piece.duration)
             peak = peak_torque(timed, dynamics, check_step)
-            if peak <= limit:
+            if peak <= limit * _CHECK_TARGET:
                 break
-            margin *= 0.999 * limit / peak
+            margin *= 0.999 * _CHECK_TARGET * limit / peak
         else:
             raise PlanningError(
                 f"the {kind} segment at t = {t_old:.4f} s still needs {peak / N:.2f} N m at the motor after "
-                f"{max_rounds} re-solves (limit {params.motor_torque_limit} N m); raise gridpoints_per_second"
+                f"{max_rounds} re-solves (limit {(1.0 - torque_reserve) * params.motor_torque_limit:.3g} N m: "
+                f"{params.motor_torque_limit} N m less the reserve {torque_reserve:g}); raise gridpoints_per_second"
             )
         worst = max(worst, peak)
         margins.append(margin)
