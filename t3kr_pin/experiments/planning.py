@@ -32,10 +32,11 @@ import numpy as np
 from t3kr_pin.errors import ScenarioError
 from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.experiments.scenario import Scenario
-from t3kr_pin.params import T3KRParams
+from t3kr_pin.params import FeedbackBudget, T3KRParams
+from t3kr_pin.sim import Plant, zoh_consistent
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["plan_summary_rows", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
+__all__ = ["reference_peak_torque", "plan_summary_rows", "load_plan_for", "REFERENCES", "method_of", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
 #: Planner names.
 METHODS = ("scurve", "toppra", "casadi")
@@ -64,6 +65,7 @@ class LoadedPlan:
         duration: Cycle time [s]. events: Pick and release events. releases: :class:`PlannedRelease` each.
         target: The landing target [m]. scenario: The scenario's name.
         info: The planner's statistics (solver status, iterations, times), as the file holds them.
+        reference: What its accelerations are: ``"sampled"`` or ``"zoh"`` (:data:`REFERENCES`).
     """
 
     method: str
@@ -74,11 +76,17 @@ class LoadedPlan:
     target: np.ndarray
     scenario: str = ""
     info: dict = field(default_factory=dict)
+    reference: str = "sampled"
 
 
-def _limits_used(scenario: Scenario, plan, params: T3KRParams) -> dict:
-    """Every limit the planner held (the plan's own :attr:`~t3kr_pin.trajectories.Plan.limits`), with the release box and dwell."""
+def _limits_used(scenario: Scenario, plan, params: T3KRParams, budget: FeedbackBudget) -> dict:
+    """Every limit the planner held (the plan's own :attr:`~t3kr_pin.trajectories.Plan.limits`), the feedback
+    budget, the release box and the dwell."""
     out = dict(plan.limits)
+    out.update(torque_reserve=budget.torque_reserve, jerk_cap_per_axis_m_s3=budget.jerk_cap,
+               release_acceleration_per_axis_m_s2=budget.release_acceleration)
+    if method_of(plan) == "toppra" and budget.release_acceleration is not None:
+        out["release_window_s"] = budget.release_window
     lo, hi = T3KR.from_params(params).kinematics.workspace_box()
     out.update(release_box_lower_m=lo[:3].tolist(), release_box_upper_m=hi[:3].tolist(), dwell_s=scenario.dwell)
     return out
@@ -87,8 +95,9 @@ def _limits_used(scenario: Scenario, plan, params: T3KRParams) -> dict:
 class Planner(NamedTuple):
     """A registry entry: what the planner does, the limit sets it can hold, and the function that plans with it.
 
-    ``plan(scenario, scurve_plan, robot, dynamics, tcp_caps, limits, control_period, intervals, torque_margin)``
-    returns a :class:`~t3kr_pin.trajectories.Plan` whose events lie on the control grid.
+    ``plan(scurve_plan, robot, dynamics, tcp_caps, limits, control_period, budget)`` returns a
+    :class:`~t3kr_pin.trajectories.Plan` whose events lie on the control grid; ``budget`` is a
+    :class:`~t3kr_pin.params.FeedbackBudget`.
     """
 
     description: str
@@ -96,25 +105,30 @@ class Planner(NamedTuple):
     plan: Callable
 
 
-def _scurve(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+def _scurve(plan, robot, dyn, caps, limits, T, budget):
     return plan
 
 
-def _toppra(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+def _toppra(plan, robot, dyn, caps, limits, T, budget):
     from t3kr_pin.trajectories import time_optimal_cycle
 
-    return time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, time_step=T, torque_margin=torque_margin)
+    return time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, time_step=T,
+                              torque_reserve=budget.torque_reserve, release_acceleration=budget.release_acceleration,
+                              release_window=budget.release_window)
 
 
-def _casadi(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin):
+def _casadi(plan, robot, dyn, caps, limits, T, budget):
     from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle
 
     jerk = limits == "same-jerk"
-    warm = plan if jerk else time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps,
-                                                torque_margin=torque_margin, time_step=None)
+    # the S-curve warm-starts a jerk-capped problem (toppra breaks any jerk cap), toppra the others
+    scurve_start = jerk or budget.jerk_cap is not None or budget.release_acceleration is not None
+    warm = plan if scurve_start else time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps,
+                                                        torque_reserve=budget.torque_reserve, time_step=None)
     return minimum_time_cycle(
-        robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, hold_jerk=jerk, warm_start=warm, intervals=intervals,
-        torque_margin=torque_margin, time_step=T,
+        robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, hold_jerk=jerk, warm_start=warm,
+        intervals=budget.intervals, torque_reserve=budget.torque_reserve, jerk_cap=budget.jerk_cap,
+        release_acceleration=budget.release_acceleration, time_step=T,
     )
 
 
@@ -131,22 +145,52 @@ PLANNERS = {
 METHODS = tuple(PLANNERS)
 
 
+def reference_peak_torque(plan, dynamics, step: float = 2e-5) -> float:
+    """Largest |joint torque| [N·m] of ``plan`` sampled every ``step`` [s], each sample with its payload, by ``dynamics``."""
+    ref = plan.sample(step)
+    peak = 0.0
+    for m in np.unique(ref.payload):
+        sel = ref.payload == m
+        tau = dynamics.with_payload(float(m)).inverse_dynamics(ref.q[sel], ref.qd[sel], ref.qdd[sel], ref.X[sel])
+        peak = max(peak, float(np.abs(tau).max()))
+    return peak
+
+
+#: The sampled references a plan can hand the controllers: ``sampled``, the plan's accelerations at each
+#: sample; ``zoh``, the accelerations a torque held over each control period follows exactly on the
+#: nominal plant (:func:`t3kr_pin.sim.zoh_consistent`).
+REFERENCES = ("sampled", "zoh")
+
+
 def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", params: T3KRParams | None = None,
-              intervals: int = 24, torque_margin: float = 0.99):
+              budget: FeedbackBudget | None = None, reference: str = "sampled"):
     """``(plan, reference)`` of ``scenario``'s cycle by ``method`` under ``limits``, events on the control grid.
+
+    Every plan's torque, recomputed with the exact model on a 20 µs grid, stays within
+    ``(1 − budget.torque_reserve)`` times the limit, to the 0.1 % by which grids at other instants differ
+    (else :class:`PlanningError`).
 
     Args:
         scenario: The scenario (task, TCP caps, control period).
         method: A name of :data:`PLANNERS`. limits: One of :data:`LIMIT_SETS` (ignored by ``scurve``).
         params: The robot (default :class:`T3KRParams`).
-        intervals: CasADi's constant-jerk intervals per phase.
-        torque_margin: Fraction of the torque limit toppra and CasADi may use (1 − the reserve
-            left for feedback).
+        budget: The :class:`~t3kr_pin.params.FeedbackBudget` (default ``FeedbackBudget()``: its default torque
+            reserve, no further jerk or release bound).
+        reference: ``"sampled"`` (default) or ``"zoh"`` (:data:`REFERENCES`): the reference's accelerations
+            [rad/s²]; ``"zoh"`` solves them on the nominal plant of ``scenario`` (no friction, noise or
+            model error), with the planned masses.
 
     Raises:
-        ScenarioError: an unknown method or limit set, or one the planner cannot hold (the message lists the valid ones).
-        PlanningError, TrajectoryError, WorkspaceError: the planner's own failures.
+        ScenarioError: an unknown method or limit set, one the planner cannot hold, or a bad budget
+            (the message lists the valid ones).
+        PlanningError, TrajectoryError, WorkspaceError: the planner's own failures, and a plan over
+            the reserved torque.
     """
+    from t3kr_pin.errors import PlanningError
+
+    budget = budget or FeedbackBudget()
+    if reference not in REFERENCES:
+        raise ScenarioError(f"reference {reference!r}; expected one of {', '.join(REFERENCES)}")
     if method not in PLANNERS:
         raise ScenarioError(f"planning method {method!r}; expected one of {', '.join(METHODS)}")
     if limits not in LIMIT_SETS:
@@ -158,23 +202,49 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
         others = [m for m, p in PLANNERS.items() if limits in p.limit_sets]
         raise ScenarioError(f"{why}; use limits {' or '.join(repr(x) for x in planner.limit_sets)}, or method "
                             f"{' or '.join(repr(m) for m in others)}")
+    if method == "toppra" and budget.jerk_cap is not None:
+        raise ScenarioError("toppra cannot hold a jerk cap (TOPP-RA's constraints are linear in (s'', s'^2)); "
+                            "use method 'casadi' or 'scurve', or no jerk cap")
     params = params or T3KRParams()
+    if method == "scurve" and budget.jerk_cap is not None:  # the S-curve's jerk: its acceleration over its ramp time
+        accel = scenario.acceleration_g * 9.81
+        scenario = scenario.replace(jerk_ramp_time=max(scenario.jerk_ramp_time, accel / budget.jerk_cap))
     plan, ref = plan_scenario(scenario, params)
-    if method == "scurve":
-        return plan, ref
     robot = T3KR.from_params(params)
     dyn = robot.dynamics("exact", backend="closed_form")
-    caps = plan.spec.limits if limits != "torque" else None
-    T = scenario.plant.control_period
-    timed = planner.plan(scenario, plan, robot, dyn, caps, limits, T, intervals, torque_margin)
-    return timed, timed.sample(T)
+    if method != "scurve":
+        caps = plan.spec.limits if limits != "torque" else None
+        T = scenario.plant.control_period
+        plan = planner.plan(plan, robot, dyn, caps, limits, T, budget)
+        ref = plan.sample(T)
+    peak = reference_peak_torque(plan, dyn)
+    reserved = params.joint_torque_limit * (1.0 - budget.torque_reserve)
+    if peak > reserved * (1.0 + 1e-3):  # the planners check on their own grids: 0.1 % for another grid's instants
+        raise PlanningError(
+            f"{scenario.name}: the {method} plan needs {peak / params.gear_ratio:.3f} N m at the motor, over the "
+            f"{reserved / params.gear_ratio:.3f} N m left by a torque reserve of {budget.torque_reserve:g} (limit "
+            f"{params.motor_torque_limit} N m)" + ("; lower the acceleration cap or the reserve" if method == "scurve" else "")
+        )
+    if reference == "zoh":
+        ref = zoh_consistent(ref, Plant(params, scenario.plant.nominal()))
+    return plan, ref
 
 
-def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params: T3KRParams | None = None) -> dict:
+def method_of(plan) -> str:
+    """The registry name of the planner that made ``plan`` (by its type)."""
+    from t3kr_pin.trajectories import OptimalCyclePlan, TimeOptimalPlan
+
+    return "casadi" if isinstance(plan, OptimalCyclePlan) else "toppra" if isinstance(plan, TimeOptimalPlan) else "scurve"
+
+
+def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params: T3KRParams | None = None,
+                budget: FeedbackBudget | None = None, reference: str = "sampled") -> dict:
     """The JSON-ready content of ``plan.json`` for ``(plan, ref)`` from :func:`plan_with` (see :func:`write_plan`):
-    ``scenario``'s cycle planned by ``method`` under the ``limits`` set, its motor torques recomputed with the
-    exact model of the robot ``params`` (default :class:`T3KRParams`)."""
+    ``scenario``'s cycle planned by ``method`` under the ``limits`` set and the feedback ``budget`` it was given
+    (default ``FeedbackBudget()``), with the ``reference`` kind its accelerations are (:data:`REFERENCES`), its motor torques recomputed with the exact model of the robot ``params`` (default
+    :class:`T3KRParams`)."""
     params = params or T3KRParams()
+    budget = budget or FeedbackBudget()
     robot = T3KR.from_params(params)
     dyn = robot.dynamics("exact", backend="closed_form")
     models = {m: dyn.with_payload(m) for m in np.unique(ref.payload)}
@@ -194,7 +264,8 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
         "format": _FORMAT,
         "scenario": scenario.name,
         "method": method,
-        "limits": {"set": "same-jerk" if method == "scurve" else limits, **_limits_used(scenario, plan, params)},
+        "limits": {"set": "same-jerk" if method == "scurve" else limits, **_limits_used(scenario, plan, params, budget)},
+        "reference": reference,
         "cycle_time_s": float(plan.duration),
         "control_period_s": float(scenario.plant.control_period),
         "target": list(map(float, scenario.target)),
@@ -215,7 +286,8 @@ def write_plan(path, record: dict) -> Path:
     """Write ``record`` (from :func:`plan_record`) to ``path`` as JSON; returns the path.
 
     The file's keys: ``method``, ``limits`` (every limit used, named with its unit),
-    ``cycle_time_s``, sampled ``t`` [s], ``q``, ``qd``, ``qdd`` [rad, rad/s, rad/s²] (n × 4),
+    ``reference`` (what ``qdd`` is: the plan's sampled accelerations or the zero-order-hold-consistent
+    ones), ``cycle_time_s``, sampled ``t`` [s], ``q``, ``qd``, ``qdd`` [rad, rad/s, rad/s²] (n × 4),
     ``payload_kg`` (n), ``tau_motor_nm`` (n × 4, exact model, motor side), ``X`` (n × 4) [m, rad],
     ``releases`` (``{t, X, Xd}`` with the TCP's release position [m] and velocity [m/s]),
     ``target`` [m], ``events``, ``control_period_s``, ``scenario`` and ``planner`` (solver
@@ -280,8 +352,43 @@ def load_plan(path, kinematics=None):
     plan = LoadedPlan(
         str(data.get("method", "")), dict(data.get("limits", {})), float(_field(data, "cycle_time_s", path)), events,
         releases, _field(data, "target", path, (3,)), str(data.get("scenario", "")), dict(data.get("planner", {})),
+        str(data.get("reference", "sampled")),
     )
     return plan, JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, list(events))
+
+
+def load_plan_for(sc: Scenario, path):
+    """``(plan, reference)`` of the plan file at ``path`` (:func:`load_plan`), checked against the scenario ``sc``
+    it is to be tracked in: the same control period, target, picks and masses.
+
+    Raises:
+        ScenarioError: the file cannot be read (:func:`load_plan`), or it was planned for another task
+            (the message names both and the command that plans this one).
+    """
+    plan, ref = load_plan(path)
+    period = float(ref.t[1] - ref.t[0]) if len(ref.t) > 1 else float("nan")
+    if not abs(period - sc.plant.control_period) <= 1e-12:
+        raise ScenarioError(
+            f"{path}: sampled every {period:g} s, but scenario {sc.name} runs at a control period of "
+            f"{sc.plant.control_period:g} s; plan it for this scenario (`t3kr plan {sc.name} ...`)"
+        )
+    if not np.allclose(plan.target, sc.target, atol=1e-12):
+        raise ScenarioError(
+            f"{path}: throws at target {plan.target.tolist()} m, but scenario {sc.name}'s target is {list(sc.target)} m"
+        )
+    # the same task: the objects picked where the scenario puts them, with its masses
+    picks = [e for e in ref.events if e.kind == "pick"]
+    at = [ref.X[int(np.argmin(np.abs(ref.t - e.time))), :3] for e in picks]
+    same = len(picks) == len(sc.picks) and all(
+        np.allclose(x, p, atol=1e-6) and abs(e.mass - m) <= 1e-12 for x, p, e, m in zip(at, sc.picks, picks, sc.masses)
+    )
+    if not same:
+        raise ScenarioError(
+            f"{path}: picks {[np.round(x, 4).tolist() for x in at]} m with masses {[e.mass for e in picks]} kg (planned for "
+            f"scenario '{plan.scenario}'), but scenario {sc.name} picks {[list(p) for p in sc.picks]} m with "
+            f"{list(sc.masses)} kg; plan it for this scenario (`t3kr plan {sc.name} ...`)"
+        )
+    return plan, ref
 
 
 def plan_summary_rows(scenario: Scenario, entries) -> list[dict]:
