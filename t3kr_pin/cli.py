@@ -18,13 +18,14 @@ __all__ = ["main"]
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
-    from t3kr_pin.params import IdentificationParams, PlantParams, describe
+    from t3kr_pin.params import FeedbackBudget, IdentificationParams, PlantParams, describe
     from t3kr_pin.t3kr.robot import T3KR
 
     robot = T3KR.load()
     p = robot.params
     for title, ps in (("T3KR model parameters (SI units)", p), ("Plant perturbations and timing", PlantParams()),
-                      ("Identification (t3kr identify)", IdentificationParams())):
+                      ("Identification (t3kr identify)", IdentificationParams()),
+                      ("Feedback budget of a plan (t3kr plan, t3kr frontier)", FeedbackBudget())):
         print(title)
         for name, value, unit, reason in describe(ps):
             print(f"  {name:24s} {value!s:>10} {unit:9s} {reason}")
@@ -158,7 +159,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         sc = sc.replace(controller_model=_controller_model_option(args.controller_model))
     planned, what = None, ""
     if args.plan:
-        planned = _tracked_plan(sc, args.plan)
+        from t3kr_pin.experiments.planning import load_plan_for
+
+        planned = load_plan_for(sc, _plan_option(args.plan))
         of = f" of {planned[0].scenario}" if planned[0].scenario and planned[0].scenario != sc.name else ""
         what = f" / {planned[0].method} plan{of} ({planned[0].limits.get('set', '')} limits)"
     rec = run(sc, args.controller, planned=planned, progress=not args.no_progress)
@@ -207,46 +210,17 @@ def _write_run(sc, rec, out, force: bool) -> list[str]:
     return names
 
 
-def _tracked_plan(sc, path):
-    """``(plan, reference)`` of a plan file, checked against the scenario it is tracked in."""
-    from t3kr_pin.errors import ScenarioError
-    from t3kr_pin.experiments.planning import load_plan
-
-    plan, ref = load_plan(path)
-    period = float(ref.t[1] - ref.t[0]) if len(ref.t) > 1 else float("nan")
-    if not abs(period - sc.plant.control_period) <= 1e-12:
-        raise ScenarioError(
-            f"{path}: sampled every {period:g} s, but scenario {sc.name} runs at a control period of "
-            f"{sc.plant.control_period:g} s; plan it for this scenario (`t3kr plan {sc.name} ...`)"
-        )
-    if not np.allclose(plan.target, sc.target, atol=1e-12):
-        raise ScenarioError(
-            f"{path}: throws at target {plan.target.tolist()} m, but scenario {sc.name}'s target is {list(sc.target)} m"
-        )
-    # the same task: the objects picked where the scenario puts them, with its masses
-    picks = [e for e in ref.events if e.kind == "pick"]
-    at = [ref.X[int(np.argmin(np.abs(ref.t - e.time))), :3] for e in picks]
-    same = len(picks) == len(sc.picks) and all(
-        np.allclose(x, p, atol=1e-6) and abs(e.mass - m) <= 1e-12 for x, p, e, m in zip(at, sc.picks, picks, sc.masses)
-    )
-    if not same:
-        raise ScenarioError(
-            f"{path}: picks {[np.round(x, 4).tolist() for x in at]} m with masses {[e.mass for e in picks]} kg (planned for "
-            f"scenario '{plan.scenario}'), but scenario {sc.name} picks {[list(p) for p in sc.picks]} m with "
-            f"{list(sc.masses)} kg; plan it for this scenario (`t3kr plan {sc.name} ...`)"
-        )
-    return plan, ref
-
-
 def _cmd_plan(args: argparse.Namespace) -> int:
     from t3kr_pin import plots
-    from t3kr_pin.errors import ScenarioError
+    from t3kr_pin.errors import PlanningError, ScenarioError
     from t3kr_pin.experiments import load_scenario
     from t3kr_pin.experiments.planning import LIMIT_SETS, METHODS, plan_record, plan_summary_rows, plan_with, write_plan
     from t3kr_pin.output import check_directory, staged_directory
-    from t3kr_pin.params import T3KRParams
+    from t3kr_pin.params import FeedbackBudget, T3KRParams
 
     sc = load_scenario(args.scenario)
+    reserve = FeedbackBudget().torque_reserve if args.torque_reserve is None else args.torque_reserve
+    budget = FeedbackBudget(reserve, args.jerk_cap, args.release_acceleration, args.release_window, args.intervals)
     methods = METHODS if args.method == "all" else (args.method,)
     limit_sets = LIMIT_SETS if args.limits == "all" else (args.limits,)
     check_directory(args.out, args.force)
@@ -259,8 +233,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for method, limits in jobs:
         slow = {"casadi": " (IPOPT, about 10 s)", "toppra": " (about 1 s)"}.get(method, "")
         print(f"planning {sc.name} with {method} ({limits} limits){slow} ...", file=sys.stderr, flush=True)
-        planned = plan_with(sc, method, limits, params, intervals=args.intervals, torque_margin=args.torque_margin)
-        entries.append(((method, limits), planned, plan_record(sc, method, limits, *planned, params)))
+        try:
+            planned = plan_with(sc, method, limits, params, budget, args.reference)
+        except PlanningError as err:
+            if len(jobs) == 1:
+                raise
+            print(f"  {method} ({limits} limits) skipped: {err}", file=sys.stderr)
+            continue
+        entries.append(((method, limits), planned, plan_record(sc, method, limits, *planned, params, budget, args.reference)))
+    if not entries:
+        raise PlanningError(f"{sc.name}: no planner could plan the cycle under a torque reserve of {budget.torque_reserve:g}")
     rows = plan_summary_rows(sc, entries)
     with staged_directory(args.out, args.force) as stage:
         for ((method, limits), _, record) in entries:
@@ -297,7 +279,9 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     controllers = _controller_list(args.controllers, "--controllers")
     out = _study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the cases finished so far are kept in {out / 'runs.csv'}; rerun with --resume to complete the study"
-    study = MonteCarloStudy(sc, args.runs, controllers, args.seed)
+    study = MonteCarloStudy(sc, args.runs, controllers, args.seed, plan_file=_plan_option(args.plan))
+    if args.plan:
+        study.planned()  # a plan file that does not fit the task is refused before any work
     warm_up(sc, controllers)  # compile once here; the workers load the kernels from numba's cache
     t0 = time.perf_counter()
     with dask_client(args.workers, args.scheduler) as client:
@@ -319,7 +303,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     for r in summary:
         fx = "-" if r["rmse_x_mm_median"] is None else f"{r['rmse_x_mm_median']:.4f} / {r['rmse_x_mm_p95']:.4f}"
         fq = "-" if r["rmse_q_deg_median"] is None else f"{r['rmse_q_deg_median']:.5f} / {r['rmse_q_deg_p95']:.5f}"
-        fl = "-" if r["landing_mm_p50"] is None else f"{r['landing_mm_p50']:.3f} / {r['landing_mm_p95']:.3f} / {r['landing_mm_p99']:.3f}"
+        fl = _landing_text(r)
         tp = "-" if r["throws_per_minute"] is None else f"{r['throws_per_minute']:.1f}"
         print(f"{r['controller']:>10s} {100 * r['failure_rate']:7.1f}% {fx:>26s} {fq:>27s} {fl:>30s} {tp:>10s}")
     if summary and summary[0]["ordering_win_rate"] is not None:
@@ -337,6 +321,15 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     controllers = _controller_list(args.controller, "--controller")
+    plans, label = [], ""
+    if args.plans:  # plan variations: training and held-out case k tracks plan k mod n
+        import hashlib
+
+        from t3kr_pin.experiments.planning import load_plan_for
+
+        files = [_plan_option(p.strip()) for p in args.plans.split(",") if p.strip()]
+        plans = [load_plan_for(sc, f) for f in files]
+        label = hashlib.sha256(b"".join(Path(f).read_bytes() for f in files)).hexdigest()[:12]
     out = _study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the finished trials are kept in {out / 'optuna.journal'}; rerun with --resume to continue"
     warm_up(sc, controllers)
@@ -345,10 +338,10 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
     with dask_client(args.workers, args.scheduler) as client:
         for c in controllers:
             results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, not args.no_progress, args.sampler,
-                                args.objective))
+                                args.objective, plans, label))
         t_tune = time.perf_counter() - t0
         cases = heldout_cases(sc, args.heldout, args.seed)
-        planned = client.scatter([plan_scenario(sc)], broadcast=True)[0]
+        planned = client.scatter(plans, broadcast=True) if plans else client.scatter([plan_scenario(sc)], broadcast=True)[0]
         for r in results:
             held.append(heldout_rows(r.controller, table2_gains(r.controller), "table2", cases, planned, client))
             held.append(heldout_rows(r.controller, r.best, "tuned", cases, planned, client))
@@ -373,6 +366,61 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         fl = "-" if h["max_landing_mm_mean"] is None else f"{h['max_landing_mm_mean']:.3f} / {h['max_landing_mm_cvar90']:.3f}"
         print(f"{h['controller']:>10s} {h['gains']:>7s} {100 * h['failure_rate']:6.1f}% {fx:>26s} {fq:>27s} {fl:>34s}")
     return 0
+
+
+def _cmd_frontier(args: argparse.Namespace) -> int:
+    from t3kr_pin import plots
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.run import warm_up
+    from t3kr_pin.experiments.studies import dask_client
+    from t3kr_pin.experiments.studies.frontier import frontier, frontier_rows
+
+    sc = load_scenario(args.scenario)
+    controllers = _controller_list(args.controllers, "--controllers")
+    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+    out = _study_dir(args.out, args.resume, args.force)
+    args.on_interrupt = f"the trials finished so far are kept in {out}; rerun with --resume to continue"
+    warm_up(sc, controllers)
+    t0 = time.perf_counter()
+    points = []
+    with dask_client(args.workers, args.scheduler) as client:
+        for c in controllers:
+            points += frontier(sc, c, args.trials, args.train, args.heldout, args.seed, out, client, planners, args.batch,
+                               args.sampler, progress=not args.no_progress,
+                               references=tuple(r.strip() for r in args.references.split(",") if r.strip()))
+    rows = frontier_rows(points)
+    _write_csv(out / "frontier.csv", rows)
+    plots.frontier(rows, f"{sc.name}'s task: {args.trials} trials x {args.train} training cases, {args.heldout} held-out cases",
+                   goal=(180.0, 1.0)).savefig(out / "frontier.png", dpi=110)
+    print(f"{sc.name}: frontier of {', '.join(controllers)} in {time.perf_counter() - t0:.0f} s ({out})")
+    print(f"{'controller':>10s} {'point':>14s} {'planner':>7s} {'ref':>7s} {'G':>5s} {'ramp':>6s} {'reserve':>7s} {'a_rel':>5s} "
+          f"{'throws/min':>10s} "
+          f"{'failed':>7s} {'landing p50 / p95 / p99 [mm]':>29s} {'RMSE_x p95':>10s}")
+    for r in rows:
+        ex = "-" if r["rmse_x_mm_p95"] is None else f"{r['rmse_x_mm_p95']:.4f}"
+        print(f"{r['controller']:>10s} {r['point']:>14s} {r['planner']:>7s} {r['reference']:>7s} {r['acceleration_g']:5.1f} "
+              f"{r['jerk_ramp_time_s']:6.3f} {r['torque_reserve']:7.2f} {r['release_acceleration_m_s2']:5.0f} "
+              f"{r['throws_per_minute']:10.1f} {100 * r['failure_rate']:6.1f}% {_landing_text(r):>29s} {ex:>10s}"
+              + ("  *" if r["on_frontier"] else ""))
+    print(f"* on the held-out frontier; re-run a point: t3kr montecarlo {args.scenario} --plan {out}/points/POINT/plan.json "
+          f"--gains {out}/points/POINT/gains.toml --controllers CONTROLLER --runs {args.heldout} --seed {2 * args.seed + 1}")
+    return 0
+
+
+def _landing_text(row: dict) -> str:
+    """A summary row's landing p50 / p95 / p99 [mm], or '-' when no run counted."""
+    if row["landing_mm_p50"] is None:
+        return "-"
+    return f"{row['landing_mm_p50']:.3f} / {row['landing_mm_p95']:.3f} / {row['landing_mm_p99']:.3f}"
+
+
+def _plan_option(text: str | None) -> str | None:
+    """A ``--plan`` value as a path: a file, or a shipped plan's name."""
+    if text is None:
+        return None
+    from t3kr_pin.experiments.scenario import shipped_plan
+
+    return str(shipped_plan(text) or text)
 
 
 def _controller_list(text: str, flag: str) -> tuple:
@@ -613,6 +661,16 @@ def _fraction(text: str) -> float:
     return value
 
 
+def _reserve(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.0 <= value < 0.5:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a fraction of the torque limit in [0, 0.5)")
+    return value
+
+
 def _workers(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -662,7 +720,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--controller-model", default=None,
                    help="the controllers' model: codourey, exact or identified:PATH (overrides the file's [controllers] model)")
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
-    p.add_argument("--plan", default=None, help="track this plan.json (from `t3kr plan`) instead of the scenario's S-curve")
+    p.add_argument("--plan", default=None,
+                   help="track this plan.json (from `t3kr plan`, a frontier point) or the shipped operating-point instead of the S-curve")
     p.add_argument("--out", default=None, help="also write the run's time series, metrics.json and figures into this directory")
     p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p.add_argument("--no-progress", action="store_true")
@@ -673,7 +732,16 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
                    help="besides torque and joint limits: same = the S-curve's TCP velocity and acceleration caps; "
                    "same-jerk (default) = its jerk cap too (CasADi only); torque = nothing more")
     p.add_argument("--intervals", type=_workers, default=24, help="CasADi's constant-jerk intervals per phase (default 24)")
-    p.add_argument("--torque-margin", type=_fraction, default=0.99, help="fraction of the torque limit to plan with (default 0.99)")
+    p.add_argument("--torque-reserve", type=_reserve, default=None,
+                   help="fraction of the motor torque kept for feedback, in [0, 0.5) (default 0.2: see `t3kr model`)")
+    p.add_argument("--jerk-cap", type=_positive_float, default=None, help="per-axis TCP jerk bound [m/s^3] (casadi, scurve)")
+    p.add_argument("--release-acceleration", type=_positive_float, default=None,
+                   help="per-axis TCP acceleration bound at each release [m/s^2] (casadi, toppra)")
+    p.add_argument("--reference", choices=["sampled", "zoh"], default="sampled",
+                   help="the accelerations the file hands the controllers: the plan's samples (default), or those a "
+                        "torque held over each period follows exactly on the nominal plant")
+    p.add_argument("--release-window", type=_positive_float, default=0.01,
+                   help="toppra: half-width of the release window [s] (default 0.01)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--force", action="store_true", help="replace the earlier results in --out")
     p = sub.add_parser("view", help="simulate a scenario and show it in the meshcat viewer")
@@ -690,7 +758,11 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0, help="study seed: case k is drawn from (seed, k) only")
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
-    p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables (e.g. a tuning's gains.toml)")
+    p.add_argument("--gains", default=None,
+                   help="a TOML file of [gains.NAME] tables (a tuning's or a frontier point's gains.toml), or a shipped name: "
+                        "operating-point, erise+-robust")
+    p.add_argument("--plan", default=None,
+                   help="every case tracks this plan.json (a frontier point's, `t3kr plan`'s), or the shipped operating-point")
     p.add_argument("--controller-model", default=None,
                    help="the controllers' model: codourey, exact or identified:PATH (overrides the file's [controllers] model)")
     p.add_argument("--out", required=True, help="the study's directory")
@@ -710,8 +782,29 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
                         "cvar-landing (its CVaR 0.9); with landing objectives a failed case makes the trial infeasible")
     p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--plans", default=None,
+                   help="comma-separated plan.json files (other reserves, jerk caps, speeds): case k tracks plan k mod n "
+                        "(default: the scenario's S-curve)")
     p.add_argument("--out", required=True, help="directory: optuna.journal, tuning.csv, heldout.csv, gains.toml")
     p.add_argument("--resume", action="store_true", help="continue the studies in --out (up to --trials)")
+    p.add_argument("--force", action="store_true", help="discard earlier results in --out")
+    p.add_argument("--no-progress", action="store_true")
+    p = sub.add_parser("frontier", help="throughput against landing precision: plans and gains searched together (Optuna, Dask)")
+    p.add_argument("scenario", help="the task: a scenario TOML file (its [montecarlo] table perturbs the cases), or scenario1 / scenario2")
+    p.add_argument("--controllers", default="ffpd,erise+,erise+b", help="comma-separated; each gets the same budget (default ffpd,erise+,erise+b)")
+    p.add_argument("--trials", type=_workers, default=64, help="trials per controller (default 64)")
+    p.add_argument("--train", type=_workers, default=8, help="training cases per trial (default 8)")
+    p.add_argument("--heldout", type=_workers, default=100, help="held-out cases per frontier point (default 100)")
+    p.add_argument("--planners", default="scurve,toppra,casadi", help="comma-separated planners searched (default all three)")
+    p.add_argument("--references", default="sampled,zoh",
+                   help="reference kinds searched: sampled (the plan's accelerations), zoh (consistent with the torque hold)")
+    p.add_argument("--batch", type=_workers, default=8, help="trials asked and told together (default 8; results do not depend on --workers)")
+    p.add_argument("--sampler", choices=["tpe", "nsga2"], default="tpe", help="Optuna's multi-objective sampler (default tpe)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the cases and the sampler")
+    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--out", required=True, help="directory: frontier.csv, frontier.png, optuna.journal, plans/, points/")
+    p.add_argument("--resume", action="store_true", help="continue the frontier in --out (up to --trials)")
     p.add_argument("--force", action="store_true", help="discard earlier results in --out")
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("check", help="validate scenario files and plan their cycles, without simulating")
@@ -786,6 +879,7 @@ def main(argv: list[str] | None = None) -> int:
         "check": _cmd_check,
         "montecarlo": _cmd_montecarlo,
         "tune": _cmd_tune_gains,
+        "frontier": _cmd_frontier,
         "plan": _cmd_plan,
         "precompile": _cmd_precompile,
         "identify": _cmd_identify,

@@ -391,9 +391,9 @@ class FeedbackBudget:
     torque_reserve: float = _f(
         0.2,
         "-",
-        "measured: on top of the 9 G S-curve's own torque, the closed loop uses up to 0.18 of the motor limit in 95 % "
-        "of the default Monte-Carlo cases with ERISE+, ERISE+b and FFPD (0.22 with RISE; median 0.05-0.19): "
-        "tools/torque_reserve.py, 100 cases. A plan kept 0.2 under the limit leaves that to the feedback",
+        "measured: on top of the 9 G S-curve's own torque, the closed loop uses up to 0.20 of the motor limit in 95 % "
+        "of 100 default Monte-Carlo cases with ERISE+ and ERISE+b (0.11 with FFPD, 0.22 with RISE; medians 0.06-0.19; "
+        "tools/torque_reserve.py). A plan kept 0.2 under the limit leaves that to the feedback",
     )
     jerk_cap: float | None = _f(
         None, "m/s^3", "per-axis TCP jerk bound: CasADi holds it exactly, the S-curve takes it as its jerk, toppra cannot"

@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 __all__ = ["trajectory_3d", "cartesian_errors", "torques", "study_distributions", "failure_rate_against", "plan_comparison",
-           "identification_validation", "excitation"]
+           "identification_validation", "excitation", "frontier"]
 
 _COLORS = {"rise": "tab:blue", "ffpd": "tab:orange", "erise+": "tab:green", "erise+b": "tab:purple"}
 _LABELS = {"rise": "RISE", "ffpd": "FFPD", "erise+": "ERISE+", "erise+b": "ERISE+b"}
@@ -265,3 +265,37 @@ def excitation(t, q, X, title="Optimised excitation") -> Figure:
     fig.tight_layout()
     return fig
 
+
+
+def frontier(rows, title="Throughput against landing precision (held-out cases)", goal=None) -> Figure:
+    """Throws per minute against the landing miss's p95 [mm] of each frontier point (``frontier.csv`` rows), per
+    controller: filled where no held-out case failed (the frontier's points joined), crosses where some did,
+    labelled with the failure rate. ``title``: the figure's; ``goal``: ``(throws/min, p95 mm)`` drawn as the corner to reach."""
+    fig = Figure(figsize=(7.5, 4.5))
+    ax = fig.add_subplot()
+    for c in dict.fromkeys(r["controller"] for r in rows):
+        mine = [r for r in rows if r["controller"] == c and r["landing_mm_p95"] not in (None, "")]
+        ok = sorted((r for r in mine if float(r["failure_rate"]) == 0), key=lambda r: float(r["throws_per_minute"]))
+        bad = [r for r in mine if float(r["failure_rate"]) > 0]
+        color = _COLORS.get(c)
+        on = [r for r in ok if str(r.get("on_frontier")) in ("True", "true")]
+        ax.plot([float(r["throws_per_minute"]) for r in on], [float(r["landing_mm_p95"]) for r in on], "-", color=color, alpha=0.6)
+        ax.plot([float(r["throws_per_minute"]) for r in ok], [float(r["landing_mm_p95"]) for r in ok], "o", color=color,
+                label=f"{_LABELS.get(c, c)} ({len(ok)} points, no failure)")
+        if bad:
+            ax.plot([float(r["throws_per_minute"]) for r in bad], [float(r["landing_mm_p95"]) for r in bad], "x", color=color,
+                    ms=8, label=f"{_LABELS.get(c, c)}: held-out failures")
+            for r in bad:
+                ax.annotate(f"{100 * float(r['failure_rate']):.0f} %", (float(r["throws_per_minute"]), float(r["landing_mm_p95"])),
+                            fontsize=7, xytext=(3, 3), textcoords="offset points", color=color)
+    if goal is not None:
+        ax.axvline(goal[0], color="0.5", ls=":", lw=1)
+        ax.axhline(goal[1], color="0.5", ls=":", lw=1)
+    ax.set_yscale("log")
+    ax.set_xlabel("throughput [throws/min]")
+    ax.set_ylabel("landing miss p95 [mm]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return fig

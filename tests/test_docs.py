@@ -14,7 +14,8 @@ MODULES = [
     "t3kr_pin.t3kr", "t3kr_pin.output", "t3kr_pin.figures", "t3kr_pin.jit", "t3kr_pin.experiments.planning",
     "t3kr_pin.experiments.studies.montecarlo", "t3kr_pin.export", "t3kr_pin.export.c_library",
     "t3kr_pin.identification", "t3kr_pin.experiments.identify", "t3kr_pin.t3kr.lumped", "t3kr_pin.t3kr.identified",
-    "t3kr_pin.chain.regressor", "t3kr_pin.params",
+    "t3kr_pin.chain.regressor", "t3kr_pin.params", "t3kr_pin.experiments.studies.frontier",
+    "t3kr_pin.experiments.studies.tuning", "t3kr_pin.experiments.scenario",
 ]
 
 

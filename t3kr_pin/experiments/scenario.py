@@ -14,7 +14,8 @@ from t3kr_pin.experiments.perturbations import Perturbations
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
 from t3kr_pin.t3kr.identified import identified_path, resolve_identified
 
-__all__ = ["Scenario", "load_scenario", "load_gains", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS"]
+__all__ = ["Scenario", "load_scenario", "load_gains", "shipped_plan", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "SHIPPED_GAINS",
+           "SHIPPED_PLANS"]
 
 #: The paper's two scenarios (shipped with the package).
 PAPER_SCENARIOS = ("scenario1", "scenario2")
@@ -22,6 +23,20 @@ PAPER_SCENARIOS = ("scenario1", "scenario2")
 #: robot whose masses and inertias differ from the nominal ones; the default of ``t3kr identify``) and
 #: ``identification-9g`` (the same robot on scenario 2's 9 G cycle).
 SHIPPED_SCENARIOS = PAPER_SCENARIOS + ("identification", "identification-9g")
+#: Gains shipped with the package, by name (``--gains NAME``): ``operating-point``, the gains of the chosen
+#: frontier point (with ``--plan operating-point``), and ``erise+-robust``, the paper's ERISE+ law tuned for
+#: the landing tail at 9 G (``t3kr tune scenario2 --objective cvar-landing``). Their origin is in each file.
+SHIPPED_GAINS = ("operating-point", "erise+-robust")
+#: Plans shipped with the package, by name (``--plan NAME``): ``operating-point``, the chosen frontier point's
+#: plan of the paper's picks and target.
+SHIPPED_PLANS = ("operating-point",)
+
+
+def shipped_plan(name: str):
+    """The path of the shipped plan ``name`` (:data:`SHIPPED_PLANS`), or ``None`` if it is not one."""
+    if name not in SHIPPED_PLANS:
+        return None
+    return Path(str(resources.files("t3kr_pin").joinpath("scenarios", "plans", f"{name}.json")))
 
 
 @dataclass(frozen=True)
@@ -199,7 +214,8 @@ def _check_gains(gains: dict, where: str) -> None:
 
 
 def load_gains(source: str | Path) -> dict:
-    """``{controller: {gain: value}}`` from a TOML file of ``[gains.NAME]`` tables (e.g. a tuning's ``gains.toml``).
+    """``{controller: {gain: value}}`` from ``source``: a TOML file of ``[gains.NAME]`` tables (e.g. a tuning's
+    ``gains.toml``), or the name of shipped gains (:data:`SHIPPED_GAINS`).
 
     Raises:
         ScenarioError: unreadable file, malformed TOML, other keys, or a bad gain (checked as in a scenario).
@@ -224,6 +240,9 @@ def load_gains(source: str | Path) -> dict:
 
 
 def _read(source: str | Path, what: str = "scenario file") -> tuple[str, str]:
+    if isinstance(source, str) and what == "gains file" and source in SHIPPED_GAINS:
+        ref = resources.files("t3kr_pin").joinpath("scenarios", "gains", f"{source}.toml")
+        return ref.read_text(), f"gains '{source}' (shipped)"
     if isinstance(source, str) and source in SHIPPED_SCENARIOS:
         ref = resources.files("t3kr_pin").joinpath("scenarios", f"{source}.toml")
         return ref.read_text(), f"scenario '{source}' (shipped)"
@@ -236,7 +255,8 @@ def _read(source: str | Path, what: str = "scenario file") -> tuple[str, str]:
         raise ScenarioError(f"{what} '{path}' is a directory; expected a TOML file") from None
     except FileNotFoundError:
         raise ScenarioError(
-            f"{what} '{path}' does not exist" + (f" (shipped scenarios: {list(SHIPPED_SCENARIOS)})" if what == "scenario file" else "")
+            f"{what} '{path}' does not exist" + (f" (shipped scenarios: {list(SHIPPED_SCENARIOS)})" if what == "scenario file" else
+                                                 f" (shipped gains: {list(SHIPPED_GAINS)})" if what == "gains file" else "")
         ) from None
     except OSError as err:
         raise ScenarioError(f"{what} '{path}' cannot be read: {err}") from None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
 import json
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
+from t3kr_pin.experiments.planning import load_plan_for
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.output import replace_atomically
 from t3kr_pin.t3kr.identified import cached_identified_model, identified_path
@@ -35,16 +37,19 @@ METRIC_COLUMNS = (
 @dataclasses.dataclass(frozen=True)
 class MonteCarloStudy:
     """What a study runs: ``scenario`` (its ``[montecarlo]`` table gives the perturbations), ``runs``
-    cases, ``controllers``, ``seed``. ``study.json`` holds it so a resumed study can be checked."""
+    cases, ``controllers``, ``seed``, and the ``plan_file`` (a ``plan.json``) every case tracks instead
+    of the scenario's S-curve (``None``: the S-curve). ``study.json`` holds it so a resumed study can be checked."""
 
     scenario: object
     runs: int
     controllers: tuple
     seed: int = 0
+    plan_file: str | None = None
 
     def key(self) -> dict:
         """JSON-ready identity of the study (a resume must match it)."""
         sc = self.scenario
+        plan = {} if self.plan_file is None else {"plan_sha256": hashlib.sha256(Path(self.plan_file).read_bytes()).hexdigest()}
         return {
             "scenario": sc.name, "runs": self.runs, "controllers": list(self.controllers), "seed": self.seed,
             "perturbations": Perturbations.parse(sc.montecarlo, sc.name).as_dict(),
@@ -54,7 +59,24 @@ class MonteCarloStudy:
             "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
             **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
             **_identified_key(sc.controller_model),
+            **plan,  # absent without --plan: earlier studies still resume
         }
+
+    def planned(self):
+        """The cycle every case tracks (the plan file's, else the scenario's S-curve), or ``None`` if each case re-plans.
+
+        Raises:
+            ScenarioError: a plan file with perturbations that move the picks or the target (each case
+                would need its own plan), or a plan file of another task (:func:`~t3kr_pin.experiments.planning.load_plan_for`).
+        """
+        p = Perturbations.parse(self.scenario.montecarlo, self.scenario.name)
+        moved = [n for n, (kind, v) in p.dists if n in ("picks", "target") and v[0] > 0]
+        if self.plan_file is not None:
+            if moved:
+                raise ScenarioError(f"--plan {self.plan_file}: the study jitters {' and '.join(moved)}, so every case needs its "
+                                    "own plan; a plan file fixes the cycle (set montecarlo.picks/target to {fixed = 0.0})")
+            return load_plan_for(self.scenario, self.plan_file)
+        return None if moved else plan_scenario(self.scenario)
 
 
 def _identified_key(model: str) -> dict:
@@ -64,11 +86,25 @@ def _identified_key(model: str) -> dict:
 
 
 def _with_masses(planned, masses):
-    """The planned cycle with other object masses (the path does not depend on them)."""
+    """The planned cycle with other object masses (the path does not depend on them): an S-curve plan
+    or a plan file's (:class:`~t3kr_pin.experiments.planning.LoadedPlan`)."""
     plan, ref = planned
     events = [dataclasses.replace(e, mass=float(masses[e.index])) for e in plan.events]
-    plan = dataclasses.replace(plan, events=events, spec=dataclasses.replace(plan.spec, masses=tuple(masses)))
-    return plan, dataclasses.replace(ref, payload=plan.payload_at(ref.t), events=list(events))
+    if hasattr(plan, "spec"):
+        plan = dataclasses.replace(plan, events=events, spec=dataclasses.replace(plan.spec, masses=tuple(masses)))
+    else:
+        plan = dataclasses.replace(plan, events=events)
+    return plan, dataclasses.replace(ref, payload=_payload(events, ref.t), events=list(events))
+
+
+def _payload(events, t) -> np.ndarray:
+    """Payload [kg] at times ``t`` [s]: each object from its pick to its release (an event instant counts as after it)."""
+    m = np.zeros_like(np.asarray(t, dtype=float))
+    picks = {e.index: e for e in events if e.kind == "pick"}
+    for e in events:
+        if e.kind == "release":
+            m[(t >= picks[e.index].time - 1e-9) & (t < e.time - 1e-9)] = e.mass
+    return m
 
 
 def run_case(case, controllers, planned=None) -> list[dict]:
@@ -189,7 +225,7 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
     # rows of half-finished cases (interrupted between controllers) are dropped: the case is re-run whole
     keep = [r for r in old if done.get(int(r["run"])) == set(study.controllers)]
     _rewrite(table, columns, keep)
-    planned = plan_scenario(study.scenario) if any(not c.replan for c in todo) else None
+    planned = study.planned() if todo else None
     bar = None
     if progress:
         from tqdm.auto import tqdm

@@ -78,7 +78,7 @@ def table2_gains(controller: str) -> dict[str, float]:
 
 
 def score(row: dict) -> float:
-    """A case's score [mm] (see the module docstring)."""
+    """A case's score [mm] from its ``runs.csv`` ``row`` (see the module docstring)."""
     if row["failed"]:
         return FAILURE_PENALTY_MM
     return float(row["rmse_x_mm"]) * (1.0 + 10.0 * float(row["saturated_fraction"]))
@@ -109,8 +109,13 @@ def _run(args):
 
 
 def evaluate(cases, controller: str, gains: dict, planned, client=None) -> list[dict]:
-    """Rows of ``controller`` with ``gains`` on ``cases`` (on the Dask ``client`` if given)."""
-    tasks = [(c, controller, gains, planned) for c in cases]
+    """Rows of ``controller`` with ``gains`` on ``cases`` (on the Dask ``client`` if given).
+
+    ``planned``: the cycle every case tracks (``(plan, reference)``, a Dask future of it, or ``None``:
+    each case its own S-curve), or a list of them: plan variations, case ``k`` tracking plan ``k mod n``.
+    """
+    plans = planned if isinstance(planned, list) else [planned]
+    tasks = [(c, controller, gains, plans[k % len(plans)]) for k, c in enumerate(cases)]
     if client is None:
         return [_run(t) for t in tasks]
     return client.gather(client.map(_run, tasks, pure=False))
@@ -185,7 +190,7 @@ def _sampler(name: str, seed: int, constrained: bool = False):
 
 def tune(
     scenario, controller: str, trials: int, train: int, seed: int, out, client=None, progress: bool = False,
-    sampler: str = "tpe", objective: str = "rmse",
+    sampler: str = "tpe", objective: str = "rmse", plans=None, plans_label: str = "",
 ):
     """Tune ``controller``'s gains on ``train`` training cases of ``scenario`` for ``trials`` trials.
 
@@ -202,6 +207,10 @@ def tune(
         sampler: ``"tpe"`` (default) or ``"cmaes"`` (see :data:`SAMPLERS`); the study's name includes it.
         objective: ``"rmse"`` (default), ``"landing"`` or ``"cvar-landing"`` (:data:`OBJECTIVES`); the study's
             name includes it. With a landing objective a failed training case makes the trial infeasible.
+        plans: Plan variations: a list of ``(plan, reference)`` pairs (e.g. plan files of other reserves,
+            jerk caps or cycle speeds, :func:`~t3kr_pin.experiments.planning.load_plan_for`); training case ``k``
+            tracks plan ``k mod n``. ``None``: the scenario's S-curve.
+        plans_label: A name of the plan set for the study's name (a resumed study must have the same).
     """
     import optuna
     from optuna.storages import JournalStorage
@@ -213,9 +222,12 @@ def tune(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = training_cases(scenario, train, seed)
-    planned = plan_scenario(scenario) if any(not c.replan for c in cases) else None
-    if client is not None and planned is not None:
-        planned = client.scatter([planned], broadcast=True)[0]
+    if plans:
+        planned = list(plans) if client is None else client.scatter(list(plans), broadcast=True)
+    else:
+        planned = plan_scenario(scenario) if any(not c.replan for c in cases) else None
+        if client is not None and planned is not None:
+            planned = client.scatter([planned], broadcast=True)[0]
     if objective not in OBJECTIVES:  # before any work
         from t3kr_pin.errors import ArgumentError
 
@@ -225,7 +237,7 @@ def tune(
     storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
     study = optuna.create_study(
         study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}" + ("" if sampler == "tpe" else f"-{sampler}")
-        + ("" if objective == "rmse" else f"-{objective}"),
+        + ("" if objective == "rmse" else f"-{objective}") + (f"-plans-{plans_label}" if plans else ""),
         storage=storage, load_if_exists=True, direction="minimize", sampler=_sampler(sampler, seed, constrained),
     )
     defaults = table2_gains(controller)
@@ -268,7 +280,8 @@ def _best(study, constrained: bool):
 
 def heldout_rows(controller: str, gains: dict, label: str, cases, planned, client=None) -> dict:
     """One row of ``heldout.csv``: ``controller`` with ``gains`` (``label``: 'table2' or 'tuned') on ``cases``
-    (``planned``: the unperturbed cycle, or a Dask future of it; ``client``: as in :func:`evaluate`)."""
+    (``planned``: the unperturbed cycle, a Dask future of it, or a list of plan variations; ``client``: as in
+    :func:`evaluate`)."""
     rows = evaluate(cases, controller, gains, planned, client)
     ok = [r for r in rows if not r["failed"]]
     ex = np.array([float(r["rmse_x_mm"]) for r in ok])
