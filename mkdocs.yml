@@ -10,6 +10,7 @@ nav:
   - Commands: commands.md
   - Reproducing the paper: results.md
   - Studies: studies.md
+  - Throughput and landing frontier: frontier.md
   - Assumptions and the model: assumptions.md
   - Trajectories and planners: trajectories.md
   - Using the library: use.md
