@@ -157,3 +157,12 @@ def test_shipped_operating_point_holds_its_reserve_and_runs_by_name(robot, tmp_p
     assert main(["montecarlo", "scenario2", "--plan", "operating-point", "--gains", "operating-point", "--controllers",
                  "erise+b", "--runs", "2", "--workers", "1", "--out", str(tmp_path / "op"), "--no-progress"]) == 0
     assert "erise+b" in capsys.readouterr().out
+
+
+def test_tuning_refuses_plan_variations_with_moving_picks(tmp_path):
+    from t3kr_pin import ArgumentError
+    from t3kr_pin.experiments.studies import tune
+
+    sc = load_scenario("scenario1").replace(montecarlo={"picks": {"jitter": 0.01}})
+    with pytest.raises(ArgumentError, match="plan variations fix each case's cycle"):
+        tune(sc, "ffpd", 1, 2, 0, tmp_path, plans=[plan_scenario(load_scenario("scenario1"))])

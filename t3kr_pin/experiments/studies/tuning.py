@@ -222,6 +222,11 @@ def tune(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cases = training_cases(scenario, train, seed)
+    if plans and any(c.replan for c in cases):
+        from t3kr_pin.errors import ArgumentError
+
+        raise ArgumentError("tune: plan variations fix each case's cycle, but the scenario's [montecarlo] table jitters the "
+                            "picks or the target (set them to {fixed = 0.0})")
     if plans:
         planned = list(plans) if client is None else client.scatter(list(plans), broadcast=True)
     else:
