@@ -377,7 +377,15 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.scenario)
     controllers = _controller_list(args.controllers, "--controllers")
+    from t3kr_pin.errors import ArgumentError
+    from t3kr_pin.experiments.planning import PLANNERS, REFERENCES
+
     planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
+    references = tuple(r.strip() for r in args.references.split(",") if r.strip())
+    if not planners or any(p not in PLANNERS for p in planners):  # before the compile and the cluster
+        raise ArgumentError(f"--planners {args.planners!r}; expected some of {list(PLANNERS)}")
+    if not references or any(r not in REFERENCES for r in references):
+        raise ArgumentError(f"--references {args.references!r}; expected some of {list(REFERENCES)}")
     out = _study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the trials finished so far are kept in {out}; rerun with --resume to continue"
     warm_up(sc, controllers)
@@ -386,8 +394,7 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
     with dask_client(args.workers, args.scheduler) as client:
         for c in controllers:
             points += frontier(sc, c, args.trials, args.train, args.heldout, args.seed, out, client, planners, args.batch,
-                               args.sampler, progress=not args.no_progress,
-                               references=tuple(r.strip() for r in args.references.split(",") if r.strip()))
+                               args.sampler, progress=not args.no_progress, references=references)
     rows = frontier_rows(points)
     _write_csv(out / "frontier.csv", rows)
     plots.frontier(rows, f"{sc.name}'s task: {args.trials} trials x {args.train} training cases, {args.heldout} held-out cases",
@@ -650,14 +657,6 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not (np.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number > 0")
-    return value
-
-
-def _fraction(text: str) -> float:
-    """argparse type: a number in (0, 1]."""
-    value = _positive_float(text)
-    if value > 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a fraction in (0, 1]")
     return value
 
 

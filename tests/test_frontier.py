@@ -166,3 +166,15 @@ def test_tuning_refuses_plan_variations_with_moving_picks(tmp_path):
     sc = load_scenario("scenario1").replace(montecarlo={"picks": {"jitter": 0.01}})
     with pytest.raises(ArgumentError, match="plan variations fix each case's cycle"):
         tune(sc, "ffpd", 1, 2, 0, tmp_path, plans=[plan_scenario(load_scenario("scenario1"))])
+
+
+@pytest.mark.parametrize("argv, pattern", [
+    (["--planners", "rrt"], r"--planners 'rrt'; expected some of \['scurve', 'toppra', 'casadi'\]"),
+    (["--references", "exact"], r"--references 'exact'; expected some of \['sampled', 'zoh'\]"),
+])
+def test_frontier_misuse_is_one_clear_error(tmp_path, capsys, argv, pattern):
+    import re
+
+    assert main(["frontier", "scenario2", "--out", str(tmp_path / "f"), *argv]) == 2
+    assert re.search(pattern, capsys.readouterr().err)
+    assert not (tmp_path / "f").exists()  # refused before any work
