@@ -132,6 +132,13 @@ def test_earlier_results_are_never_replaced_silently(tmp_path, capsys, monkeypat
     assert [p for p in os.listdir(tmp_path) if p.startswith(".")] == []
 
 
+def _sigint_default() -> None:
+    """In the child before exec: Ctrl-C as a terminal delivers it. A launcher without job control (a shell's
+    ``cmd &``, some CI runners) starts the tests with SIGINT ignored, which the child would inherit, and
+    Python then installs no KeyboardInterrupt handler at all."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _importing_pinocchio(proc) -> bool:
     """The command has loaded Pinocchio's library: it is inside ``main``, importing what it runs."""
     return any("pinocchio" in m.path for m in proc.memory_maps())
@@ -154,6 +161,7 @@ def test_ctrl_c_exits_130_and_leaves_earlier_results(tmp_path, moment):
     p = subprocess.Popen(
         [sys.executable, "-m", "t3kr_pin.cli", "budget", "--out", str(out), "--force", "--no-progress", "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
+        preexec_fn=_sigint_default,
     )
     proc = psutil.Process(p.pid)
     deadline = time.monotonic() + 120.0

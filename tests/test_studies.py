@@ -1,6 +1,7 @@
 """Studies: cases drawn from (seed, index) only, the same table with 1 or 2 Dask workers, resumable."""
 
 import csv
+import signal
 
 import numpy as np
 import pytest
@@ -15,6 +16,11 @@ CONTROLLERS = ("rise", "ffpd", "erise+")
 @pytest.fixture(scope="module")
 def scenario():
     return load_scenario("scenario1")
+
+
+def _sigint_default() -> None:
+    """In the child before exec: SIGINT back to its default (see tests/test_edges.py)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def test_a_case_depends_on_seed_and_index_only(scenario):
@@ -234,7 +240,6 @@ def test_the_cmaes_sampler_runs_and_a_wrong_one_is_refused(scenario, tmp_path):
 
 def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
     import os
-    import signal
     import subprocess
     import sys
     import time
@@ -242,7 +247,8 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
     out = tmp_path / "mc"
     argv = [sys.executable, "-m", "t3kr_pin.cli", "montecarlo", "scenario1", "--runs", "300", "--workers", "2",
             "--controllers", "rise,ffpd,erise+", "--out", str(out), "--no-progress"]
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_sigint_default)  # Ctrl-C delivered even when this run was started with SIGINT ignored
     deadline = time.time() + 300  # a loaded machine takes long to start the cluster and load the kernels
     while time.time() < deadline and not ((out / "runs.csv").exists() and len((out / "runs.csv").read_text().splitlines()) > 10):
         time.sleep(0.2)

@@ -196,9 +196,6 @@ class _WindowedSecondOrder(constraint.SecondOrderConstraint):
             self.constraint_g = default
 
 
-#: The share of the (reserved) limit each piece's checked torque must stay under: another grid of the same
-#: plan (a recomputation at other instants) finds up to 0.03 % more at the peak.
-_CHECK_TARGET = 0.999
 #: A per-axis TCP bound that does not bind [m/s², (m/s)²], where only the release window has one.
 _UNBOUNDED = 1e6
 
@@ -311,9 +308,9 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
                 )
             timed = TimedPiece(kind, float(traj.duration), carried, traj, None, piece.duration)
             peak = peak_torque(timed, dynamics, check_step)
-            if peak <= limit * _CHECK_TARGET:
+            if peak <= limit:  # on this grid; another grid's instants find up to 0.03 % more (plan_with allows 0.1 %)
                 break
-            margin *= 0.999 * _CHECK_TARGET * limit / peak
+            margin *= 0.999 * limit / peak
         else:
             raise PlanningError(
                 f"the {kind} segment at t = {t_old:.4f} s still needs {peak / N:.2f} N m at the motor after "
