@@ -32,6 +32,7 @@ import numpy as np
 from t3kr_pin.errors import ScenarioError
 from t3kr_pin.experiments.run import plan_scenario
 from t3kr_pin.experiments.scenario import Scenario
+from t3kr_pin.output import replace_atomically
 from t3kr_pin.params import FeedbackBudget, T3KRParams
 from t3kr_pin.sim import Plant, zoh_consistent
 from t3kr_pin.t3kr.robot import T3KR
@@ -294,7 +295,8 @@ def write_plan(path, record: dict) -> Path:
     statistics where the planner has them).
     """
     path = Path(path)
-    path.write_text(json.dumps(record, indent=None, separators=(",", ":")))
+    text = json.dumps(record, indent=None, separators=(",", ":"))
+    replace_atomically(path, lambda fh: fh.write(text))  # a reader (another worker) never sees half a plan
     return path
 
 

@@ -38,7 +38,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +47,7 @@ from t3kr_pin.errors import ArgumentError, T3KRError
 from t3kr_pin.experiments.planning import load_plan_for, plan_record, plan_with, write_plan
 from t3kr_pin.experiments.studies.montecarlo import MonteCarloStudy, montecarlo, run_case, summarize
 from t3kr_pin.experiments.studies.tuning import gain_space, table2_gains, training_cases
+from t3kr_pin.output import replace_atomically
 from t3kr_pin.params import FeedbackBudget
 
 __all__ = ["PLAN_SPACE", "RELEASE_ACCELERATIONS", "PlanChoice", "FrontierPoint", "frontier", "frontier_rows", "pareto", "FRONTIER_SAMPLERS"]
@@ -117,18 +117,11 @@ def _plan_file(base, choice: PlanChoice, plans: Path, intervals: int) -> Path:
         try:
             _, _, record = choice.make(base, intervals)
         except T3KRError as err:
-            _atomic_text(error, f"{choice.key}: {err}")
-            raise T3KRError(f"{choice.key}: {err}") from None
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        write_plan(tmp, record)
-        os.replace(tmp, path)  # two workers making the same plan write the same file
+            reason = f"{choice.key}: {err}"
+            replace_atomically(error, lambda fh: fh.write(reason))
+            raise T3KRError(reason) from None
+        write_plan(path, record)  # atomic: two workers making the same plan write the same file
     return path
-
-
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def _trial_task(args) -> dict:
