@@ -192,7 +192,7 @@ def main() -> None:
     nominal = PlantParams().nominal()
     T, n = nominal.control_period, len(ref)
     limit = robot.params.joint_torque_limit
-    pd = PD(kp=KP, kd=KD)
+    pd = PD(kp=KP, kd=KD, dof=4)
     print(f"scenario 1, {ref.t[-1]:.3f} s, {n} steps of {T * 1e3:g} ms; joint PD {KP:g} / {KD:g}; torque limit {limit:g} N m (joint)")
 
     print("converged reference: the project's plant with 64 RK4 substeps ...", flush=True)

@@ -257,7 +257,7 @@ class PlantParams:
         1,
         "-",
         "assumed: RK4 steps of the plant per control period (step 0.4 ms); halving the step "
-        "changes RMSE by ~0.002 %, far below the 1 % criterion (tests/test_simulation.py, "
+        "changes RMSE by ~0.002 %, far below the 1 % criterion (tests/sim/test_simulation.py, "
         "benchmarks/simulation.py).",
     )
 

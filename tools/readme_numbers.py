@@ -5,7 +5,7 @@ Run: ``python tools/readme_numbers.py`` prints every value and table;
 
 In those files a value sits between ``<!--v:name-->`` and ``<!--/v-->`` (inline) and a table
 between ``<!--b:name-->`` and ``<!--/b-->`` (its own lines); markdown shows neither comment.
-``tests/test_readme.py`` fails when the pages and this script disagree. Timings are not here:
+``tests/docs/test_readme.py`` fails when the pages and this script disagree. Timings are not here:
 they depend on the machine, and the pages state the machine beside them.
 """
 

@@ -12,7 +12,7 @@ and integrated by the plant's own RK4 from the reference state at ``t_k``, reach
 rate at ``t_{k+1}`` (two Newton steps on ``q̇(t_{k+1})`` in the acceleration ``a`` of ``τ = M a + h``, whose Jacobian is ``T·1``), and gives back the
 acceleration ``M⁻¹(τ − h)`` at ``t_k`` that a model-based law turns into that torque. Computed
 torque on the same model and plant then tracks it to the plant's rounding and the velocity
-estimate's error (tests/test_zoh_reference.py: ≤ 0.003 mm landing at ω = 200 rad/s).
+estimate's error (tests/sim/test_zoh_reference.py: ≤ 0.003 mm landing at ω = 200 rad/s).
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ MODELS = {
     Model.CODOUREY: "the paper's simplified model, eqs. 1-4 (half of each forearm's mass at each end, no forearm inertia)",
 }
 
-#: Implementations of the ``"exact"`` model, equal to rounding (tests/test_dynamics.py).
+#: Implementations of the ``"exact"`` model, equal to rounding (tests/t3kr/test_dynamics.py).
 BACKENDS = {
     Backend.PINOCCHIO: "Pinocchio's tree dynamics projected through the loop-closure Jacobian (ExactDynamics)",
     Backend.CLOSED_FORM: "equivalent point-mass forearms in compiled closed form (ClosedFormDynamics), several times faster",
