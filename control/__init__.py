@@ -8,9 +8,8 @@ line in :data:`CONTROLLERS`.
 
 from __future__ import annotations
 
-import inspect
-
-from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint, gain
+from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint
+from t3kr_pin.control.gains import GainSpec, gain
 from t3kr_pin.control.model_based import ComputedTorque, PDPlus
 from t3kr_pin.control.pd import FFPD, PD
 from t3kr_pin.control.rise import RISE, ERISEPlus, ERISEPlusBounded
@@ -26,6 +25,7 @@ __all__ = [
     "Measurement",
     "Setpoint",
     "gain",
+    "GainSpec",
     "PD",
     "FFPD",
     "PDPlus",
@@ -41,22 +41,38 @@ __all__ = [
 CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus, ERISEPlusBounded)}
 
 
-def make_controller(name: str, model: Dynamics | None = None, **gains) -> Controller:
-    """Build controller ``name`` with its gains (defaults: Table 2) and, if model-based, ``model``.
+def make_controller(name: str, model: Dynamics | None = None, *, dof: int | None = None, **gains) -> Controller:
+    """Build controller ``name`` with its gains and, if model-based, ``model``.
+
+    Args:
+        name: A key of :data:`CONTROLLERS`.
+        model: The controller's :class:`~t3kr_pin.interfaces.Dynamics` (required by a model-based law); it
+            gives the number of actuated joints, for a law without a model too.
+        dof: The number of actuated joints, for a law that has no model and is given none.
+        **gains: Declared gains by name (the class's ``GAINS``); one not given takes its declared default
+            (Table 2's where the paper gives one).
 
     Raises:
-        GainError: unknown name (lists the valid ones), missing model, or a bad gain.
+        GainError: unknown name (lists the valid ones), an unknown gain (lists the law's), a missing model
+            or joint count, a ``dof`` that contradicts the model, or a bad gain.
     """
     try:
         cls = CONTROLLERS[name]
     except KeyError:
         raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
-    valid = [p for p in inspect.signature(cls).parameters if p != "model"]
+    valid = [s.name for s in cls.GAINS]
     unknown = sorted(set(gains) - set(valid))
     if unknown:
         raise GainError(f"controller {name!r} has no gain {unknown}; its gains: {valid}")
+    if model is not None and not isinstance(model, Dynamics):
+        raise GainError(f"controller {name!r}: model is a {type(model).__name__}; expected a t3kr_pin Dynamics")
+    if model is not None and dof is not None and dof != model.n:
+        raise GainError(f"controller {name!r}: dof = {dof!r}, but its model has {model.n} actuated joints")
     if cls.model_based:
         if model is None:
             raise GainError(f"controller {name!r} is model-based and needs a dynamics model")
         return cls(model, **gains)
-    return cls(**gains)
+    n = model.n if model is not None else dof
+    if n is None:
+        raise GainError(f"controller {name!r} needs the number of actuated joints: pass its model or dof=N")
+    return cls(**gains, dof=n)

@@ -15,29 +15,20 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from t3kr_pin.control.gains import GainSpec, gain, resolve_gains
 from t3kr_pin.errors import GainError
 from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.signals import CompiledLaw, Measurement, ModelPoint, Setpoint, is_compiled
 
-__all__ = ["Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "gain", "dof_count"]
+__all__ = [
+    "Measurement", "Setpoint", "CompiledLaw", "ModelPoint", "Controller", "LawController", "ModelBasedController", "GainSpec",
+    "FEEDBACK_SCALE", "gain", "resolve_gains", "dof_count",
+]
 
-
-def gain(owner: str, name: str, value, n: int = 4, allow_zero: bool = True) -> np.ndarray:
-    """Validate a diagonal gain: a scalar or ``n`` per-joint values, finite and ``>= 0`` (``> 0`` if not ``allow_zero``).
-
-    Returns the ``(n,)`` diagonal.
-
-    Raises:
-        GainError: names ``owner`` and the gain, the value and what was expected.
-    """
-    arr = np.asarray(value, dtype=float) if not isinstance(value, str) else None
-    expected = f"a finite {'non-negative' if allow_zero else 'positive'} scalar or {n} per-joint values"
-    if arr is None or arr.ndim > 1 or (arr.ndim == 1 and arr.shape != (n,)):
-        shape = "a string" if arr is None else f"shape {arr.shape}"
-        raise GainError(f"{owner} gain '{name}' = {value!r} has {shape}; expected {expected}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or (not allow_zero and np.any(arr == 0)):
-        raise GainError(f"{owner} gain '{name}' = {value!r}; expected {expected}")
-    return np.broadcast_to(arr, (n,)).astype(float).copy()
+#: The factor on a law's feedback torque (see :class:`Controller`): a setting, not tuned; a scenario sets it to
+#: the gear ratio for motor-side gains (Table 2's).
+FEEDBACK_SCALE = GainSpec("feedback_scale", "1", 1.0, None, positive=True, per_joint=False,
+                          doc="factor on the feedback torque; the gear ratio N makes joint errors give motor torques")
 
 
 def dof_count(owner: str, dof) -> int:
@@ -61,9 +52,18 @@ class Controller(ABC):
     name = "controller"
     #: Whether the controller uses a dynamics model.
     model_based = False
+    #: The declared gains (:class:`~t3kr_pin.control.gains.GainSpec`), in the constructor's keyword order.
+    GAINS: tuple[GainSpec, ...] = ()
 
-    def _set_scale(self, owner: str, value) -> None:
-        self.scale = float(gain(owner, "feedback_scale", value, n=1, allow_zero=False)[0])
+    @classmethod
+    def gain_space(cls) -> dict[str, tuple[float, float]]:
+        """``gain -> (low, high)`` that a tuner searches (log-uniformly): the declared gains with a tuning range."""
+        return {s.name: s.tuning for s in cls.GAINS if s.tuning is not None}
+
+    @classmethod
+    def default_gains(cls) -> dict[str, float]:
+        """The declared defaults of the tuned gains (:meth:`gain_space`'s names): Table 2's where the paper gives them."""
+        return {s.name: float(s.default) for s in cls.GAINS if s.tuning is not None}
 
     def reset(self, t0: float, measurement: Measurement, setpoint: Setpoint) -> None:
         """Clear the internal state at the initial time ``t0`` [s]."""

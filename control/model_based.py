@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.control.base import CompiledLaw, ModelBasedController, ModelPoint, gain
+from t3kr_pin.control.base import FEEDBACK_SCALE, CompiledLaw, GainSpec, ModelBasedController, ModelPoint, resolve_gains
 from t3kr_pin.control.pd import PDGains
 from t3kr_pin.interfaces import Dynamics
 
@@ -49,20 +49,24 @@ class PDPlus(ModelBasedController):
     """Slotine–Li PD+ (eq. 10): ``τ = M(q)(q̈_d + α ė) + C(q, q̇)(q̇_d + α e) + G(q) + Kp e + Kd ė``, ``α = Kd⁻¹ Kp``.
 
     Args:
-        model: Dynamics model, evaluated at the measured state.
-        kp: [N·m/rad]; default 3300 = (Ks + 1)·Λ1 of ERISE+ (Table 2), the paper's tuning step (ii).
-        kd: [N·m·s/rad], > 0; default 22 = Ks + 1.
+        model: Dynamics model, evaluated at the measured state; it gives the joint count.
+        kp: [N·m/rad]; ``None``: 3300 = (Ks + 1)·Λ1 of ERISE+ (Table 2), the paper's tuning step (ii).
+        kd: [N·m·s/rad], > 0; ``None``: 22 = Ks + 1.
         feedback_scale: Factor on the PD torque ``Kp e + Kd ė`` (α = Kd⁻¹Kp is unchanged).
     """
 
     name = "pd+"
     law = CompiledLaw(pdplus_step, model_point=ModelPoint.MEASURED)
+    GAINS = (
+        GainSpec.around("kp", "N·m/rad", 3300.0, doc="assumed: (Ks + 1)·Λ1 of ERISE+'s Table 2 gains, the paper's tuning step (ii)"),
+        GainSpec.around("kd", "N·m·s/rad", 22.0, positive=True, doc="assumed: Ks + 1 of ERISE+'s Table 2 gains"),
+        FEEDBACK_SCALE,
+    )
 
-    def __init__(self, model: Dynamics, kp=3300.0, kd=22.0, feedback_scale=1.0):
+    def __init__(self, model: Dynamics, kp=None, kd=None, feedback_scale=None):
         super().__init__(model)
-        self._g_kp = gain("PD+", "kp", kp, n=model.n)
-        self._g_kd = gain("PD+", "kd", kd, n=model.n, allow_zero=False)
-        self._set_scale("PD+", feedback_scale)
+        g = resolve_gains("PD+", self.GAINS, dict(kp=kp, kd=kd, feedback_scale=feedback_scale), model.n)
+        self._g_kp, self._g_kd, self.scale = g["kp"], g["kd"], g["feedback_scale"]
 
     def law_gains(self) -> PDPlusGains:
         return PDPlusGains(self._g_kp, self._g_kd, self._g_kp / self._g_kd, self.scale)
@@ -72,8 +76,8 @@ class ComputedTorque(ModelBasedController):
     """Computed torque: ``τ = M(q)(q̈_d + Kd ė + Kp e) + C(q, q̇) q̇ + G(q)``.
 
     Args:
-        model: Dynamics model, evaluated at the measured state.
-        kp: [1/s²]; default 3600 (ω = 60 rad/s). kd: [1/s]; default 120 (critical damping).
+        model: Dynamics model, evaluated at the measured state; it gives the joint count.
+        kp: [1/s²]; ``None``: 3600 (ω = 60 rad/s). kd: [1/s]; ``None``: 120 (critical damping).
             Assumed: the paper does not use computed torque; these give a stiffness
             M·kp ≈ 1.2–7·10³ N·m/rad, between FFPD's and RISE's. They are acceleration
             gains, so no feedback scale applies.
@@ -81,11 +85,15 @@ class ComputedTorque(ModelBasedController):
 
     name = "ct"
     law = CompiledLaw(ct_step, model_point=ModelPoint.MEASURED)
+    GAINS = (
+        GainSpec.around("kp", "1/s²", 3600.0, doc="assumed: ω² at ω = 60 rad/s (the paper has no computed torque)"),
+        GainSpec.around("kd", "1/s", 120.0, doc="assumed: 2ω, critical damping at ω = 60 rad/s"),
+    )
 
-    def __init__(self, model: Dynamics, kp=3600.0, kd=120.0):
+    def __init__(self, model: Dynamics, kp=None, kd=None):
         super().__init__(model)
-        self._g_kp = gain("CT", "kp", kp, n=model.n)
-        self._g_kd = gain("CT", "kd", kd, n=model.n)
+        g = resolve_gains("CT", self.GAINS, dict(kp=kp, kd=kd), model.n)
+        self._g_kp, self._g_kd = g["kp"], g["kd"]
 
     def law_gains(self) -> PDGains:
         return PDGains(self._g_kp, self._g_kd, 1.0)

@@ -7,10 +7,31 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, dof_count, gain
+from t3kr_pin.control.base import (
+    FEEDBACK_SCALE,
+    CompiledLaw,
+    GainSpec,
+    LawController,
+    ModelBasedController,
+    ModelPoint,
+    dof_count,
+    resolve_gains,
+)
 from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["PD", "FFPD", "PDGains", "pd_step", "ffpd_step"]
+
+#: FFPD's gains (Table 2); PD takes the same values (the paper has no plain PD).
+FFPD_GAINS = (
+    GainSpec.around("kp", "N·m/rad", 2863.0, table2=2863.0, doc="proportional gain"),
+    GainSpec.around("kd", "N·m·s/rad", 22.0, table2=22.0, doc="derivative gain"),
+    FEEDBACK_SCALE,
+)
+PD_GAINS = (
+    GainSpec.around("kp", "N·m/rad", 2863.0, doc="proportional gain; assumed: FFPD's Table 2 value (the paper has no plain PD)"),
+    GainSpec.around("kd", "N·m·s/rad", 22.0, doc="derivative gain; assumed: FFPD's Table 2 value"),
+    FEEDBACK_SCALE,
+)
 
 
 class PDGains(NamedTuple):
@@ -43,20 +64,20 @@ class PD(LawController):
     """``τ = Kp e + Kd ė`` (eq. 9).
 
     Args:
-        kp: Proportional gain [N·m/rad] (scalar or per joint); default Table 2's FFPD value.
-        kd: Derivative gain [N·m·s/rad]; default Table 2's FFPD value.
+        kp: Proportional gain [N·m/rad] (scalar or per joint); ``None``: the declared default (:data:`PD_GAINS`).
+        kd: Derivative gain [N·m·s/rad]; ``None``: the declared default.
         feedback_scale: Factor on the feedback torque (see :class:`~t3kr_pin.control.base.Controller`).
-        dof: Number of actuated joints (4 for the T3KR; a loaded chain's ``n``).
+        dof: Number of actuated joints (required: the law has no model to take it from; a robot's or
+            a loaded chain's ``n``).
     """
 
     name = "pd"
     law = CompiledLaw(pd_step)
+    GAINS = PD_GAINS
 
-    def __init__(self, kp=2863.0, kd=22.0, feedback_scale=1.0, dof=4):
-        n = dof_count("PD", dof)
-        self._g_kp = gain("PD", "kp", kp, n=n)
-        self._g_kd = gain("PD", "kd", kd, n=n)
-        self._set_scale("PD", feedback_scale)
+    def __init__(self, kp=None, kd=None, feedback_scale=None, *, dof):
+        g = resolve_gains("PD", self.GAINS, dict(kp=kp, kd=kd, feedback_scale=feedback_scale), dof_count("PD", dof))
+        self._g_kp, self._g_kd, self.scale = g["kp"], g["kd"], g["feedback_scale"]
 
     def law_gains(self) -> PDGains:
         return PDGains(self._g_kp, self._g_kd, self.scale)
@@ -66,19 +87,19 @@ class FFPD(ModelBasedController):
     """``τ = M(q_d) q̈_d + C(q_d, q̇_d) q̇_d + G(q_d) + Kp e + Kd ė`` (eq. 12): the model on the desired trajectory.
 
     Args:
-        model: Dynamics model (evaluated on the desired trajectory only).
-        kp: [N·m/rad], default 2863 (Table 2). kd: [N·m·s/rad], default 22 (Table 2).
+        model: Dynamics model (evaluated on the desired trajectory only); it gives the joint count.
+        kp: [N·m/rad]; ``None``: 2863 (Table 2). kd: [N·m·s/rad]; ``None``: 22 (Table 2).
         feedback_scale: Factor on the feedback torque (see :class:`~t3kr_pin.control.base.Controller`).
     """
 
     name = "ffpd"
     law = CompiledLaw(ffpd_step, model_point=ModelPoint.DESIRED)
+    GAINS = FFPD_GAINS
 
-    def __init__(self, model: Dynamics, kp=2863.0, kd=22.0, feedback_scale=1.0):
+    def __init__(self, model: Dynamics, kp=None, kd=None, feedback_scale=None):
         super().__init__(model)
-        self._g_kp = gain("FFPD", "kp", kp, n=model.n)
-        self._g_kd = gain("FFPD", "kd", kd, n=model.n)
-        self._set_scale("FFPD", feedback_scale)
+        g = resolve_gains("FFPD", self.GAINS, dict(kp=kp, kd=kd, feedback_scale=feedback_scale), model.n)
+        self._g_kp, self._g_kd, self.scale = g["kp"], g["kd"], g["feedback_scale"]
 
     def law_gains(self) -> PDGains:
         return PDGains(self._g_kp, self._g_kd, self.scale)

@@ -16,10 +16,22 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from t3kr_pin.control.base import CompiledLaw, LawController, ModelBasedController, ModelPoint, dof_count, gain
+from t3kr_pin.control.base import (
+    FEEDBACK_SCALE,
+    CompiledLaw,
+    GainSpec,
+    LawController,
+    ModelBasedController,
+    ModelPoint,
+    dof_count,
+    resolve_gains,
+)
 from t3kr_pin.interfaces import Dynamics
 
-__all__ = ["RISE", "ERISEPlus", "ERISEPlusBounded", "RiseGains", "BoundedRiseGains", "rise_step", "erise_step", "erise_b_step"]
+__all__ = [
+    "RISE", "ERISEPlus", "ERISEPlusBounded", "RiseGains", "BoundedRiseGains", "DELTA", "DELTA_GAIN_MAX", "rise_step", "erise_step",
+    "erise_b_step",
+]
 
 
 class RiseGains(NamedTuple):
@@ -102,33 +114,48 @@ def erise_b_step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, t
     _model_compensation(g, ed, e, qd_des, qdd_des, M, C, G, tau)
 
 
-def _rise_gains(owner, lambda1, lambda2, ks, beta, delta, scale, n) -> RiseGains:
-    return RiseGains(
-        gain(owner, "lambda1", lambda1, n=n, allow_zero=False),
-        gain(owner, "lambda2", lambda2, n=n),
-        gain(owner, "ks", ks, n=n) + 1.0,
-        gain(owner, "beta", beta, n=n),
-        float(gain(owner, "delta", delta, n=1)[0]),
-        scale,
+def _rise_gains(g: dict) -> RiseGains:
+    """The law's record of resolved gains ``g`` (RISE has no δ: 0)."""
+    return RiseGains(g["lambda1"], g["lambda2"], g["ks"] + 1.0, g["beta"], g.get("delta", 0.0), g["feedback_scale"])
+
+
+def _rise_specs(lambda1: float, lambda2: float) -> tuple[GainSpec, ...]:
+    """RISE's four gains with Table 2's Λ1, Λ2 of a law (Ks 21 and β 2.5 are common to both)."""
+    return (
+        GainSpec.around("lambda1", "1/s", lambda1, table2=lambda1, positive=True, doc="Λ1 in e2 = ė + Λ1 e"),
+        GainSpec.around("lambda2", "1/s", lambda2, table2=lambda2, doc="Λ2, the integral's gain on e2"),
+        GainSpec.around("ks", "N·m·s/rad", 21.0, table2=21.0, doc="Ks; the law uses Ks + 1"),
+        GainSpec.around("beta", "N·m/s", 2.5, table2=2.5, doc="β, the sign term's gain"),
     )
+
+
+#: ERISE+'s δ [N·m/(rad³·s)]: tuned by the paper's step (v) on both paper scenarios with motor-side gains
+#: (t3kr_pin.experiments.delta_rule; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12 admissible, 5e12
+#: diverges at 9 G. The paper gives no value. Searched over 1e9..1e14 (five decades: the ÷10..×10 rule of
+#: the other gains would not reach the divergence the tuner must learn to avoid).
+DELTA = GainSpec("delta", "N·m/(rad³·s)", 1e12, (1e9, 1e14), per_joint=False,
+                 doc="δ of the ‖e‖² e2 term; assumed: the paper's tuning step (v), see t3kr_pin.experiments.delta_rule")
 
 
 class RISE(LawController):
     """Standard RISE (eq. 8), non-model-based; ``Γ(t0) = 0`` by construction.
 
     Args:
-        lambda1: Λ1 [1/s] (> 0) in ``e2 = ė + Λ1 e``; default 674 (Table 2).
-        lambda2: Λ2 [1/s]; default 7.2. ks: Ks [N·m·s/rad]; default 21. beta: β [N·m/s]; default 2.5.
+        lambda1: Λ1 [1/s] (> 0) in ``e2 = ė + Λ1 e``; ``None``: 674 (Table 2, as every ``None`` below).
+        lambda2: Λ2 [1/s]; 7.2. ks: Ks [N·m·s/rad]; 21. beta: β [N·m/s]; 2.5.
         feedback_scale: Factor on the whole RISE torque (see :class:`~t3kr_pin.control.base.Controller`).
-        dof: Number of actuated joints (4 for the T3KR; a loaded chain's ``n``).
+        dof: Number of actuated joints (required: the law has no model to take it from; a robot's or
+            a loaded chain's ``n``).
     """
 
     name = "rise"
     law = CompiledLaw(rise_step, state_size=1, state_per_joint=3)
+    GAINS = (*_rise_specs(674.0, 7.2), FEEDBACK_SCALE)
 
-    def __init__(self, lambda1=674.0, lambda2=7.2, ks=21.0, beta=2.5, feedback_scale=1.0, dof=4):
-        self._set_scale("RISE", feedback_scale)
-        self._gains = _rise_gains("RISE", lambda1, lambda2, ks, beta, 0.0, self.scale, dof_count("RISE", dof))
+    def __init__(self, lambda1=None, lambda2=None, ks=None, beta=None, feedback_scale=None, *, dof):
+        given = dict(lambda1=lambda1, lambda2=lambda2, ks=ks, beta=beta, feedback_scale=feedback_scale)
+        self._gains = _rise_gains(resolve_gains("RISE", self.GAINS, given, dof_count("RISE", dof)))
+        self.scale = self._gains.scale
 
     def law_gains(self) -> RiseGains:
         return self._gains
@@ -145,25 +172,31 @@ class ERISEPlus(ModelBasedController):
     + ∫ δ‖e‖² e2 + ∫ [(Ks+I) Λ2 e2 + β sgn(e2)]``.
 
     Args:
-        model: Dynamics model, evaluated at the measured state.
-        lambda1: Λ1 [1/s]; default 150 (Table 2). lambda2: Λ2; default 1.5. ks: default 21.
-        beta: default 2.5. delta: δ [N·m/(rad³·s)]; the paper gives no value: the default
-            is the one tuned by its procedure (step v), see :data:`DEFAULT_DELTA`.
+        model: Dynamics model, evaluated at the measured state; it gives the joint count.
+        lambda1: Λ1 [1/s]; ``None``: 150 (Table 2, as every ``None`` below). lambda2: Λ2 [1/s]; 1.5.
+        ks: Ks [N·m·s/rad]; 21. beta: β [N·m/s]; 2.5.
+        delta: δ [N·m/(rad³·s)]; the paper gives no value: ``None`` is the one tuned by its
+            procedure (step v), see :data:`DELTA`.
         feedback_scale: Factor on the RISE and δ terms (the compensation is joint side already).
     """
 
     name = "erise+"
     law = CompiledLaw(erise_step, state_size=1, model_point=ModelPoint.MEASURED, state_per_joint=3)
-    #: δ tuned by the paper's step (v) on both paper scenarios with motor-side gains
-    #: (t3kr_pin.experiments.delta_rule; `t3kr tune-delta` re-runs it): 1e12 admissible, 2e12
-    #: admissible, 5e12 diverges at 9 G.
-    DEFAULT_DELTA = 1e12
+    GAINS = (*_rise_specs(150.0, 1.5), DELTA, FEEDBACK_SCALE)
+    #: δ's default (:data:`DELTA`), kept by name for the code that reads it.
+    DEFAULT_DELTA = DELTA.default
 
-    def __init__(self, model: Dynamics, lambda1=150.0, lambda2=1.5, ks=21.0, beta=2.5, delta=None, feedback_scale=1.0):
+    _OWNER = "ERISE+"
+
+    def __init__(self, model: Dynamics, lambda1=None, lambda2=None, ks=None, beta=None, delta=None, feedback_scale=None):
         super().__init__(model)
-        self._set_scale("ERISE+", feedback_scale)
-        delta = self.DEFAULT_DELTA if delta is None else delta
-        self._gains = _rise_gains("ERISE+", lambda1, lambda2, ks, beta, delta, self.scale, model.n)
+        self._resolve(dict(lambda1=lambda1, lambda2=lambda2, ks=ks, beta=beta, delta=delta, feedback_scale=feedback_scale))
+
+    def _resolve(self, given: dict) -> dict:
+        g = resolve_gains(self._OWNER, self.GAINS, given, self.model.n)
+        self._gains = _rise_gains(g)
+        self.scale = self._gains.scale
+        return g
 
     def law_gains(self) -> RiseGains:
         return self._gains
@@ -171,6 +204,12 @@ class ERISEPlus(ModelBasedController):
     def gains(self):
         g = self._gains
         return {"lambda1": g.lambda1, "lambda2": g.lambda2, "ks": g.ks1 - 1, "beta": g.beta, "delta": np.array([g.delta])}
+
+
+#: ERISE+b's bound on the δ term's gain [N·m/(rad·s)]: under half the divergence boundary measured at the
+#: paper's gains (assumed: a gain margin of two; with δ = 1e12 it binds above ‖e‖ = 1.4e-4 rad). Not tuned.
+DELTA_GAIN_MAX = GainSpec("delta_gain_max", "N·m/(rad·s)", 2e4, None, positive=True, per_joint=False,
+                          doc="bound g_max on δ‖e‖²; assumed: half the measured boundary 4.5e4 (docs/studies.md)")
 
 
 class ERISEPlusBounded(ERISEPlus):
@@ -185,20 +224,22 @@ class ERISEPlusBounded(ERISEPlus):
 
     Args:
         model, lambda1, lambda2, ks, beta, delta, feedback_scale: As :class:`ERISEPlus`.
-        delta_gain_max: ``g_max`` [N·m/(rad·s)], > 0; default 2e4, under half the measured boundary
-            at the paper's gains (assumed: a gain margin of two; with δ = 1e12 it binds above ‖e‖ = 1.4e-4 rad).
+        delta_gain_max: ``g_max`` [N·m/(rad·s)], > 0; ``None``: 2e4 (:data:`DELTA_GAIN_MAX`).
     """
 
     name = "erise+b"
     law = CompiledLaw(erise_b_step, state_size=1, model_point=ModelPoint.MEASURED, state_per_joint=3)
-    DEFAULT_DELTA_GAIN_MAX = 2e4
+    GAINS = (*ERISEPlus.GAINS, DELTA_GAIN_MAX)
+    DEFAULT_DELTA_GAIN_MAX = DELTA_GAIN_MAX.default
 
-    def __init__(self, model: Dynamics, lambda1=150.0, lambda2=1.5, ks=21.0, beta=2.5, delta=None, feedback_scale=1.0,
+    _OWNER = "ERISE+b"
+
+    def __init__(self, model: Dynamics, lambda1=None, lambda2=None, ks=None, beta=None, delta=None, feedback_scale=None,
                  delta_gain_max=None):
-        super().__init__(model, lambda1, lambda2, ks, beta, delta, feedback_scale)
-        cap = self.DEFAULT_DELTA_GAIN_MAX if delta_gain_max is None else delta_gain_max
-        cap = float(gain("ERISE+b", "delta_gain_max", cap, n=1, allow_zero=False)[0])
-        self._gains = BoundedRiseGains(*self._gains, cap)
+        ModelBasedController.__init__(self, model)
+        g = self._resolve(dict(lambda1=lambda1, lambda2=lambda2, ks=ks, beta=beta, delta=delta, feedback_scale=feedback_scale,
+                               delta_gain_max=delta_gain_max))
+        self._gains = BoundedRiseGains(*self._gains, g["delta_gain_max"])
 
     def gains(self):
         return {**super().gains(), "delta_gain_max": np.array([self._gains.delta_gain_max])}

@@ -17,6 +17,7 @@ __all__ = [
     "TrajectoryError",
     "PlanningError",
     "SimulationError",
+    "StudyError",
     "ScenarioError",
     "ExportError",
     "ArgumentError",
@@ -76,6 +77,12 @@ class SimulationError(T3KRError):
     def __init__(self, message: str, time: float | None = None):
         super().__init__(message)
         self.time = time
+
+
+class StudyError(T3KRError):
+    """A case of a study (Monte Carlo, tuning, frontier) could not be run for a reason other than the
+    simulation's own failure, which is data (a bad gain, a model that cannot be built): the message
+    names the case, the controller and the reason."""
 
 
 class ScenarioError(T3KRError):

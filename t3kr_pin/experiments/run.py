@@ -6,7 +6,6 @@ returns plain picklable records, so runs can be fanned out over processes.
 
 from __future__ import annotations
 
-import inspect
 import os
 import signal
 import time
@@ -129,12 +128,12 @@ def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = 
     params = params or T3KRParams()
     gains = dict(scenario.gains.get(name, {}))
     cls = CONTROLLERS.get(name)
-    if cls is not None and "feedback_scale" not in gains and "feedback_scale" in inspect.signature(cls).parameters:
+    if cls is not None and "feedback_scale" not in gains and any(s.name == "feedback_scale" for s in cls.GAINS):
         gains["feedback_scale"] = params.gear_ratio if scenario.gain_side == "motor" else 1.0
     model = None
     if cls is not None and cls.model_based:
         model = controller_dynamics(scenario, params)
-    return make_controller(name, model, **gains)
+    return make_controller(name, model, dof=T3KR.DOF, **gains)
 
 
 def controller_dynamics(scenario: Scenario, params: T3KRParams | None = None):

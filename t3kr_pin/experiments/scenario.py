@@ -206,9 +206,8 @@ def _check_gains(gains: dict, where: str) -> None:
     for name, table in gains.items():
         if name not in CONTROLLERS:
             raise ScenarioError(f"{where}: gains.{name} names no controller; valid: {sorted(CONTROLLERS)}")
-        model = _gain_check_model() if CONTROLLERS[name].model_based else None
-        try:
-            make_controller(name, model, **table)
+        try:  # the model gives every law its joint count, and the model-based ones their model
+            make_controller(name, _gain_check_model(), **table)
         except T3KRError as err:
             raise ScenarioError(f"{where}: [gains.{name}]: {err}") from None
 

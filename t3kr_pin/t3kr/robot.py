@@ -35,6 +35,9 @@ class T3KR:
         chain: The loaded :class:`~t3kr_pin.chain.loader.ClosedChainModel`.
     """
 
+    #: The number of actuated joints (the four motors).
+    DOF = 4
+
     def __init__(self, chain: ClosedChainModel, params: T3KRParams):
         self.params = params
         self.chain = chain
@@ -54,8 +57,8 @@ class T3KR:
                 f"{chain.source} does not follow the T3KR joint naming (mot_n, elbow_n_a/b, plate_a/b_x/y/z, psi); "
                 "load other robots with t3kr_pin.load_closed_chain"
             ) from None
-        if chain.idx_q.shape != (4,) or any(model.joints[model.getJointId(n)].idx_q == -1 for n in chain.actuated):
-            raise ModelFileError(f"{chain.source}: the T3KR needs exactly 4 actuated joints, got {chain.actuated}")
+        if chain.idx_q.shape != (self.DOF,) or any(model.joints[model.getJointId(n)].idx_q == -1 for n in chain.actuated):
+            raise ModelFileError(f"{chain.source}: the T3KR needs exactly {self.DOF} actuated joints, got {chain.actuated}")
         self._home_plates = self.kinematics.plate_centres(self.kinematics.home)
         self._closed = ClosedChain(chain, seed=self._make_seed(self.kinematics))
         q0 = self.kinematics.inverse_kinematics(self.kinematics.home)

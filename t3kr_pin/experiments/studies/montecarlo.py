@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from t3kr_pin.errors import ScenarioError, T3KRError
+from t3kr_pin.errors import ScenarioError, StudyError, T3KRError
 from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
 from t3kr_pin.experiments.planning import load_plan_for
 from t3kr_pin.experiments.run import plan_scenario, run
@@ -121,7 +121,10 @@ def run_case(case, controllers, planned=None) -> list[dict]:
         return [_row(case, c, None, f"planning: {err}", 0) for c in controllers]
     rows = []
     for c in controllers:
-        rec = run(case.scenario, c, case.params, pl, keep_result=False)
+        try:
+            rec = run(case.scenario, c, case.params, pl, keep_result=False)
+        except T3KRError as err:  # not a failed run (that is data): the case cannot be run at all
+            raise StudyError(f"{case.scenario.name}: case {case.index} (controller {c}) could not be run: {err}") from None
         rows.append(_row(case, c, rec, rec.failure, len(pl[1])))
     return rows
 

@@ -32,7 +32,6 @@ journal file (``DIR/optuna.journal``), so a tuning run can be resumed or extende
 from __future__ import annotations
 
 import dataclasses
-import inspect
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,31 +49,29 @@ _DELTA_RANGE = (1e9, 1e14)
 
 
 def gain_space(controller: str) -> dict[str, tuple[float, float]]:
-    """``gain -> (low, high)`` searched log-uniformly for ``controller``: ÷10 .. ×10 its Table 2 value."""
-    from t3kr_pin.control import CONTROLLERS
+    """``gain -> (low, high)`` searched log-uniformly for ``controller``: its declared tuning ranges
+    (:meth:`~t3kr_pin.control.Controller.gain_space`; ÷10 .. ×10 the default, δ over 1e9 .. 1e14).
 
-    cls = CONTROLLERS[controller]
-    out = {}
-    for name, p in inspect.signature(cls).parameters.items():
-        if name in ("model", "feedback_scale"):
-            continue
-        if name == "delta":
-            out[name] = _DELTA_RANGE
-        elif isinstance(p.default, (int, float)) and p.default > 0:
-            out[name] = (p.default / 10.0, p.default * 10.0)
-    return out
+    Raises:
+        GainError: an unknown controller (listing the valid ones).
+    """
+    return _controller_class(controller).gain_space()
 
 
 def table2_gains(controller: str) -> dict[str, float]:
-    """``controller``'s default gains (Table 2; ERISE+'s δ from the paper's procedure), as :func:`gain_space` names them."""
-    from t3kr_pin.control import CONTROLLERS
+    """``controller``'s declared defaults of the tuned gains (Table 2's where the paper gives them; ERISE+'s δ
+    from the paper's procedure), as :func:`gain_space` names them."""
+    return _controller_class(controller).default_gains()
 
-    cls = CONTROLLERS[controller]
-    out = {}
-    for name, p in inspect.signature(cls).parameters.items():
-        if name in gain_space(controller):
-            out[name] = float(p.default) if p.default is not None else float(cls.DEFAULT_DELTA)
-    return out
+
+def _controller_class(controller: str):
+    from t3kr_pin.control import CONTROLLERS
+    from t3kr_pin.errors import GainError
+
+    try:
+        return CONTROLLERS[controller]
+    except KeyError:
+        raise GainError(f"unknown controller {controller!r}; valid controllers: {sorted(CONTROLLERS)}") from None
 
 
 def score(row: dict) -> float:
