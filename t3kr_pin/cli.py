@@ -8,6 +8,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -284,7 +285,7 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
         study.planned()  # a plan file that does not fit the task is refused before any work
     warm_up(sc, controllers)  # compile once here; the workers load the kernels from numba's cache
     t0 = time.perf_counter()
-    with dask_client(args.workers, args.scheduler) as client:
+    with dask_client(args.workers, args.scheduler, args.verbose) as client:
         rows = montecarlo(study, out, client=client, resume=args.resume, progress=not args.no_progress)
     wall = time.perf_counter() - t0
     summary = summarize(rows, controllers)
@@ -335,7 +336,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
     warm_up(sc, controllers)
     t0 = time.perf_counter()
     results, held = [], []
-    with dask_client(args.workers, args.scheduler) as client:
+    with dask_client(args.workers, args.scheduler, args.verbose) as client:
         for c in controllers:
             results.append(tune(sc, c, args.trials, args.train, args.seed, out, client, not args.no_progress, args.sampler,
                                 args.objective, plans, label))
@@ -391,7 +392,7 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
     warm_up(sc, controllers)
     t0 = time.perf_counter()
     points = []
-    with dask_client(args.workers, args.scheduler) as client:
+    with dask_client(args.workers, args.scheduler, args.verbose) as client:
         for c in controllers:
             points += frontier(sc, c, args.trials, args.train, args.heldout, args.seed, out, client, planners, args.batch,
                                args.sampler, progress=not args.no_progress, references=references)
@@ -691,6 +692,20 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
+def _dask_options(p: argparse.ArgumentParser) -> None:
+    """The options of a command that runs on Dask."""
+    g = p.add_argument_group("Dask")
+    g.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
+    g.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    g.add_argument("--verbose", action="store_true", help="show the Dask workers' logs (default: quiet; a failed case is one line)")
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, ``t3kr: warning: ...``: no source line, no file position."""
+    text = " ".join(str(message).split())
+    print(f"t3kr: warning: {text}", file=sys.stderr if file is None else file)
+
+
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     """The command line's arguments (argparse exits on ``--help`` and on a usage error)."""
     from t3kr_pin.control import CONTROLLERS
@@ -755,8 +770,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--runs", type=_workers, required=True, help="number of perturbed cases")
     p.add_argument("--controllers", default="rise,ffpd,erise+,erise+b", help="comma-separated (default rise,ffpd,erise+,erise+b)")
     p.add_argument("--seed", type=int, default=0, help="study seed: case k is drawn from (seed, k) only")
-    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler, e.g. tcp://host:8786")
+    _dask_options(p)
     p.add_argument("--gains", default=None,
                    help="a TOML file of [gains.NAME] tables (a tuning's or a frontier point's gains.toml), or a shipped name: "
                         "operating-point, erise+-robust")
@@ -779,8 +793,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--objective", choices=["rmse", "landing", "cvar-landing"], default="rmse",
                    help="rmse (mean RMSE_x, a failed case scoring 10 mm; default), landing (mean worst landing miss) or "
                         "cvar-landing (its CVaR 0.9); with landing objectives a failed case makes the trial infeasible")
-    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    _dask_options(p)
     p.add_argument("--plans", default=None,
                    help="comma-separated plan.json files (other reserves, jerk caps, speeds): case k tracks plan k mod n "
                         "(default: the scenario's S-curve)")
@@ -800,8 +813,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--batch", type=_workers, default=8, help="trials asked and told together (default 8; results do not depend on --workers)")
     p.add_argument("--sampler", choices=["tpe", "nsga2"], default="tpe", help="Optuna's multi-objective sampler (default tpe)")
     p.add_argument("--seed", type=int, default=0, help="seed of the cases and the sampler")
-    p.add_argument("--workers", type=_workers, default=None, help="local Dask worker processes (default: all cores)")
-    p.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    _dask_options(p)
     p.add_argument("--out", required=True, help="directory: frontier.csv, frontier.png, optuna.journal, plans/, points/")
     p.add_argument("--resume", action="store_true", help="continue the frontier in --out (up to --trials)")
     p.add_argument("--force", action="store_true", help="discard earlier results in --out")
@@ -884,6 +896,7 @@ def main(argv: list[str] | None = None) -> int:
         "identify": _cmd_identify,
     }
     args = None
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         args = _parse(argv)
         _announce_compiling(args.command)
@@ -900,6 +913,8 @@ def main(argv: list[str] | None = None) -> int:
             sys.stderr.flush()
             os._exit(130)
         return 130
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover
