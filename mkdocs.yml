@@ -20,9 +20,22 @@ nav:
   - MuJoCo: mujoco.md
   - Controllers in C: c_export.md
   - Identification: identification.md
+  - Notebooks:
+      - The model: notebooks/01_model.ipynb
+      - The controllers: notebooks/02_controllers.ipynb
+      - The throw: notebooks/03_throw.ipynb
+      - Any loaded robot: notebooks/04_any_robot.ipynb
+  - Developing: development.md
   - API reference: api.md
 plugins:
   - search
+  # the notebooks are executed at every build (their outputs are never stale) and shown with them;
+  # an error in a cell fails the build
+  - mkdocs-jupyter:
+      execute: true
+      allow_errors: false
+      include_source: true
+      cache: false  # its cache keys on the notebook alone: a code change would show stale outputs
   - mkdocstrings:
       handlers:
         python:

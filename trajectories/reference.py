@@ -18,8 +18,10 @@ class JointReference:
 
     Attributes:
         t: Sample times (n,) [s], uniform.
-        q, qd, qdd: Desired actuated angles [rad], rates [rad/s], accelerations [rad/s²], (n, 4).
-        X, Xd, Xdd: Desired TCP pose and its derivatives (n, 4) [m, rad] in the base frame.
+        q, qd, qdd: Desired actuated angles [rad], rates [rad/s], accelerations [rad/s²], (n, dof): one
+            column per actuated joint (4 for the T3KR).
+        X, Xd, Xdd: Desired tool pose and its derivatives in the base frame, (n, k): for the T3KR k = 4,
+            ``(x, y, z, ψ)`` [m, m, m, rad]; for a loaded chain its payload frame's position [m] (k = 3).
         payload: Mass carried by the plan at each sample (n,) [kg].
         events: Payload events (``kind``, ``index``, ``time``, ``mass``), picks and releases.
     """

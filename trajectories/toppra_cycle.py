@@ -48,12 +48,11 @@ ta.setup_logging("ERROR")  # an uncontrollable instance is reported by PlanningE
 class TimeOptimalPlan(TimedCyclePlan):
     """toppra's torque-limited re-timing of the S-curve's path (a :class:`~.timed_cycle.TimedCyclePlan`).
 
-    Attributes:
-        pieces, events, scurve_duration, peak_torque, torque_margin, time_step, alignment_padding, releases,
-            kinematics, held: as in :class:`~.timed_cycle.TimedCyclePlan` (the timed pieces, the pick and
-            release events, the S-curve's cycle time [s], the largest joint torque [N·m], the fraction of the
-            limit given to toppra, the grid [s] the events lie on, the dwell [s] the alignment added, the
-            releases, the kinematics that sample it and the limits it held).
+    Its attributes are those of :class:`~.timed_cycle.TimedCyclePlan`: the timed ``pieces``, the pick and
+    release ``events``, ``scurve_duration`` (the S-curve's cycle time [s]), ``peak_torque`` (the largest
+    joint torque [N·m]), ``torque_margin`` (the fraction of the limit given to toppra), ``time_step`` (the
+    grid [s] the events lie on), ``alignment_padding`` (the dwell [s] the alignment added), ``releases``,
+    ``kinematics`` (what samples it) and ``held`` (the limits it held).
     """
 
 

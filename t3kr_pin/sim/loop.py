@@ -42,7 +42,7 @@ def simulate(
     compiled: bool = True,
     criteria: FailureCriteria | None = None,
 ) -> SimResult:
-    """Run ``controller`` on the simulated T3KR along ``reference``; a pure function of its inputs.
+    """Run ``controller`` on the simulated robot (the T3KR, or the loaded chain of ``model``) along ``reference``; a pure function of its inputs.
 
     Args:
         reference: Joint reference sampled at the control period (duck-typed: ``t``, ``q``,
