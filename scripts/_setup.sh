@@ -9,6 +9,11 @@
 # Environment:
 #   T3KR_VENV    the venv's folder (default: .venv in the checkout)
 #   T3KR_PYTHON  the interpreter to build it with (default: python3.11, else python3 >= 3.11)
+#   T3KR_CONSTRAINTS  the pinned versions (default: requirements/constraints.txt; scripts/update-constraints
+#                points it at an empty file to try the newest releases)
+#
+# Every package is installed at the version of requirements/constraints.txt (pip -c): the tool chain the
+# suite was last run with. scripts/update-constraints tries the newest versions and rewrites it.
 #
 # After the install, `t3kr precompile` compiles numba's kernels once in the venv itself (not in
 # pip's isolated build environment, which would need every runtime dependency installed twice).
@@ -17,6 +22,7 @@ set -euo pipefail
 
 T3KR_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 T3KR_VENV=${T3KR_VENV:-$T3KR_ROOT/.venv}
+T3KR_CONSTRAINTS=${T3KR_CONSTRAINTS:-$T3KR_ROOT/requirements/constraints.txt}
 
 say() { printf 't3kr set-up: %s\n' "$*" >&2; }
 die() { printf 't3kr set-up: error: %s\n' "$*" >&2; exit 2; }
@@ -60,7 +66,7 @@ fingerprint() {
   {
     printf '%s\n' "$T3KR_ROOT"
     "$T3KR_VENV/bin/python" -c 'import sys; print(sys.version)'
-    cat "$T3KR_ROOT/pyproject.toml" "$T3KR_ROOT/scripts/_setup.sh"
+    cat "$T3KR_ROOT/pyproject.toml" "$T3KR_ROOT/scripts/_setup.sh" "$T3KR_CONSTRAINTS"
   } | sha256sum | cut -d' ' -f1
 }
 
@@ -85,8 +91,8 @@ ensure_venv() {
   fi
   say "installing t3kr-pin[$extras] into $T3KR_VENV (first time ~1-2 min, then the kernels compile; log: $T3KR_VENV/install.log)"
   local start=$SECONDS
-  if ! { "$T3KR_VENV/bin/python" -m pip install -q --upgrade pip &&
-    "$T3KR_VENV/bin/python" -m pip install -e "$T3KR_ROOT[$extras]"; } >"$T3KR_VENV/install.log" 2>&1; then
+  if ! { "$T3KR_VENV/bin/python" -m pip install -q -c "$T3KR_CONSTRAINTS" --upgrade pip &&
+    "$T3KR_VENV/bin/python" -m pip install -c "$T3KR_CONSTRAINTS" -e "$T3KR_ROOT[$extras]"; } >"$T3KR_VENV/install.log" 2>&1; then
     tail -n 25 "$T3KR_VENV/install.log" >&2
     die "the install failed (the whole log: $T3KR_VENV/install.log)"
   fi
