@@ -24,11 +24,102 @@ from typing import Any
 
 from t3kr_pin.errors import ParameterError
 
-__all__ = ["T3KRParams", "PlantParams", "FailureCriteria", "IdentificationParams", "FeedbackBudget", "describe"]
+__all__ = ["Bound", "T3KRParams", "PlantParams", "FailureCriteria", "IdentificationParams", "FeedbackBudget", "describe", "bound_of"]
 
 
-def _f(value: Any, unit: str, reason: str) -> Any:
-    return field(default=value, metadata={"unit": unit, "reason": reason})
+@dataclass(frozen=True)
+class Bound:
+    """What one parameter admits, declared beside its value, unit and reason (one validator reads it).
+
+    Attributes:
+        kind: ``"real"`` (a finite int or float, not a bool), ``"integer"`` (an int, not a bool),
+            ``"choice"`` (one of ``choices``) or ``"text"`` (a non-empty string).
+        low, high: The range's ends, in the field's unit (``None``: unbounded on that side).
+        low_open, high_open: Whether ``low`` / ``high`` are excluded.
+        choices: The admitted values of a ``"choice"``.
+        optional: ``None`` is admitted too (it means "no bound").
+        expected: The sentence of the error message; empty: written from the range.
+    """
+
+    kind: str = "real"
+    low: float | None = 0.0
+    high: float | None = None
+    low_open: bool = True
+    high_open: bool = False
+    choices: tuple = ()
+    optional: bool = False
+    expected: str = ""
+
+    def admits(self, value: Any) -> bool:
+        """Whether ``value`` is admissible."""
+        if value is None:
+            return self.optional
+        if self.kind == "choice":
+            return value in self.choices
+        if self.kind == "text":
+            return isinstance(value, str) and bool(value)
+        if isinstance(value, bool) or not isinstance(value, int if self.kind == "integer" else (int, float)):
+            return False
+        if not math.isfinite(value):
+            return False
+        if self.low is not None and (value <= self.low if self.low_open else value < self.low):
+            return False
+        return self.high is None or (value < self.high if self.high_open else value <= self.high)
+
+    def describe(self) -> str:
+        """What is expected, in words (the end of the error message)."""
+        if self.expected:
+            return self.expected
+        if self.kind == "choice":
+            return f"one of {list(self.choices)}"
+        if self.kind == "text":
+            return "a non-empty string"
+        what = "an integer" if self.kind == "integer" else "a finite number"
+        if self.low is not None and self.high is not None:
+            text = f"{what} in {'(' if self.low_open else '['}{self.low:g}, {self.high:g}{')' if self.high_open else ']'}"
+        elif self.low is not None:
+            text = f"{what} {'>' if self.low_open else '>='} {self.low:g}"
+        elif self.high is not None:
+            text = f"{what} {'<' if self.high_open else '<='} {self.high:g}"
+        else:
+            text = what
+        return text + (" (or None)" if self.optional else "")
+
+
+#: A finite number > 0: the bound of a field that declares none.
+POSITIVE = Bound()
+#: A finite number >= 0.
+NON_NEGATIVE = Bound(low_open=False)
+#: Any finite number.
+FINITE = Bound(low=None)
+
+
+def _integer(low: int, expected: str = "") -> Bound:
+    return Bound("integer", low, low_open=False, expected=expected)
+
+
+def _f(value: Any, unit: str, reason: str, bound: Bound = POSITIVE) -> Any:
+    return field(default=value, metadata={"unit": unit, "reason": reason, "bound": bound})
+
+
+def bound_of(params, name: str) -> Bound:
+    """The :class:`Bound` of field ``name`` of ``params``, a parameter set (a class or an instance)."""
+    return next(f.metadata["bound"] for f in dataclasses.fields(params) if f.name == name)
+
+
+def _validate(params) -> None:
+    """Check every field of ``params`` against its declared :class:`Bound`.
+
+    Raises:
+        ParameterError: names the class, the field, the value, its unit and what is expected.
+    """
+    for f in dataclasses.fields(params):
+        value, bound = getattr(params, f.name), f.metadata["bound"]
+        if not bound.admits(value):
+            raise ParameterError(
+                f"{type(params).__name__}.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; "
+                f"expected {bound.describe()}"
+            )
 
 
 @dataclass(frozen=True)
@@ -98,6 +189,7 @@ class T3KRParams:
         "assumed: direction of the psi link (from half-plate B to A) at psi = 0, seen from above. "
         "45 deg puts each half-plate between its two chains, so that all four chains carry "
         "the nacelle at the centre; along one chain's direction J splits into blocks there.",
+        FINITE,
     )
     plate_mass_fraction: float = _f(
         0.44,
@@ -105,12 +197,14 @@ class T3KRParams:
         "assumed: each half-plate carries 44 % of m_n and the psi link (with the tool) the "
         "remaining 12 %. Equal half-plates make the nacelle's kinetic energy exactly "
         "1/2 m_tp |v|^2 + 1/2 i_tp psi_dot^2, the Codourey form.",
+        Bound(low=0.0, high=0.5, high_open=True),
     )
     home_height: float = _f(
         -0.74,
         "m",
         "assumed: TCP height of the workspace centre below the base plane; the best-conditioned "
         "working height of this layout.",
+        FINITE,
     )
 
     # ---- forearm model --------------------------------------------------------
@@ -121,6 +215,7 @@ class T3KRParams:
         "m_f*l^2/12, no axial inertia) -- exact, because both rods of a parallelogram keep a "
         "constant offset. 'dumbbell': half of m_f at each end (inertia m_f*l^2/4 about the "
         "centre), the Codourey assumption 2, used to cross-check the two models.",
+        Bound("choice", choices=("rod", "dumbbell")),
     )
 
     # ---- workspace -------------------------------------------------------------
@@ -135,26 +230,7 @@ class T3KRParams:
     )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "forearm_model":
-                if value not in ("rod", "dumbbell"):
-                    raise ParameterError(
-                        f"T3KRParams.forearm_model = {value!r}; expected one of ['rod', 'dumbbell']"
-                    )
-                continue
-            if f.name in ("psi_link_angle", "home_height"):
-                ok = math.isfinite(value)
-            elif f.name == "plate_mass_fraction":
-                ok = math.isfinite(value) and 0.0 < value < 0.5
-            else:
-                ok = math.isfinite(value) and value > 0.0
-            if not ok:
-                raise ParameterError(
-                    f"T3KRParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; "
-                    "expected a finite positive number"
-                    + (" below 0.5" if f.name == "plate_mass_fraction" else "")
-                )
+        _validate(self)
 
     # ---- derived quantities (paper notation) ---------------------------------
     @property
@@ -225,9 +301,11 @@ class PlantParams:
         "N*m",
         "assumed: joint-side Coulomb friction; ~1.7 % of the 28.9 N*m motor limit times N = 10, "
         "the order of a servo gearbox's no-load torque.",
+        NON_NEGATIVE,
     )
     viscous_friction: float = _f(
-        0.2, "N*m*s/rad", "assumed: joint-side viscous friction; 1 N*m at 5 rad/s, the cycle's top joint speed"
+        0.2, "N*m*s/rad", "assumed: joint-side viscous friction; 1 N*m at 5 rad/s, the cycle's top joint speed",
+        NON_NEGATIVE,
     )
     friction_velocity_scale: float = _f(
         1e-3,
@@ -240,6 +318,7 @@ class PlantParams:
         "rad",
         "assumed: white noise on each measured joint position (sigma). A 20-bit encoder on the "
         "motor behind N = 10 resolves 6e-7 rad at the joint.",
+        NON_NEGATIVE,
     )
     velocity_filter_cutoff: float = _f(
         0.0,
@@ -248,9 +327,11 @@ class PlantParams:
         "positions (exact for quadratic motion, noise 2.55*sigma/T = 6e-3 rad/s here), unfiltered "
         "(0 = no filter). A 400 Hz first-order filter would add ~0.6 ms of lag, which at these "
         "speeds costs more tracking error than the noise it removes.",
+        NON_NEGATIVE,
     )
     arm_inertia_error: float = _f(
-        0.25, "-", "Section 5.5: the controller's model has I_arm * (1 + 0.25); the plant keeps the true value"
+        0.25, "-", "Section 5.5: the controller's model has I_arm * (1 + 0.25); the plant keeps the true value",
+        Bound(low=-1.0, expected="a finite number > -1 (a relative error; -0.25 is 25 % too light)"),
     )
     control_period: float = _f(0.4e-3, "s", "Section 5.5: sampling time 0.4 ms, zero-order hold")
     substeps: int = _f(
@@ -259,24 +340,11 @@ class PlantParams:
         "assumed: RK4 steps of the plant per control period (step 0.4 ms); halving the step "
         "changes RMSE by ~0.002 %, far below the 1 % criterion (tests/sim/test_simulation.py, "
         "benchmarks/simulation.py).",
+        _integer(1),
     )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            number = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            if f.name == "substeps":
-                ok, expected = isinstance(value, int) and not isinstance(value, bool) and value >= 1, "an integer >= 1"
-            elif f.name in ("control_period", "friction_velocity_scale"):
-                ok, expected = number and value > 0, "a finite number > 0"
-            elif f.name == "arm_inertia_error":
-                ok, expected = number and value > -1, "a finite number > -1 (a relative error; -0.25 is 25 % too light)"
-            else:
-                ok, expected = number and value >= 0, "a finite number >= 0"
-            if not ok:
-                raise ParameterError(
-                    f"PlantParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected {expected}"
-                )
+        _validate(self)
 
     def nominal(self) -> PlantParams:
         """The same timing with every perturbation switched off."""
@@ -312,12 +380,7 @@ class FailureCriteria:
     )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0):
-                raise ParameterError(
-                    f"FailureCriteria.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected a finite number > 0"
-                )
+        _validate(self)
 
 
 @dataclass(frozen=True)
@@ -327,26 +390,30 @@ class IdentificationParams:
     base_frequency: float = _f(
         0.5, "Hz", "assumed: the excitation's period is 2 s; five harmonics reach 2.5 Hz, well below the 40 Hz filter"
     )
-    harmonics: int = _f(5, "-", "assumed: Fourier harmonics per joint (Swevers' usual 5: 36 free coefficients)")
+    harmonics: int = _f(5, "-", "assumed: Fourier harmonics per joint (Swevers' usual 5: 36 free coefficients)", _integer(2))
     periods: int = _f(
-        4, "-", "assumed: the excitation is measured over 4 periods (8 s, 20000 samples at 0.4 ms): noise averages as 1/sqrt(4)"
+        4, "-", "assumed: the excitation is measured over 4 periods (8 s, 20000 samples at 0.4 ms): noise averages as 1/sqrt(4)",
+        _integer(1),
     )
-    optimisation_points: int = _f(100, "-", "assumed: samples per period at which the condition number and the limits are evaluated")
+    optimisation_points: int = _f(100, "-", "assumed: samples per period at which the condition number and the limits are evaluated", _integer(1))
     optimisation_iterations: int = _f(
-        60, "-", "assumed: SLSQP iterations (about 8 s here); measured on the shipped scenario: cond(W) 832 at the starting guess, 42 after 60"
+        60, "-", "assumed: SLSQP iterations (about 8 s here); measured on the shipped scenario: cond(W) 832 at the starting guess, 42 after 60",
+        _integer(1),
     )
-    speed_fraction: float = _f(0.8, "-", "assumed: the excitation keeps |qd| within 80 % of the joint speed limit")
+    speed_fraction: float = _f(0.8, "-", "assumed: the excitation keeps |qd| within 80 % of the joint speed limit", Bound(high=1.0))
     acceleration_limit: float = _f(
         600.0, "rad/s^2", "assumed: |qdd| of the excitation; the cycles peak at ~450 rad/s^2 (9 G), so this covers them"
     )
     torque_fraction: float = _f(
-        0.7, "-", "assumed: the nominal torque of the excitation stays within 70 % of the joint torque limit: 30 % for feedback and model error"
+        0.7, "-", "assumed: the nominal torque of the excitation stays within 70 % of the joint torque limit: 30 % for feedback and model error",
+        Bound(high=1.0),
     )
     torque_noise_std: float = _f(
         0.1,
         "N*m",
         "assumed: white noise on each measured motor torque (motor side; x N at the joint), 0.35 % of the 28.9 N*m "
         "limit: the current measurement of a servo drive",
+        NON_NEGATIVE,
     )
     filter_cutoff: float = _f(
         40.0,
@@ -354,29 +421,15 @@ class IdentificationParams:
         "assumed: zero-phase Butterworth cut-off of positions and torques; 16x the excitation's top harmonic, and high "
         "enough for the cycle's 20 ms jerk ramps in the cross-validation",
     )
-    filter_order: int = _f(4, "-", "assumed: Butterworth order, applied forward and backward (8 in effect, no lag)")
-    decimation: int = _f(5, "-", "assumed: one sample in 5 is kept (500 Hz, Nyquist 250 Hz above the 40 Hz cut-off)")
+    filter_order: int = _f(4, "-", "assumed: Butterworth order, applied forward and backward (8 in effect, no lag)", _integer(1))
+    decimation: int = _f(5, "-", "assumed: one sample in 5 is kept (500 Hz, Nyquist 250 Hz above the 40 Hz cut-off)", _integer(1))
     controller: str = _f(
-        "ffpd", "-", "assumed: the controller that tracks the excitation (any stable one will do; FFPD on the nominal model)"
+        "ffpd", "-", "assumed: the controller that tracks the excitation (any stable one will do; FFPD on the nominal model)",
+        Bound("text", expected="a controller name"),
     )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "controller":
-                ok, expected = isinstance(value, str) and bool(value), "a controller name"
-            elif f.name in ("harmonics", "periods", "optimisation_points", "optimisation_iterations", "filter_order", "decimation"):
-                low = 2 if f.name == "harmonics" else 1
-                ok, expected = isinstance(value, int) and not isinstance(value, bool) and value >= low, f"an integer >= {low}"
-            elif f.name in ("speed_fraction", "torque_fraction"):
-                ok, expected = isinstance(value, (int, float)) and 0 < value <= 1, "a fraction in (0, 1]"
-            else:
-                ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-                ok, expected = ok and (value >= 0 if f.name == "torque_noise_std" else value > 0), "a finite number > 0"
-            if not ok:
-                raise ParameterError(
-                    f"IdentificationParams.{f.name} = {value!r} [{f.metadata['unit']}] is not admissible; expected {expected}"
-                )
+        _validate(self)
 
 
 @dataclass(frozen=True)
@@ -394,39 +447,28 @@ class FeedbackBudget:
         "measured: on top of the 9 G S-curve's own torque, the closed loop uses up to 0.20 of the motor limit in 95 % "
         "of 100 default Monte-Carlo cases with ERISE+ and ERISE+b (0.11 with FFPD, 0.22 with RISE; medians 0.06-0.19; "
         "tools/torque_reserve.py). A plan kept 0.2 under the limit leaves that to the feedback",
+        Bound(low=0.0, high=0.5, low_open=False, high_open=True,
+                  expected="the fraction of the motor torque kept for feedback, in [0, 0.5)"),
     )
     jerk_cap: float | None = _f(
-        None, "m/s^3", "per-axis TCP jerk bound: CasADi holds it exactly, the S-curve takes it as its jerk, toppra cannot"
+        None, "m/s^3", "per-axis TCP jerk bound: CasADi holds it exactly, the S-curve takes it as its jerk, toppra cannot",
+        Bound(optional=True, expected="a bound > 0 (or None)"),
     )
     release_acceleration: float | None = _f(
         None,
         "m/s^2",
         "per-axis TCP acceleration bound at each release (CasADi: the release node; toppra: over release_window "
         "either side; the S-curve releases at zero acceleration)",
+        Bound(optional=True, expected="a bound > 0 (or None)"),
     )
     release_window: float = _f(
-        0.01, "s", "assumed: toppra's half-width of the release window, at the release speed (25 control periods)"
+        0.01, "s", "assumed: toppra's half-width of the release window, at the release speed (25 control periods)",
+        Bound(expected="a half-width > 0"),
     )
-    intervals: int = _f(24, "-", "CasADi's constant-jerk intervals per phase (12 cannot follow the S-curve's own profile)")
+    intervals: int = _f(24, "-", "CasADi's constant-jerk intervals per phase (12 cannot follow the S-curve's own profile)", _integer(4, "an integer >= 4 per phase"))
 
     def __post_init__(self) -> None:
-        r = self.torque_reserve
-        if not (isinstance(r, (int, float)) and not isinstance(r, bool) and 0.0 <= r < 0.5):
-            raise ParameterError(f"FeedbackBudget.torque_reserve = {r!r}; expected the fraction of the motor torque kept "
-                                 "for feedback, in [0, 0.5)")
-        for name in ("jerk_cap", "release_acceleration"):
-            v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"FeedbackBudget.{name} = {v!r} [{_unit(self, name)}]; expected a bound > 0 (or None)")
-        w = self.release_window
-        if not (isinstance(w, (int, float)) and not isinstance(w, bool) and math.isfinite(w) and w > 0):
-            raise ParameterError(f"FeedbackBudget.release_window = {w!r} [s]; expected a half-width > 0")
-        if not (isinstance(self.intervals, int) and not isinstance(self.intervals, bool) and self.intervals >= 4):
-            raise ParameterError(f"FeedbackBudget.intervals = {self.intervals!r}; expected an integer >= 4 per phase")
-
-
-def _unit(params, name: str) -> str:
-    return next(f.metadata["unit"] for f in dataclasses.fields(params) if f.name == name)
+        _validate(self)
 
 
 def describe(params: T3KRParams | PlantParams | FailureCriteria | IdentificationParams | FeedbackBudget) -> list[tuple[str, Any, str, str]]:

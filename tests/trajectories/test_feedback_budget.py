@@ -110,11 +110,11 @@ def test_plan_file_records_the_budget(budget_plans):
 
 
 @pytest.mark.parametrize("kwargs, pattern", [
-    ({"torque_reserve": 0.5}, r"torque_reserve = 0\.5; expected .* \[0, 0\.5\)"),
+    ({"torque_reserve": 0.5}, r"torque_reserve = 0\.5 \[-\] is not admissible; expected .* \[0, 0\.5\)"),
     ({"torque_reserve": -0.1}, r"torque_reserve = -0\.1"),
-    ({"jerk_cap": 0.0}, r"jerk_cap = 0\.0 \[m/s\^3\]; expected a bound > 0"),
+    ({"jerk_cap": 0.0}, r"jerk_cap = 0\.0 \[m/s\^3\] is not admissible; expected a bound > 0"),
     ({"release_acceleration": float("nan")}, r"release_acceleration = nan"),
-    ({"intervals": 3}, r"intervals = 3; expected an integer >= 4"),
+    ({"intervals": 3}, r"intervals = 3 \[-\] is not admissible; expected an integer >= 4"),
 ])
 def test_bad_budget_is_one_clear_error(kwargs, pattern):
     with pytest.raises(ParameterError, match=pattern):
