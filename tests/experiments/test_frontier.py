@@ -118,9 +118,23 @@ def test_montecarlo_refuses_a_plan_file_with_moving_picks(tiny):
 
 
 @pytest.mark.parametrize("name", SHIPPED_GAINS)
-def test_shipped_gains_load_by_name(name):
+def test_shipped_gains_load_by_name(name, robot):
+    """Shipped gains came out of a tuning: every value lies in that law's searched space, and the controller
+    built from the file holds exactly those values."""
+    from t3kr_pin.control import CONTROLLERS, make_controller
+
     gains = load_gains(name)
-    assert gains and all(v > 0 for table in gains.values() for v in table.values())
+    assert gains
+    model = robot.dynamics("codourey")
+    for law, table in gains.items():
+        space = CONTROLLERS[law].gain_space()
+        assert set(table) <= set(space), (law, table)
+        for gain, value in table.items():
+            lo, hi = space[gain]
+            assert lo <= value <= hi, (law, gain, value)
+        held = make_controller(law, model, **table).gains()
+        for gain, value in table.items():
+            np.testing.assert_array_equal(np.atleast_1d(held[gain]), value)
 
 
 def test_plan_choice_key_rounds_to_the_steps():

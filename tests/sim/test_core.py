@@ -56,10 +56,18 @@ def test_a_users_compiled_law_runs_in_the_compiled_loop(ref):
 
 
 def test_the_integral_state_acts(ref):
-    # with ki > 0 the state integrates: the torque differs from PD's once the error has accumulated
-    a = simulate(ref, PID(28630.0, 2e5, 220.0), plant=NOMINAL)
-    b = simulate(ref, PID(28630.0, 0.0, 220.0), plant=NOMINAL)
-    assert np.abs(a.tau_cmd[-1] - b.tau_cmd[-1]).max() > 1e-3
+    """The law's state integrates across calls of the compiled loop: every commanded torque equals the PID
+    recomputed here from the run's own recorded errors, its integral a running sum (the law's rectangle
+    rule, dt = 0 at the first sample)."""
+    kp, ki, kd = 28630.0, 2e5, 220.0
+    a = simulate(ref, PID(kp, ki, kd), plant=NOMINAL)
+    assert a.loop == "compiled"
+    n = len(a.t)
+    e, ed = ref.q[:n] - a.q_meas, ref.qd[:n] - a.qd_est
+    dt = np.diff(a.t, prepend=a.t[0])[:, None]
+    integral = ki * np.cumsum(e * dt, axis=0)
+    np.testing.assert_allclose(a.tau_cmd, kp * e + integral + kd * ed, rtol=0.0, atol=1e-9 * np.abs(a.tau_cmd).max())
+    assert np.abs(integral[-1]).max() > 1e-3 * np.abs(a.tau_cmd).max()  # and the integral is no rounding
 
 
 class _PythonOnly:

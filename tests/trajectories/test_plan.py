@@ -64,3 +64,24 @@ def test_the_registry_dispatches_and_refuses_by_name():
         plan_with(sc, "rrt")
     with pytest.raises(ScenarioError, match=r"toppra cannot hold the S-curve's jerk cap .* use limits 'same' or 'torque', or method 'scurve' or 'casadi'"):
         plan_with(sc, "toppra", "same-jerk")
+
+
+@pytest.mark.parametrize("method", sorted(PLANNERS))
+def test_the_plan_contract_holds_for_every_registered_planner(method):
+    """Whatever the planner, plan_with returns a Plan whose events lie on the scenario's control grid, whose
+    sampled reference drops each release's mass at that sample, and whose release states fly onto the
+    target (the ballistic closed form, independent of the planner) to within a millimetre."""
+    from t3kr_pin.trajectories import fly
+
+    sc = load_scenario("scenario1")
+    T = sc.plant.control_period
+    plan, ref = plan_with(sc, method, "same")
+    assert isinstance(plan, Plan) and plan.duration > 0 and len(ref) == len(plan.sample(T))
+    assert _on_grid([e.time for e in plan.events], T)
+    releases = [e for e in plan.events if e.kind == "release"]
+    assert [e.mass for e in releases] == list(sc.masses)
+    for e in releases:
+        k = int(round(e.time / T))
+        assert ref.payload[k - 1] == e.mass and ref.payload[k] == 0.0
+        landing = fly(ref.X[k, :3], ref.Xd[k, :3], sc.target)
+        assert landing.miss < 1e-3, (method, e.time, landing.miss)
