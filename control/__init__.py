@@ -14,7 +14,7 @@ from t3kr_pin.control.model_based import ComputedTorque, PDPlus
 from t3kr_pin.control.pd import FFPD, PD
 from t3kr_pin.control.rise import RISE, ERISEPlus, ERISEPlusBounded
 from t3kr_pin.errors import GainError
-from t3kr_pin.interfaces import Dynamics
+from t3kr_pin.interfaces import Dynamics, Robot
 
 __all__ = [
     "Controller",
@@ -41,13 +41,14 @@ __all__ = [
 CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus, ERISEPlusBounded)}
 
 
-def make_controller(name: str, model: Dynamics | None = None, *, dof: int | None = None, **gains) -> Controller:
+def make_controller(name: str, model: Dynamics | Robot | None = None, *, dof: int | None = None, **gains) -> Controller:
     """Build controller ``name`` with its gains and, if model-based, ``model``.
 
     Args:
         name: A key of :data:`CONTROLLERS`.
-        model: The controller's :class:`~t3kr_pin.interfaces.Dynamics` (required by a model-based law); it
-            gives the number of actuated joints, for a law without a model too.
+        model: The controller's :class:`~t3kr_pin.interfaces.Dynamics` (required by a model-based law), or a
+            :class:`~t3kr_pin.interfaces.Robot`, whose exact dynamics the law then uses; either gives the number
+            of actuated joints, for a law without a model too.
         dof: The number of actuated joints, for a law that has no model and is given none.
         **gains: Declared gains by name (the class's ``GAINS``); one not given takes its declared default
             (Table 2's where the paper gives one).
@@ -64,8 +65,10 @@ def make_controller(name: str, model: Dynamics | None = None, *, dof: int | None
     unknown = sorted(set(gains) - set(valid))
     if unknown:
         raise GainError(f"controller {name!r} has no gain {unknown}; its gains: {valid}")
+    if isinstance(model, Robot):
+        model = model.dynamics("exact")
     if model is not None and not isinstance(model, Dynamics):
-        raise GainError(f"controller {name!r}: model is a {type(model).__name__}; expected a t3kr_pin Dynamics")
+        raise GainError(f"controller {name!r}: model is a {type(model).__name__}; expected a t3kr_pin Dynamics or Robot")
     if model is not None and dof is not None and dof != model.n:
         raise GainError(f"controller {name!r}: dof = {dof!r}, but its model has {model.n} actuated joints")
     if cls.model_based:

@@ -53,6 +53,11 @@ _LAZY = {
     "IdentifiedModel": ".t3kr.identified",
     "load_identified_model": ".t3kr.identified",
     "ChainRegressor": ".chain.regressor",
+    "Robot": ".interfaces",
+    "RobotLimits": ".interfaces",
+    "ChainRobot": ".chain.robot",
+    "load_robot": ".robots",
+    "ROBOTS": ".robots",
 }
 
 
@@ -71,6 +76,11 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "Robot",
+    "RobotLimits",
+    "ChainRobot",
+    "load_robot",
+    "ROBOTS",
     "T3KR",
     "T3KRParams",
     "PlantParams",

@@ -1,4 +1,5 @@
-"""The dynamics interface shared by every model, in actuated (joint) coordinates.
+"""What the layers exchange: a robot (:class:`Robot`) and its dynamics (:class:`Dynamics`), in actuated
+(joint) coordinates.
 
     M(q) q̈ + C(q, q̇) q̇ + G(q) = τ
 
@@ -11,10 +12,11 @@ skew-symmetric.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Dynamics"]
+__all__ = ["Dynamics", "Robot", "RobotLimits"]
 
 
 class Dynamics(ABC):
@@ -69,3 +71,84 @@ class Dynamics(ABC):
         """Joint acceleration ``q̈ = M⁻¹ (τ − C q̇ − G)`` [rad/s²] under joint torque ``τ`` [N·m]."""
         M, h = self.mass_and_bias(q, qd)
         return np.linalg.solve(M, np.asarray(tau, dtype=float) - h)
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """What a robot's drives and workspace allow.
+
+    Attributes:
+        joint_torque: Joint-side torque limit of every actuated joint [N·m] (motor limit × gear ratio).
+        gear_ratio: Joint torque / motor torque [-].
+        joint_speed: Joint-side speed limit [rad/s], or ``None`` where the robot's files give none.
+        workspace: ``(low, high)`` of the task coordinates (``Robot.task_axes``, base frame) [m, rad], or
+            ``None`` where the robot defines none.
+    """
+
+    joint_torque: float
+    gear_ratio: float
+    joint_speed: float | None = None
+    workspace: tuple[np.ndarray, np.ndarray] | None = None
+
+
+class Robot(ABC):
+    """A robot as a value: what a user brings, and what planners, controllers and the simulator ask of it.
+
+    Joint coordinates ``q`` are the actuated joints in :attr:`actuated` order [rad, or m for prismatic
+    joints]; task coordinates ``X`` are the tool frame's, in the base frame, along :attr:`task_axes`
+    [m for x, y, z; rad for an angle]. The T3KR (:class:`~t3kr_pin.t3kr.robot.T3KR`: closed forms) and
+    any loaded closed chain (:class:`~t3kr_pin.chain.robot.ChainRobot`) implement it;
+    :func:`~t3kr_pin.robots.load_robot` loads either.
+    """
+
+    #: Registry or file name of the robot.
+    name: str = "robot"
+
+    @property
+    @abstractmethod
+    def actuated(self) -> tuple[str, ...]:
+        """Names of the actuated joints, in the order of ``q``."""
+
+    @property
+    def dof(self) -> int:
+        """Number of actuated joints."""
+        return len(self.actuated)
+
+    @property
+    @abstractmethod
+    def home(self) -> np.ndarray:
+        """Actuated joint values of the home pose (dof,) [rad or m]."""
+
+    @property
+    @abstractmethod
+    def limits(self) -> RobotLimits:
+        """The drives' and the workspace's limits (:class:`RobotLimits`)."""
+
+    @property
+    @abstractmethod
+    def tool_frame(self) -> str | None:
+        """Name of the tool (payload) frame, or ``None`` when the robot has none (then no task-space call)."""
+
+    @property
+    @abstractmethod
+    def task_axes(self) -> tuple[str, ...]:
+        """Names of the task coordinates the tool can move along: ``("x", "y", "z", "psi")`` for the T3KR,
+        ``("x", "z")`` for a robot moving in the x-z plane. Empty without a tool frame."""
+
+    @abstractmethod
+    def forward_kinematics(self, q) -> np.ndarray:
+        """Task coordinates ``X`` (k,) of the tool at actuated ``q`` (dof,)."""
+
+    @abstractmethod
+    def jacobian(self, q) -> np.ndarray:
+        """``J`` (k × dof) with ``Ẋ = J q̇`` at actuated ``q``."""
+
+    @abstractmethod
+    def inverse_kinematics(self, X, guess=None) -> np.ndarray:
+        """Actuated ``q`` (dof,) that puts the tool at task coordinates ``X`` (k,); ``guess`` (dof,) is where a
+        numerical solution starts (``None``: home). A robot with a closed form may ignore it."""
+
+    @abstractmethod
+    def dynamics(self, name: str = "exact", payload: float = 0.0) -> Dynamics:
+        """A joint-space dynamics model of the robot: ``name`` among the robot's models (``"exact"`` at least),
+        ``payload`` [kg] carried at the tool frame."""

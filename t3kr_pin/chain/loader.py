@@ -285,6 +285,13 @@ _AXIS_JOINTS = {"X": pin.JointModelRX, "Y": pin.JointModelRY, "Z": pin.JointMode
 _UJOINTS = {f"UJOINT_{a}{b}": (_AXIS_JOINTS[a], _AXIS_JOINTS[b], f"_{a}", f"_{b}") for a in "XYZ" for b in "XYZ" if a != b}
 
 
+#: Per-velocity-coordinate values of a Pinocchio 4 model that a joint keeps through the overrides (the lower and
+#: upper bounds in pairs: buildReducedModel refuses a lower bound above its upper one).
+_PER_DOF_LIMITS = tuple(a for a in ("damping", "lowerEffortLimit", "upperEffortLimit", "lowerVelocityLimit",
+                                    "upperVelocityLimit", "lowerDryFrictionLimit", "upperDryFrictionLimit")
+                        if hasattr(pin.Model, a))
+
+
 def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Model:
     """The tree with the YAML's ``joint_name`` / ``joint_type`` overrides applied, as the collection's loader does.
 
@@ -342,9 +349,11 @@ def _apply_joint_overrides(model: pin.Model, names, types, where: str) -> pin.Mo
                 fixed.append(jid)
             else:
                 iv_old, iv_new = model.joints[j].idx_v, new.joints[jid].idx_v
-                damping = np.array(new.damping)
-                damping[iv_new] = model.damping[iv_old]
-                new.damping = damping
+                # the joint keeps what its URDF says of it: damping, friction, effort and speed limits
+                for attr in _PER_DOF_LIMITS:
+                    values = np.array(getattr(new, attr))
+                    values[iv_new] = getattr(model, attr)[iv_old]
+                    setattr(new, attr, values)
         frame_of[name] = new.addJointFrame(jid)
         new.appendBodyToJoint(jid, model.inertias[j], pin.SE3.Identity())
         host[j] = jid

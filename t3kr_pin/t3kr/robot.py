@@ -12,7 +12,7 @@ from t3kr_pin.chain.closure import ClosedChain
 from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.chain.loader import ClosedChainModel, build_closed_chain, load_closed_chain
 from t3kr_pin.errors import ModelFileError, ParameterError, WorkspaceError
-from t3kr_pin.interfaces import Dynamics
+from t3kr_pin.interfaces import Dynamics, Robot, RobotLimits
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr import kinematics_kernels as kk
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics, CodoureyDynamics
@@ -23,7 +23,7 @@ from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 __all__ = ["T3KR"]
 
 
-class T3KR:
+class T3KR(Robot):
     """The T3KR parallel robot.
 
     Build it with :meth:`load`. Poses are ``X = (x, y, z, ψ)`` of the TCP in the base frame
@@ -37,6 +37,7 @@ class T3KR:
 
     #: The number of actuated joints (the four motors).
     DOF = 4
+    name = "t3kr"
 
     def __init__(self, chain: ClosedChainModel, params: T3KRParams):
         self.params = params
@@ -128,9 +129,37 @@ class T3KR:
         """The generic closure solver bound to this robot (S, c, K, ...)."""
         return self._closed
 
+    # ---- the Robot interface ------------------------------------------------------------------
+    @property
+    def actuated(self) -> tuple[str, ...]:
+        """The four motors' joints, ``mot_1`` … ``mot_4``."""
+        return tuple(self.chain.actuated)
+
+    @property
+    def home(self) -> np.ndarray:
+        """Actuated angles [rad] of the workspace centre ``(0, 0, home_height, 0)``."""
+        return self.kinematics.inverse_kinematics(self.kinematics.home)
+
+    @property
+    def limits(self) -> RobotLimits:
+        """Joint torque ``N × motor limit`` [N·m], gear ratio, joint speed ``motor speed / N`` [rad/s], the workspace box."""
+        p = self.params
+        return RobotLimits(p.joint_torque_limit, p.gear_ratio, p.motor_speed_limit / p.gear_ratio, self.kinematics.workspace_box())
+
+    @property
+    def tool_frame(self) -> str:
+        """The TCP frame, on the ψ link's midpoint."""
+        return self.chain.payload_frame
+
+    @property
+    def task_axes(self) -> tuple[str, ...]:
+        """``("x", "y", "z", "psi")``: the TCP position [m] and the nacelle's rotation ψ [rad]."""
+        return ("x", "y", "z", "psi")
+
     # ---- kinematics -----------------------------------------------------------------------
-    def inverse_kinematics(self, X) -> np.ndarray:
-        """Actuated angles [rad] of pose(s) ``X`` ``(..., 4)`` [m, rad]; elbow-out branch.
+    def inverse_kinematics(self, X, guess=None) -> np.ndarray:
+        """Actuated angles [rad] of pose(s) ``X`` ``(..., 4)`` [m, rad]; elbow-out branch (closed form: ``guess`` is
+        not needed and not used).
 
         Raises:
             WorkspaceError: unreachable pose (names the chain and the distance).
