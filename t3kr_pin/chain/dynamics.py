@@ -83,8 +83,21 @@ class ExactDynamics(Dynamics):
 
     def __reduce__(self):
         if self._recipe is None:
-            raise TypeError("this ExactDynamics was built without a recipe and cannot be pickled")
+            raise TypeError(
+                f"ExactDynamics of {self.base_chain.source} cannot be pickled (it was built without a recipe, and its "
+                "chain holds Pinocchio objects): for studies on other processes use the chain's compiled ChainDynamics "
+                "(ChainRobot.dynamics('exact')), which pickles and equals it to ~1e-13"
+            )
         return self._recipe
+
+    def __deepcopy__(self, memo):
+        """A copy with its own Pinocchio data, sharing the (never modified) loaded chain: what ``simulate`` makes of a
+        controller's model, with or without a recipe."""
+        if self._recipe is not None:
+            fn, args = self._recipe
+            return fn(*args)
+        return ExactDynamics(self.base_chain, self.payload, self.arm_inertia_error, self.arm_inertia_reference, self._seed,
+                             seed_is_exact=self.chain.seed_is_exact)
 
     def with_payload(self, payload: float) -> ExactDynamics:
         if self._recipe is not None:

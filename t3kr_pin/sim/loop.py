@@ -133,7 +133,9 @@ def simulate(
         J = robot.kinematics.jacobian(rec.q, rec.X)
         Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
     releases = [SimRelease(i, float(t[k]), m, rec.X[k].copy(), Xd_all[k].copy()) for i, (k, m) in enumerate(release_samples)]
-    failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, Xref[:, :3] - rec.X[:, :3], robot.limit, criteria)
+    # a chain without a tool frame records its base origin: no Cartesian error to judge (nor to report)
+    tool_error = Xref[:, :3] - rec.X[:, :3] if not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0) else np.zeros((n, 3))
+    failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, tool_error, robot.limit, criteria)
     return SimResult(
         t=t,
         q=rec.q,
@@ -157,6 +159,7 @@ def simulate(
         failure=failure,
         failure_time=failure_time,
         warnings=warnings,
+        tool=not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0),
     )
 
 

@@ -33,9 +33,10 @@ class Metrics:
     """Tracking and effort figures of one run, computed on the plant's *true* state.
 
     Attributes:
-        rmse_x_mm: eq. 13, ``sqrt(mean(e_x² + e_y² + e_z²))`` [mm].
+        rmse_x_mm: eq. 13, ``sqrt(mean(e_x² + e_y² + e_z²))`` [mm]; ``None`` for a robot without a tool frame
+            (a loaded chain whose YAML names no ``payload_frame``): it has no Cartesian error, not a zero one.
         rmse_q_deg: eq. 14, ``sqrt(mean(Σ_i e_qi²))`` [deg].
-        max_x_mm: largest Cartesian position error norm [mm].
+        max_x_mm: largest Cartesian position error norm [mm]; ``None`` without a tool frame.
         max_q_deg: largest joint error [deg].
         torque_rms_motor: RMS of the applied motor-side torque over joints and time [N·m].
         torque_peak_motor: largest |applied motor torque| [N·m].
@@ -43,9 +44,9 @@ class Metrics:
         saturations: number of (sample, joint) pairs at the motor limit.
     """
 
-    rmse_x_mm: float
+    rmse_x_mm: float | None
     rmse_q_deg: float
-    max_x_mm: float
+    max_x_mm: float | None
     max_q_deg: float
     torque_rms_motor: float
     torque_peak_motor: float
@@ -94,6 +95,8 @@ class SimResult:
     failure: str = ""
     failure_time: float | None = None
     warnings: tuple = ()
+    #: Whether the robot has a tool frame whose pose ``X`` records (a loaded chain without one records its base origin).
+    tool: bool = True
 
     @property
     def failed(self) -> bool:
@@ -117,9 +120,9 @@ class SimResult:
         p = np.abs(self.tau * self.qd).sum(axis=1)
         motor = self.tau / self.gear_ratio
         return Metrics(
-            rmse_x_mm=1e3 * float(np.sqrt(np.mean(np.sum(ex**2, axis=1)))),
+            rmse_x_mm=1e3 * float(np.sqrt(np.mean(np.sum(ex**2, axis=1)))) if self.tool else None,
             rmse_q_deg=float(np.degrees(np.sqrt(np.mean(np.sum(e**2, axis=1))))),
-            max_x_mm=1e3 * float(np.linalg.norm(ex, axis=1).max()),
+            max_x_mm=1e3 * float(np.linalg.norm(ex, axis=1).max()) if self.tool else None,
             max_q_deg=float(np.degrees(np.abs(e).max())),
             torque_rms_motor=float(np.sqrt(np.mean(motor**2))),
             torque_peak_motor=float(np.abs(motor).max()),

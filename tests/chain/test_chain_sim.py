@@ -221,3 +221,37 @@ def test_joint_motion_respects_its_limits_and_rests_at_the_waypoints():
         joint_motion(W, 1.0, 1.0, -1, 1e-3)
     with pytest.raises(PlanningError, match=r"waypoints have shape \(1, 2\)"):
         joint_motion(W[:1], 1.0, 1.0, 1.0, 1e-3)
+
+
+def test_pinocchio_exact_dynamics_as_the_controllers_model_runs_as_the_compiled_one():
+    """A chain's Pinocchio ExactDynamics (no recipe) as computed torque's model: simulate copies it (it used to
+    fail on pickling), runs the Python loop, and tracks as the compiled chain model does, the two models being
+    equal to ~1e-13 (the runs then differ by the loop's rounding, fed back: 1e-9 rad is 1e4 times it)."""
+    ch = _chain("five_bar")
+    dyn = ChainDynamics.from_chain(ch, torque_limit=20.0)
+    ref = _cycle(dyn).head(0.2)
+    pp = PlantParams(noise_std=0.0, coulomb_friction=0.0, viscous_friction=0.0)
+    a = simulate(ref, make_controller("ct", ExactDynamics(ch)), model=dyn, plant=pp)
+    b = simulate(ref, make_controller("ct", dyn), model=dyn, plant=pp)
+    assert a.loop == "python" and "not a compiled chain model" in a.loop_reason and b.loop == "compiled"
+    np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
+    with pytest.raises(TypeError, match=r"cannot be pickled .* use the chain's compiled ChainDynamics"):
+        pickle.dumps(ExactDynamics(ch))
+
+
+def test_a_chain_without_a_tool_frame_has_no_cartesian_metrics_rather_than_zero():
+    """The collection's files name no payload frame: the run records the base origin, so its Cartesian error is
+    refused (None), never the 0.000 mm it used to read; the joint metrics are those of the same chain with one."""
+    import dataclasses
+
+    with_tool = load_closed_chain(_EXAMPLES / "five_bar" / "robot.urdf", _EXAMPLES / "five_bar" / "robot.yaml")
+    assert with_tool.payload_frame == "end_left"
+    bare = dataclasses.replace(with_tool, payload_frame=None)
+    pp = PlantParams(noise_std=0.0)
+    runs = []
+    for ch in (with_tool, bare):
+        dyn = ChainDynamics.from_chain(ch, torque_limit=20.0)
+        ref = _cycle(dyn).head(0.2)
+        runs.append(simulate(ref, make_controller("pd", dyn, kp=200.0, kd=5.0), model=dyn, plant=pp).metrics())
+    assert runs[0].rmse_x_mm > 0 and runs[1].rmse_x_mm is None and runs[1].max_x_mm is None
+    assert runs[1].rmse_q_deg == pytest.approx(runs[0].rmse_q_deg, rel=1e-9)
