@@ -124,7 +124,9 @@ def simulate(
         if err is not None:
             raise SimulationError(f"t = {t[k]:.4f} s: the controller failed: {err}", time=float(t[k])) from None
     if status != sk.Status.OK:
-        raise _failure(status, k, t, rec, qref, max_error, _name(ctrl))
+        err = _failure(status, k, t, rec, qref, max_error, _name(ctrl))
+        err.args = (err.args[0] + _likely_causes(k, rec, robot, plant_p, q0),) + err.args[1:]
+        raise err
     if release_samples is None:  # a reference without events: releases are where the payload drops
         release_samples = [(k, float(pay[k - 1])) for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0]
     if robot.kind == "chain":  # the payload frame's true velocity
@@ -335,6 +337,34 @@ def _run_python(t, qref, qdref, qddref, noise, robot, plant_p, filt, pay, max_er
         if steps is not None:
             steps.close()
     return status, k, law.error
+
+
+#: RK4's stability limit on the negative real axis, ``|h λ| ≤ 2.785`` (the root of ``|1 + z + z²/2 + z³/6 + z⁴/24| = 1``).
+RK4_REAL_STABILITY = 2.785
+#: Samples before a failure in which saturation is looked for (10 ms at 0.4 ms).
+_SATURATION_WINDOW = 25
+
+
+def _likely_causes(k: int, rec, robot: Plant, plant_p: PlantParams, q0) -> str:
+    """What a failed run's message should add: saturation just before it, and friction too stiff for the robot's
+    inertia at the plant's step (the two causes a diverged loop or a lost assembly was blamed for instead)."""
+    out = ""
+    window = rec.saturated[max(0, k - _SATURATION_WINDOW + 1): k + 1]
+    if window.any():
+        out += (f"; the motors were at their torque limit ({robot.limit:.4g} N m joint side) on {int(window.any(axis=1).sum())} "
+                f"of the {len(window)} samples before it: the drives could not follow")
+    h = plant_p.control_period / plant_p.substeps
+    stiffness = plant_p.viscous_friction + plant_p.coulomb_friction / plant_p.friction_velocity_scale
+    try:
+        lam = float(np.linalg.eigvalsh(robot.dynamics.mass_matrix(q0)).min())
+    except T3KRError:
+        return out
+    if lam > 0 and h * stiffness / lam > RK4_REAL_STABILITY:
+        out += (f"; the plant's friction is too stiff for this robot's inertia at its step: (b + tau_c/v_s) h / lambda_min(M) = "
+                f"({plant_p.viscous_friction:g} + {plant_p.coulomb_friction:g}/{plant_p.friction_velocity_scale:g}) x {h:g} / "
+                f"{lam:.3g} = {h * stiffness / lam:.3g} > {RK4_REAL_STABILITY} (RK4's limit): give PlantParams this robot's "
+                "friction, a larger friction_velocity_scale or more substeps")
+    return out
 
 
 def _failure(status, k, t, rec, qref, max_error, name) -> SimulationError:

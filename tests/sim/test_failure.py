@@ -104,3 +104,40 @@ def test_a_saturating_gain_warns_and_an_absurd_one_fails(tmp_path, capsys):
     f.write_text("[gains.ffpd]\nfeedback_scale = 1e6\n")
     assert main(["simulate", str(f), "--controller", "ffpd", "--no-progress"]) == 1
     assert "FAILED: commanded torque above 3x the limit (289 N m) for 10 ms" in capsys.readouterr().out
+
+
+def test_a_failed_run_names_saturation_and_friction_too_stiff_for_the_robot():
+    """A diverged run's message says what the drives did just before (here a 1 N m limit on the spatial Delta,
+    whose motion needs more), and when the plant's friction is too stiff for the robot's inertia at the step:
+    (b + tau_c/v_s) h / lambda_min(M) beyond RK4's real-axis limit 2.785, computed here from the model."""
+    import warnings
+
+    from t3kr_pin import PlantParams, SimulationError, T3KRParams, load_robot
+    from t3kr_pin.chain.compiled import ChainDynamics
+    from t3kr_pin.control import make_controller
+    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim.loop import RK4_REAL_STABILITY, _likely_causes
+    from t3kr_pin.sim.plant import Plant
+    from t3kr_pin.trajectories import joint_motion
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        delta = load_robot("delta")
+    weak = ChainDynamics.from_chain(delta.chain, torque_limit=1.0)
+    h = weak.home
+    ref = joint_motion(np.array([h, h + 0.15, h - 0.1, h]), 3.0, 30.0, 600.0, 4e-4, dwell=0.05, points=weak.points)
+    with pytest.raises(SimulationError, match=r"the loop diverged; the motors were at their torque limit \(1 N m joint side\) "
+                                              r"on 25 of the 25 samples before it"):
+        simulate(ref, make_controller("ct", weak), model=weak, plant=PlantParams(coulomb_friction=0.0, viscous_friction=0.0))
+    pp = PlantParams()
+    lam = float(np.linalg.eigvalsh(delta.dynamics().mass_matrix(h)).min())
+    ratio = pp.control_period * (pp.viscous_friction + pp.coulomb_friction / pp.friction_velocity_scale) / lam
+    assert ratio > RK4_REAL_STABILITY  # 0.4e-3 x 500.2 / 0.031 = 6.4: the T3KR's friction on a 50 g Delta
+
+    class _Rec:
+        saturated = np.zeros((10, 3), dtype=bool)
+
+    text = _likely_causes(9, _Rec(), Plant(None, pp, delta.dynamics()), pp, h)
+    assert f"= {ratio:.3g} > {RK4_REAL_STABILITY}" in text and "saturat" not in text
+    t3kr_plant = Plant(T3KRParams(), pp)  # the T3KR: 0.4e-3 x 500.2 / 0.64 = 0.31, nothing to say
+    assert _likely_causes(9, _Rec(), t3kr_plant, pp, np.zeros(4) + 0.3) == ""
