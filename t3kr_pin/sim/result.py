@@ -70,7 +70,8 @@ class SimResult:
     empty for a run that counts, else the reason it failed (see
     :class:`~t3kr_pin.params.FailureCriteria`) from ``failure_time`` [s]; ``warnings`` are one-line
     remarks (e.g. frequent saturation). The arrays of a failed run are kept for diagnosis; its
-    metrics are no result.
+    metrics are no result. ``tool`` says whether ``X`` is a tool frame's (a loaded chain without one
+    records its base origin, and has no Cartesian metric).
     """
 
     t: np.ndarray
@@ -95,7 +96,6 @@ class SimResult:
     failure: str = ""
     failure_time: float | None = None
     warnings: tuple = ()
-    #: Whether the robot has a tool frame whose pose ``X`` records (a loaded chain without one records its base origin).
     tool: bool = True
 
     @property
