@@ -183,7 +183,7 @@ def _check_inputs(reference, controller, params, plant, criteria) -> None:
     if not all(callable(getattr(controller, a, None)) for a in ("reset", "__call__")):
         raise ArgumentError(
             f"simulate: controller {controller!r} ({type(controller).__name__}) has no reset() and __call__(); "
-            "expected a t3kr_pin.control controller (e.g. make_controller('pd'))"
+            "expected a t3kr_pin.control controller (e.g. make_controller('pd', dof=4))"
         )
     for name, value, cls in (("params", params, T3KRParams), ("plant", plant, PlantParams), ("criteria", criteria, FailureCriteria)):
         if value is not None and not isinstance(value, cls):

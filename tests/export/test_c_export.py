@@ -155,7 +155,7 @@ def test_codegen_errors_are_named(tmp_path):
             return None
 
     with pytest.raises(ExportError, match="no compiled law"):
-        export_controller(PythonOnly(), tmp_path, control_period=4e-4, gear_ratio=20.0, joint_torque_limit=578.0)
+        export_controller(PythonOnly(dof=4), tmp_path, control_period=4e-4, gear_ratio=20.0, joint_torque_limit=578.0)
     with pytest.raises(ExportError, match="control_period"):
         export_controller(PD(dof=4), tmp_path, control_period=0.0, gear_ratio=20.0, joint_torque_limit=578.0)
     with pytest.raises(ExportError, match="not a CPU the export emits for"):

@@ -26,10 +26,9 @@ def ref42(robot, plan42):
 
 def controller(robot, name, model="codourey", err=0.25):
     """Controller ``name`` with Table 2 gains on the motor side (the project's default reading)."""
-    needs = name not in ("pd", "rise")
     dyn = robot.dynamics(model, arm_inertia_error=err, backend="closed_form" if model == "exact" else "pinocchio")
     gains = {} if name == "ct" else {"feedback_scale": robot.params.gear_ratio}
-    return make_controller(name, dyn if needs else None, **gains)
+    return make_controller(name, dyn, **gains)  # the model gives every law its joint count; PD and RISE do not use it otherwise
 
 
 @pytest.mark.parametrize("name", ["pd", "ffpd", "pd+", "ct", "rise", "erise+"])
