@@ -8,6 +8,8 @@ line in :data:`CONTROLLERS`.
 
 from __future__ import annotations
 
+import numpy as np
+
 from t3kr_pin.control.base import CompiledLaw, Controller, LawController, Measurement, ModelBasedController, ModelPoint, Setpoint
 from t3kr_pin.control.gains import GainSpec, gain
 from t3kr_pin.control.model_based import ComputedTorque, PDPlus
@@ -34,11 +36,35 @@ __all__ = [
     "ERISEPlus",
     "ERISEPlusBounded",
     "CONTROLLERS",
+    "DEFAULT_BANDWIDTH",
     "make_controller",
+    "scaled_gains",
 ]
+
+#: The closed-loop bandwidth [rad/s] gains are scaled to for a robot whose gains are not the paper's (assumed: what
+#: ``tools/check_collection.py`` ran the collection's robots with; a critically damped joint settles in ~60 ms).
+DEFAULT_BANDWIDTH = 100.0
 
 #: Registry: name -> controller class (the CLI and scenario files read it).
 CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus, ERISEPlusBounded)}
+
+
+def scaled_gains(name: str, robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) -> dict:
+    """Gains of controller ``name`` scaled to ``robot``: its largest diagonal joint inertia at home ``m``
+    [kg·m²] and the closed-loop ``bandwidth`` ω [rad/s] (each law's ``scaled_gains`` rule: PD-like laws
+    ``kp = m ω²``, ``kd = 2 m ω``; computed torque ``ω²``, ``2ω``; the RISE family the same stiffness, δ = 0).
+
+    Raises:
+        GainError: an unknown controller, or a bandwidth that is not a finite number > 0.
+    """
+    try:
+        cls = CONTROLLERS[name]
+    except KeyError:
+        raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+    if not (isinstance(bandwidth, (int, float)) and 0 < bandwidth < float("inf")):
+        raise GainError(f"scaled_gains: bandwidth = {bandwidth!r} rad/s; expected a finite number > 0")
+    m = float(np.max(np.diag(robot.dynamics("exact").mass_matrix(robot.home))))
+    return cls.scaled_gains(m, float(bandwidth))
 
 
 def make_controller(name: str, model: Dynamics | Robot | None = None, *, dof: int | None = None, **gains) -> Controller:
@@ -50,8 +76,10 @@ def make_controller(name: str, model: Dynamics | Robot | None = None, *, dof: in
             :class:`~t3kr_pin.interfaces.Robot`, whose exact dynamics the law then uses; either gives the number
             of actuated joints, for a law without a model too.
         dof: The number of actuated joints, for a law that has no model and is given none.
-        **gains: Declared gains by name (the class's ``GAINS``); one not given takes its declared default
-            (Table 2's where the paper gives one).
+        **gains: Declared gains by name (the class's ``GAINS``). One not given takes the declared default
+            (Table 2's where the paper gives one) for the T3KR or a bare Dynamics, and for any other
+            :class:`~t3kr_pin.interfaces.Robot` its value from :func:`scaled_gains` (the robot's inertia at home,
+            :data:`DEFAULT_BANDWIDTH`): the T3KR's gains never apply silently to another robot.
 
     Raises:
         GainError: unknown name (lists the valid ones), an unknown gain (lists the law's), a missing model
@@ -66,6 +94,8 @@ def make_controller(name: str, model: Dynamics | Robot | None = None, *, dof: in
     if unknown:
         raise GainError(f"controller {name!r} has no gain {unknown}; its gains: {valid}")
     if isinstance(model, Robot):
+        if not model.paper_gains:
+            gains = {**scaled_gains(name, model), **gains}
         model = model.dynamics("exact")
     if model is not None and not isinstance(model, Dynamics):
         raise GainError(f"controller {name!r}: model is a {type(model).__name__}; expected a t3kr_pin Dynamics or Robot")

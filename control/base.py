@@ -61,6 +61,12 @@ class Controller(ABC):
         return {s.name: s.tuning for s in cls.GAINS if s.tuning is not None}
 
     @classmethod
+    def scaled_gains(cls, inertia: float, bandwidth: float) -> dict:
+        """Gains for a robot other than the paper's: from its largest joint ``inertia`` at home [kg·m²] and a closed-loop
+        ``bandwidth`` [rad/s] (each law says how; see :func:`~t3kr_pin.control.make_controller`)."""
+        raise NotImplementedError(f"{cls.__name__} has no rule to scale its gains to a robot")
+
+    @classmethod
     def default_gains(cls) -> dict[str, float]:
         """The declared defaults of the tuned gains (:meth:`gain_space`'s names): Table 2's where the paper gives them."""
         return {s.name: float(s.default) for s in cls.GAINS if s.tuning is not None}

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from t3kr_pin.control.base import FEEDBACK_SCALE, CompiledLaw, GainSpec, ModelBasedController, ModelPoint, resolve_gains
-from t3kr_pin.control.pd import PDGains
+from t3kr_pin.control.pd import PD, PDGains
 from t3kr_pin.interfaces import Dynamics
 
 __all__ = ["PDPlus", "ComputedTorque", "PDPlusGains", "pdplus_step", "ct_step"]
@@ -63,6 +63,8 @@ class PDPlus(ModelBasedController):
         FEEDBACK_SCALE,
     )
 
+    scaled_gains = PD.scaled_gains
+
     def __init__(self, model: Dynamics, kp=None, kd=None, feedback_scale=None):
         super().__init__(model)
         g = resolve_gains("PD+", self.GAINS, dict(kp=kp, kd=kd, feedback_scale=feedback_scale), model.n)
@@ -89,6 +91,11 @@ class ComputedTorque(ModelBasedController):
         GainSpec.around("kp", "1/s²", 3600.0, doc="assumed: ω² at ω = 60 rad/s (the paper has no computed torque)"),
         GainSpec.around("kd", "1/s", 120.0, doc="assumed: 2ω, critical damping at ω = 60 rad/s"),
     )
+
+    @classmethod
+    def scaled_gains(cls, inertia: float, bandwidth: float) -> dict:
+        """Acceleration gains at ``bandwidth`` ω [rad/s], critically damped: ``kp = ω²``, ``kd = 2ω`` (``inertia`` unused)."""
+        return {"kp": bandwidth**2, "kd": 2.0 * bandwidth}
 
     def __init__(self, model: Dynamics, kp=None, kd=None):
         super().__init__(model)

@@ -75,6 +75,11 @@ class PD(LawController):
     law = CompiledLaw(pd_step)
     GAINS = PD_GAINS
 
+    @classmethod
+    def scaled_gains(cls, inertia: float, bandwidth: float) -> dict:
+        """A critically damped joint of ``inertia`` [kg·m²] at ``bandwidth`` [rad/s]: ``kp = m ω²``, ``kd = 2 m ω``."""
+        return {"kp": inertia * bandwidth**2, "kd": 2.0 * inertia * bandwidth, "feedback_scale": 1.0}
+
     def __init__(self, kp=None, kd=None, feedback_scale=None, *, dof):
         g = resolve_gains("PD", self.GAINS, dict(kp=kp, kd=kd, feedback_scale=feedback_scale), dof_count("PD", dof))
         self._g_kp, self._g_kd, self.scale = g["kp"], g["kd"], g["feedback_scale"]
@@ -95,6 +100,8 @@ class FFPD(ModelBasedController):
     name = "ffpd"
     law = CompiledLaw(ffpd_step, model_point=ModelPoint.DESIRED)
     GAINS = FFPD_GAINS
+
+    scaled_gains = PD.scaled_gains
 
     def __init__(self, model: Dynamics, kp=None, kd=None, feedback_scale=None):
         super().__init__(model)

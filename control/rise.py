@@ -152,6 +152,14 @@ class RISE(LawController):
     law = CompiledLaw(rise_step, state_size=1, state_per_joint=3)
     GAINS = (*_rise_specs(674.0, 7.2), FEEDBACK_SCALE)
 
+    @classmethod
+    def scaled_gains(cls, inertia: float, bandwidth: float) -> dict:
+        """RISE as a critically damped PD of a joint of ``inertia`` m [kg·m²] at ``bandwidth`` ω [rad/s]:
+        ``Λ1 = ω``, ``Ks = 0`` and ``feedback_scale = 2 m ω`` (so ``(Ks + 1)·scale·e2 = 2 m ω ė + 2 m ω² e``),
+        ``Λ2 = ω / 20`` (the integral twenty times slower), ``β = 0.01`` N·m/s before the scale. Assumed: the rule
+        ``tools/check_collection.py`` measured on the collection's robots (ω = 100 rad/s there)."""
+        return {"lambda1": bandwidth, "lambda2": bandwidth / 20.0, "ks": 0.0, "beta": 0.01, "feedback_scale": 2.0 * inertia * bandwidth}
+
     def __init__(self, lambda1=None, lambda2=None, ks=None, beta=None, feedback_scale=None, *, dof):
         given = dict(lambda1=lambda1, lambda2=lambda2, ks=ks, beta=beta, feedback_scale=feedback_scale)
         self._gains = _rise_gains(resolve_gains("RISE", self.GAINS, given, dof_count("RISE", dof)))
@@ -187,6 +195,11 @@ class ERISEPlus(ModelBasedController):
     DEFAULT_DELTA = DELTA.default
 
     _OWNER = "ERISE+"
+
+    @classmethod
+    def scaled_gains(cls, inertia: float, bandwidth: float) -> dict:
+        """:meth:`RISE.scaled_gains` and ``δ = 0``: the paper's δ was tuned on the T3KR and would not carry over."""
+        return {**RISE.scaled_gains(inertia, bandwidth), "delta": 0.0}
 
     def __init__(self, model: Dynamics, lambda1=None, lambda2=None, ks=None, beta=None, delta=None, feedback_scale=None):
         super().__init__(model)

@@ -103,6 +103,9 @@ class Robot(ABC):
 
     #: Registry or file name of the robot.
     name: str = "robot"
+    #: Whether the controllers' declared defaults (the paper's Table 2) are this robot's gains: true of the T3KR only;
+    #: for any other robot they are scaled to it (:func:`t3kr_pin.control.scaled_gains`).
+    paper_gains: bool = False
 
     @property
     @abstractmethod

@@ -29,7 +29,7 @@ import numpy as np
 
 from t3kr_pin import ExactDynamics, PlantParams, T3KRError, load_closed_chain
 from t3kr_pin.chain.compiled import ChainDynamics
-from t3kr_pin.control import make_controller
+from t3kr_pin.control import CONTROLLERS, make_controller
 from t3kr_pin.sim import simulate
 from t3kr_pin.trajectories import joint_motion
 
@@ -77,18 +77,15 @@ def simulate_five(directory: Path, bandwidth: float = 100.0) -> list[str]:
         (M, h), (Me, he) = dyn.mass_and_bias(q, qd), ex.mass_and_bias(q, qd)
         worst = max(worst, float(np.abs(M - Me).max() / np.abs(Me).max()), float(np.abs(h - he).max() / np.abs(he).max()))
     m = float(np.diag(dyn.mass_matrix(dyn.home)).max())
-    kp, kd, w = m * bandwidth**2, 2.0 * m * bandwidth, bandwidth
+    kp, kd = m * bandwidth**2, 2.0 * m * bandwidth
     h = dyn.home
     ref = joint_motion(np.array([h, h + 0.1, h - 0.1, h]), 2.0, 20.0, 400.0, 4e-4, dwell=0.05)
-    gains = {
-        "pd": dict(kp=kp, kd=kd, dof=dyn.n), "pd+": dict(kp=kp, kd=kd), "ct": dict(kp=w * w, kd=2.0 * w),
-        "rise": dict(lambda1=w, lambda2=5.0, ks=0.0, beta=0.01, feedback_scale=kd, dof=dyn.n),
-        "erise+": dict(lambda1=w, lambda2=5.0, ks=0.0, beta=0.01, delta=0.0, feedback_scale=kd),
-    }
+    # each law's own rule for a robot that is not the paper's (the controllers' scaled_gains)
+    gains = {name: CONTROLLERS[name].scaled_gains(m, bandwidth) for name in ("pd", "pd+", "ct", "rise", "erise+")}
     plant = PlantParams(noise_std=2e-5, coulomb_friction=0.0, viscous_friction=0.0)
     lines = [f"  {directory.name}: compiled dynamics within {worst:.1e} of ExactDynamics; PD {kp:.3g} N m/rad, {kd:.3g} N m s/rad"]
     for name, g in gains.items():
-        ctrl = make_controller(name, dyn if name in ("pd+", "ct", "erise+") else None, **g)
+        ctrl = make_controller(name, dyn, **g)
         try:
             r = simulate(ref, ctrl, model=dyn, plant=plant)
             lines.append(f"    {name:7s} RMSE_q {r.metrics().rmse_q_deg:.5f} deg{', failed: ' + r.failure if r.failed else ''}")

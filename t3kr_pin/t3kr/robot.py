@@ -38,6 +38,7 @@ class T3KR(Robot):
     #: The number of actuated joints (the four motors).
     DOF = 4
     name = "t3kr"
+    paper_gains = True
 
     def __init__(self, chain: ClosedChainModel, params: T3KRParams):
         self.params = params

@@ -101,3 +101,54 @@ def test_tuning_runs_for_every_law_of_the_registry(tmp_path):
         assert r.trials == 2 and set(r.best) == set(table2_gains(name)) and r.best_score <= r.default_score
         alone, _ = trial_outcome(evaluate(cases, name, table2_gains(name), planned))
         assert r.default_score == pytest.approx(alone, rel=1e-12), name
+
+
+def test_gains_are_scaled_to_a_robot_that_is_not_the_papers():
+    """For the spatial Delta no Table 2 value applies: each law's gains come from its largest joint inertia at
+    home (here recomputed with Pinocchio's closed-chain model, independent of the compiled one) and the
+    bandwidth; given gains win; the T3KR keeps Table 2."""
+    import warnings
+
+    from t3kr_pin import ExactDynamics, load_robot
+    from t3kr_pin.control import DEFAULT_BANDWIDTH, scaled_gains
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        delta, t3kr = load_robot("delta"), load_robot("t3kr")
+    m = float(np.max(np.diag(ExactDynamics(delta.chain).mass_matrix(delta.home))))
+    w = DEFAULT_BANDWIDTH
+    assert scaled_gains("pd", delta) == pytest.approx({"kp": m * w * w, "kd": 2 * m * w, "feedback_scale": 1.0}, rel=1e-10)
+    assert scaled_gains("ct", delta, bandwidth=50.0) == {"kp": 2500.0, "kd": 100.0}
+    rise = make_controller("erise+", delta, lambda1=80.0)
+    assert rise.gains()["lambda1"][0] == 80.0 and rise.gains()["delta"][0] == 0.0 and rise.scale == pytest.approx(2 * m * w)
+    assert make_controller("erise+", t3kr).gains()["lambda1"][0] == 150.0  # Table 2 on the T3KR
+    with pytest.raises(GainError, match=r"bandwidth = -1.0 rad/s; expected a finite number > 0"):
+        scaled_gains("pd", delta, bandwidth=-1.0)
+
+
+def test_every_law_with_scaled_gains_throws_with_the_spatial_delta():
+    """The seven laws, gains scaled to the Delta, on its pick-and-throw cycle with the default noise: none fails;
+    the laws with the exact model beat PD's Cartesian error 5x (measured 10-21x: PD's is the dynamics it ignores),
+    and the paper's ordering ERISE+ < FFPD < RISE holds on this robot too (measured 0.099 < 0.21 < 1.06 mm)."""
+    import warnings
+
+    from t3kr_pin import PlantParams, load_robot
+    from t3kr_pin.sim import simulate
+    from t3kr_pin.trajectories import ThrowTask, plan_robot_cycle
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        delta = load_robot("delta")
+    dyn = delta.dynamics()
+    h = dyn.points(delta.home[None, :])[0][0]
+    task = ThrowTask(picks=(tuple(h + [0.05, 0.0, -0.03]), tuple(h + [-0.05, 0.02, -0.03])),
+                     releases=(tuple(h + [0.03, 0.03, 0.03]),) * 2, target=(0.6, 0.0, -0.8), masses=(0.05, 0.1), flight_time=0.3)
+    ref = plan_robot_cycle(delta, task).sample()
+    pp = PlantParams(coulomb_friction=0.0, viscous_friction=0.0)  # the T3KR's friction is not this robot's
+    rmse = {}
+    for name in CONTROLLERS:
+        res = simulate(ref, make_controller(name, delta), model=dyn, plant=pp)
+        assert not res.failed and len(res.releases) == 2, (name, res.failure)
+        rmse[name] = res.metrics().rmse_x_mm
+    assert max(rmse["ffpd"], rmse["pd+"], rmse["ct"], rmse["erise+"]) < rmse["pd"] / 5, rmse
+    assert rmse["erise+"] < rmse["ffpd"] < rmse["rise"], rmse
