@@ -25,6 +25,7 @@ nav:
       - The controllers: notebooks/02_controllers.ipynb
       - The throw: notebooks/03_throw.ipynb
       - Any loaded robot: notebooks/04_any_robot.ipynb
+      - Your robot throwing: notebooks/05_your_robot.ipynb
   - Developing: development.md
   - API reference: api.md
 plugins:

@@ -54,6 +54,39 @@ def _line(points: np.ndarray, color: int):
     return g.Line(g.PointsGeometry(np.asarray(points, dtype=np.float32).T), g.LineBasicMaterial(color=color, linewidth=2))
 
 
+def _object_positions(t, X, throws, picks, target):
+    """Position [m] of each object at times ``t``: on its pick, carried at the TCP, flying, landed."""
+    out = []
+    for th, pick_time, pick in zip(throws, picks[0], picks[1]):
+        p = np.tile(np.asarray(pick, dtype=float), (t.size, 1))
+        carried = (t >= pick_time) & (t < th.time)
+        p[carried] = X[carried, :3] - np.array([0.0, 0.0, 0.03])
+        tf = t - th.time
+        flying = tf >= 0
+        v, p0 = np.asarray(th.Xd, dtype=float)[:3], np.asarray(th.X, dtype=float)[:3] - np.array([0.0, 0.0, 0.03])
+        ballistic = p0 + np.outer(tf, v) + 0.5 * np.outer(tf**2, _G)
+        landed = ballistic[:, 2] < target[2]
+        if np.any(flying & landed):
+            first = np.argmax(flying & landed)
+            ballistic[flying & landed] = ballistic[first]
+        p[flying] = ballistic[flying]
+        out.append(p)
+    return out
+
+
+def _segment_transform(a, b) -> np.ndarray:
+    """The rigid transform (4×4) that takes the segment from the origin along +x to the segment ``a`` → ``b``."""
+    d = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
+    L = float(np.linalg.norm(d))
+    x = d / L if L > 0 else np.array([1.0, 0.0, 0.0])
+    helper = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    y = np.cross(helper, x)
+    y /= np.linalg.norm(y)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, np.cross(x, y), a
+    return T
+
+
 class Scene:
     """The robot, its workspace and the thrown objects in one meshcat viewer.
 
@@ -139,25 +172,6 @@ class Scene:
         self.viewer["paths/desired"].set_object(_line(desired, 0x2060FF))
         self.viewer["paths/actual"].set_object(_line(actual, 0xFF3030))
 
-    def _object_positions(self, t, X, throws, picks, target):
-        """Position [m] of each object at times ``t``: on its pick, carried at the TCP, flying, landed."""
-        out = []
-        for th, pick_time, pick in zip(throws, picks[0], picks[1]):
-            p = np.tile(np.asarray(pick, dtype=float), (t.size, 1))
-            carried = (t >= pick_time) & (t < th.time)
-            p[carried] = X[carried, :3] - np.array([0.0, 0.0, 0.03])
-            tf = t - th.time
-            flying = tf >= 0
-            v, p0 = np.asarray(th.Xd, dtype=float)[:3], np.asarray(th.X, dtype=float)[:3] - np.array([0.0, 0.0, 0.03])
-            ballistic = p0 + np.outer(tf, v) + 0.5 * np.outer(tf**2, _G)
-            landed = ballistic[:, 2] < target[2]
-            if np.any(flying & landed):
-                first = np.argmax(flying & landed)
-                ballistic[flying & landed] = ballistic[first]
-            p[flying] = ballistic[flying]
-            out.append(p)
-        return out
-
     def animate(self, result, pick_events, target, fps: float = 30.0, slow_down: float = 1.0, object_radius: float = 0.02):
         """Record a simulated cycle as a meshcat animation (robot, paths, objects, target).
 
@@ -186,7 +200,7 @@ class Scene:
         n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
         t_frames = np.linspace(0.0, result.t[-1], n_frames)
         idx = np.clip(np.searchsorted(result.t, t_frames), 0, result.t.size - 1)
-        obj = self._object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+        obj = _object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
         anim = ma.Animation(default_framerate=fps)
         viz, model, data = self.viz, self.viz.model, self.viz.data
         names = [(viz.getViewerNodeName(v, pin.GeometryType.VISUAL), viz.visual_model.getGeometryId(v.name)) for v in viz.visual_model.geometryObjects]
@@ -233,6 +247,53 @@ class ChainScene:
         """Desired (grey) and actual (red) paths of the payload frame, (n, 3) [m] each."""
         self.viewer["chain/desired"].set_object(_line(desired, 0x888888))
         self.viewer["chain/actual"].set_object(_line(actual, 0xCC3333))
+
+    def animate(self, result, pick_events, target, fps: float = 30.0, slow_down: float = 1.0, object_radius: float = 0.01):
+        """Record a simulated cycle of the chain as a meshcat animation: its skeleton, the paths, the objects
+        (on their picks, carried, flying ballistically, landed) and the target.
+
+        Every segment of the skeleton joins two points of one rigid body, so it keeps its length: each is drawn
+        once and moved by a rigid transform per frame (meshcat animates transforms, not geometry).
+
+        Args:
+            result: A :class:`~t3kr_pin.sim.SimResult` of the chain (true joint values, tool positions, releases).
+            pick_events: Pick events (``time`` [s], ``index``) of the cycle, in object order.
+            target: The target point [m].
+            fps: Animation frames per second of (slowed) time.
+            slow_down: Factor on the playback duration (2 = half speed).
+            object_radius: Radius of the drawn objects [m].
+        """
+        import meshcat.animation as ma
+        import meshcat.geometry as g
+        import meshcat.transformations as tf
+
+        target = np.asarray(target, dtype=float)
+        self.viewer["chain/target"].set_object(g.Sphere(2 * object_radius), g.MeshLambertMaterial(color=0x00AA00, opacity=0.6,
+                                                                                                  transparent=True))
+        self.viewer["chain/target"].set_transform(tf.translation_matrix(target))
+        self.add_paths(result.X_d[:, :3], result.X[:, :3])
+        first = self.dynamics.skeleton(result.q[0])
+        lengths = np.linalg.norm(first[:, 1] - first[:, 0], axis=1)
+        for i, L in enumerate(lengths):
+            pts = np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]], dtype=np.float32).T
+            self.viewer[f"chain/rods/{i}"].set_object(g.LineSegments(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x3366CC, linewidth=3)))
+        colors = [0xFFAA00, 0xAA00FF, 0x00AAFF, 0xFF0066]
+        for k in range(len(result.releases)):
+            self.viewer[f"chain/objects/{k}"].set_object(g.Sphere(object_radius), g.MeshLambertMaterial(color=colors[k % 4]))
+        n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
+        idx = np.clip(np.searchsorted(result.t, np.linspace(0.0, result.t[-1], n_frames)), 0, result.t.size - 1)
+        picks = ([e.time for e in pick_events], [result.X_d[np.searchsorted(result.t, e.time), :3] - [0, 0, 0.03] for e in pick_events])
+        obj = _object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+        anim = ma.Animation(default_framerate=fps)
+        for f, k in enumerate(idx):
+            segs = self.dynamics.skeleton(result.q[k])
+            with anim.at_frame(self.viewer, f) as frame:
+                for i, (a, b) in enumerate(segs):
+                    frame[f"chain/rods/{i}"].set_transform(_segment_transform(a, b))
+                for j, p in enumerate(obj):
+                    frame[f"chain/objects/{j}"].set_transform(tf.translation_matrix(p[f]))
+        self.viewer.set_animation(anim, play=True, repetitions=0)
+        return anim
 
     def static_html(self) -> str:
         """A self-contained HTML page of the scene, viewable without a server."""

@@ -80,3 +80,44 @@ def test_a_viewer_that_does_not_serve_prints_nothing(capfd):
         assert "You can open the visualizer" not in capfd.readouterr().out
     finally:
         stop_viewer(v)
+
+
+def test_a_chain_throw_is_animated_with_rigid_rods_and_its_objects(viewer):
+    """The spatial Delta's throw as an animation: one clip per skeleton rod and per object; each rod's transform
+    carries the segment (0, 0, 0) -> (L, 0, 0) onto the skeleton's segment at that frame (recomputed from the
+    joint values), rigidly; the object, still flying when the cycle ends, is on the parabola of its release."""
+    import warnings
+
+    from t3kr_pin import PlantParams, load_robot
+    from t3kr_pin.control import make_controller
+    from t3kr_pin.sim import simulate
+    from t3kr_pin.trajectories import ThrowTask, fly, plan_robot_cycle
+    from t3kr_pin.viz import ChainScene, _object_positions, _segment_transform
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        delta = load_robot("delta")
+    dyn = delta.dynamics()
+    h = dyn.points(delta.home[None, :])[0][0]
+    task = ThrowTask(picks=(tuple(h + [0.05, 0.0, -0.03]),), releases=(tuple(h + [0.03, 0.03, 0.03]),), target=(0.6, 0.0, -0.8),
+                     masses=(0.05,), flight_time=0.3)
+    plan = plan_robot_cycle(delta, task)
+    res = simulate(plan.sample(), make_controller("ct", delta), model=dyn, plant=PlantParams(coulomb_friction=0.0, viscous_friction=0.0))
+    scene = ChainScene(dyn, viewer)
+    picks = [e for e in plan.events if e.kind == "pick"]
+    anim = scene.animate(res, picks, task.target, fps=10)
+    segs = dyn.skeleton(res.q[len(res.t) // 2])
+    assert len(anim.clips) == len(segs) + 1
+    for a, b in segs:
+        T = _segment_transform(a, b)
+        np.testing.assert_allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(T @ [0, 0, 0, 1], [*a, 1], atol=1e-15)
+        np.testing.assert_allclose(T @ [np.linalg.norm(b - a), 0, 0, 1], [*b, 1], atol=1e-12)
+    rel = res.releases[0]
+    drawn = fly(rel.X - [0.0, 0.0, 0.03], rel.Xd, task.target)  # the drawn ball hangs 3 cm below the tool
+    end = _object_positions(res.t, res.X, res.releases, ([picks[0].time], [h]), np.asarray(task.target))[0][-1]
+    tau = res.t[-1] - rel.time
+    assert 0 < tau < drawn.time_of_flight  # this short cycle ends with the object in the air: on its parabola
+    p0 = rel.X - [0.0, 0.0, 0.03]
+    np.testing.assert_allclose(end, p0 + tau * rel.Xd + 0.5 * tau**2 * np.array([0.0, 0.0, -9.81]), atol=1e-12)
+    assert "<html" in scene.static_html().lower()
