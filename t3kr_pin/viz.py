@@ -74,6 +74,20 @@ def _object_positions(t, X, throws, picks, target):
     return out
 
 
+def _animated_objects(viewer, prefix: str, result, pick_events, target, fps: float, slow_down: float, radius: float):
+    """``(idx, positions)``: the result's sample of each animation frame, and each object's position per frame; the
+    objects' spheres are added under ``prefix`` (one colour each)."""
+    import meshcat.geometry as g
+
+    colors = [0xFFAA00, 0xAA00FF, 0x00AAFF, 0xFF0066]
+    for k in range(len(result.releases)):
+        viewer[f"{prefix}/{k}"].set_object(g.Sphere(radius), g.MeshLambertMaterial(color=colors[k % 4]))
+    n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
+    idx = np.clip(np.searchsorted(result.t, np.linspace(0.0, result.t[-1], n_frames)), 0, result.t.size - 1)
+    picks = ([e.time for e in pick_events], [result.X_d[np.searchsorted(result.t, e.time), :3] - [0, 0, 0.03] for e in pick_events])
+    return idx, _object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+
+
 def _segment_transform(a, b) -> np.ndarray:
     """The rigid transform (4×4) that takes the segment from the origin along +x to the segment ``a`` → ``b``."""
     d = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
@@ -184,7 +198,6 @@ class Scene:
             object_radius: Radius of the drawn objects [m].
         """
         import meshcat.animation as ma
-        import meshcat.geometry as g
         import meshcat.transformations as tf
         import pinocchio as pin
 
@@ -193,14 +206,7 @@ class Scene:
         self.add_target(target)
         self.add_workspace()
         self.add_paths(result.X_d[:, :3], result.X[:, :3])
-        picks = ([e.time for e in pick_events], [result.X_d[np.searchsorted(result.t, e.time), :3] - [0, 0, 0.03] for e in pick_events])
-        colors = [0xFFAA00, 0xAA00FF, 0x00AAFF, 0xFF0066]
-        for k in range(len(result.releases)):
-            self.viewer[f"objects/{k}"].set_object(g.Sphere(object_radius), g.MeshLambertMaterial(color=colors[k % 4]))
-        n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
-        t_frames = np.linspace(0.0, result.t[-1], n_frames)
-        idx = np.clip(np.searchsorted(result.t, t_frames), 0, result.t.size - 1)
-        obj = _object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+        idx, obj = _animated_objects(self.viewer, "objects", result, pick_events, target, fps, slow_down, object_radius)
         anim = ma.Animation(default_framerate=fps)
         viz, model, data = self.viz, self.viz.model, self.viz.data
         names = [(viz.getViewerNodeName(v, pin.GeometryType.VISUAL), viz.visual_model.getGeometryId(v.name)) for v in viz.visual_model.geometryObjects]
@@ -277,13 +283,7 @@ class ChainScene:
         for i, L in enumerate(lengths):
             pts = np.array([[0.0, 0.0, 0.0], [L, 0.0, 0.0]], dtype=np.float32).T
             self.viewer[f"chain/rods/{i}"].set_object(g.LineSegments(g.PointsGeometry(pts), g.LineBasicMaterial(color=0x3366CC, linewidth=3)))
-        colors = [0xFFAA00, 0xAA00FF, 0x00AAFF, 0xFF0066]
-        for k in range(len(result.releases)):
-            self.viewer[f"chain/objects/{k}"].set_object(g.Sphere(object_radius), g.MeshLambertMaterial(color=colors[k % 4]))
-        n_frames = max(2, int(result.t[-1] * slow_down * fps) + 1)
-        idx = np.clip(np.searchsorted(result.t, np.linspace(0.0, result.t[-1], n_frames)), 0, result.t.size - 1)
-        picks = ([e.time for e in pick_events], [result.X_d[np.searchsorted(result.t, e.time), :3] - [0, 0, 0.03] for e in pick_events])
-        obj = _object_positions(result.t[idx], result.X[idx], result.releases, picks, target)
+        idx, obj = _animated_objects(self.viewer, "chain/objects", result, pick_events, target, fps, slow_down, object_radius)
         anim = ma.Animation(default_framerate=fps)
         for f, k in enumerate(idx):
             segs = self.dynamics.skeleton(result.q[k])
