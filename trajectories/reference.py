@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from t3kr_pin.errors import WorkspaceError
+from t3kr_pin.errors import TrajectoryError, WorkspaceError
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 
 __all__ = ["JointReference", "joint_reference"]
@@ -43,6 +44,26 @@ class JointReference:
 
     def __len__(self) -> int:
         return self.t.size
+
+    def with_masses(self, masses) -> JointReference:
+        """The same motion carrying other masses: ``masses[i]`` [kg] for object ``i`` between its pick and its
+        release (the payload per sample and the events' masses); what a perturbed case of a study tracks.
+
+        Raises:
+            TrajectoryError: a mass per object not given, or not a finite mass >= 0.
+        """
+        picks = {e.index: e for e in self.events if e.kind == "pick"}
+        m = np.asarray(masses, dtype=float)
+        if m.ndim != 1 or m.size < len(picks) or not np.all(np.isfinite(m)) or np.any(m < 0):
+            raise TrajectoryError(f"with_masses: masses = {masses!r}; expected a finite mass >= 0 [kg] for each of the "
+                                  f"{len(picks)} objects")
+        payload = np.zeros_like(self.payload)
+        for e in self.events:
+            if e.kind == "release":
+                a, b = (int(round((x - self.t[0]) / self.dt)) for x in (picks[e.index].time, e.time))
+                payload[a:b] = m[e.index]
+        events = [dataclasses.replace(e, mass=float(m[e.index])) for e in self.events]
+        return dataclasses.replace(self, payload=payload, events=events)
 
     def head(self, duration: float) -> JointReference:
         """The first ``duration`` [s] of the reference (events after it dropped)."""

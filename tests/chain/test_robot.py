@@ -125,3 +125,17 @@ def test_what_a_robot_cannot_do_is_refused_in_one_line():
         five.inverse_kinematics([5.0, 5.0])
     with pytest.raises(ModelFileError, match="takes no yaml, tool_frame or torque_limit"):
         load_robot("t3kr", tool_frame="tcp")
+
+
+def test_another_frame_of_the_urdf_can_be_the_tool():
+    """tool_frame= makes any URDF frame the tool: its position is Pinocchio's placement of that frame on the
+    closed tree, and its payload sits there (the dynamics with a payload differ from those without)."""
+    robot = _load("five_bar", tool_frame="end_right")
+    assert robot.tool_frame == "end_right"
+    closure, data = ClosedChain(robot.chain), robot.chain.model.createData()
+    q = _near_home(robot, 3)
+    pin.framesForwardKinematics(robot.chain.model, data, closure.closure(q, Q0=robot.chain.home_tree))
+    np.testing.assert_allclose(robot.forward_kinematics(q), data.oMf[robot.chain.model.getFrameId("end_right")].translation[:2],
+                               atol=1e-12)
+    heavy = robot.dynamics("exact", payload=0.5)
+    assert np.abs(heavy.mass_matrix(q) - robot.dynamics("exact").mass_matrix(q)).max() > 1e-3

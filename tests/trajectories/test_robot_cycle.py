@@ -90,3 +90,21 @@ def test_what_a_robot_cannot_throw_is_refused(delta):
         plan_robot_cycle(delta, _task(delta, releases=((0.0, 0.0, -0.6),)))
     with pytest.raises(PlanningError, match=r"ThrowTask.jerk = 0.0; expected a finite number > 0"):
         plan_robot_cycle(delta, _task(delta, jerk=0.0))
+
+
+def test_the_same_motion_carries_other_masses(plan):
+    ref = plan.sample()
+    np.testing.assert_array_equal(ref.with_masses(plan.task.masses).payload, ref.payload)  # the plan's own masses: itself
+    other = ref.with_masses([0.2, 0.0])
+    for e in plan.events:
+        k = int(round(e.time / T))
+        if e.kind == "pick":
+            assert other.payload[k] == [0.2, 0.0][e.index]
+        else:
+            assert other.payload[k - 1] == [0.2, 0.0][e.index] and other.payload[k] == 0.0
+    assert [e.mass for e in other.events] == [0.2, 0.2, 0.0, 0.0]
+    np.testing.assert_array_equal(other.q, ref.q)
+    from t3kr_pin.errors import TrajectoryError
+
+    with pytest.raises(TrajectoryError, match=r"expected a finite mass >= 0 \[kg\] for each of the 2 objects"):
+        ref.with_masses([0.1])
