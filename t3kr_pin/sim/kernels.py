@@ -557,13 +557,17 @@ def _specialise(template, name: str, frozen: dict, fingerprint: bytes, allocates
 
 
 def law_fingerprint(step) -> bytes:
-    """A digest of a compiled law's code (bytecode, names and constants, nested functions included)."""
+    """A digest of a compiled law's code (bytecode, names and constants, nested functions included) and of the
+    whole source file it is defined in: a helper the law calls from its module (and that the loop inlines, such
+    as RISE's feedback) changes the fingerprint too, so an edited helper never runs from a stale cached loop.
+    A helper imported from another file is not covered."""
     h = hashlib.sha1()
     py = step.py_func
     h.update(f"{py.__module__}.{py.__qualname__}".encode())
     _code_digest(py.__code__, h)
     try:
         h.update(inspect.getsource(py).encode())
+        h.update(Path(inspect.getsourcefile(py)).read_bytes())
     except (OSError, TypeError):
         pass
     return h.digest()

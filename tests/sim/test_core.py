@@ -151,3 +151,25 @@ def test_the_project_does_not_install_a_top_level_control_or_trajectories_packag
     # the repository's own folders (imported through the t3kr_pin/control and t3kr_pin/trajectories links)
     assert Path(ctrl_file).resolve().parent == root / "control"
     assert Path(traj_file).resolve().parent == root / "trajectories"
+
+
+def test_a_laws_fingerprint_follows_the_helpers_of_its_module(tmp_path, monkeypatch):
+    """The compiled loop is cached under the law's fingerprint: editing only a helper the law calls (the loop
+    inlines it) must give another fingerprint, else the cache would run the old helper."""
+    import importlib
+
+    from t3kr_pin.sim.kernels import law_fingerprint
+
+    src = ("from numba import njit\n\n@njit(inline='always')\ndef helper(x):\n    return {k} * x\n\n"
+           "@njit\ndef step(g, state, t, reset, e, ed, qd_meas, qd_des, qdd_des, M, C, G, tau):\n"
+           "    for j in range(tau.size):\n        tau[j] = helper(e[j])\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    prints = []
+    for k in (2.0, 3.0):
+        (tmp_path / "my_law.py").write_text(src.format(k=k))
+        import my_law
+
+        module = importlib.reload(my_law)
+        prints.append(law_fingerprint(module.step))
+        assert law_fingerprint(module.step) == prints[-1]  # deterministic
+    assert prints[0] != prints[1]
