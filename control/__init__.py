@@ -37,6 +37,7 @@ __all__ = [
     "ERISEPlusBounded",
     "CONTROLLERS",
     "DEFAULT_BANDWIDTH",
+    "controller_class",
     "make_controller",
     "scaled_gains",
 ]
@@ -49,6 +50,18 @@ DEFAULT_BANDWIDTH = 100.0
 CONTROLLERS = {cls.name: cls for cls in (PD, FFPD, PDPlus, ComputedTorque, RISE, ERISEPlus, ERISEPlusBounded)}
 
 
+def controller_class(name: str) -> type[Controller]:
+    """The class of controller ``name`` (a key of :data:`CONTROLLERS`).
+
+    Raises:
+        GainError: an unknown name (lists the valid ones).
+    """
+    try:
+        return CONTROLLERS[name]
+    except KeyError:
+        raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+
+
 def scaled_gains(name: str, robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) -> dict:
     """Gains of controller ``name`` scaled to ``robot``: its largest diagonal joint inertia at home ``m``
     [kg·m²] and the closed-loop ``bandwidth`` ω [rad/s] (each law's ``scaled_gains`` rule: PD-like laws
@@ -57,10 +70,7 @@ def scaled_gains(name: str, robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) 
     Raises:
         GainError: an unknown controller, or a bandwidth that is not a finite number > 0.
     """
-    try:
-        cls = CONTROLLERS[name]
-    except KeyError:
-        raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+    cls = controller_class(name)
     if not (isinstance(bandwidth, (int, float)) and 0 < bandwidth < float("inf")):
         raise GainError(f"scaled_gains: bandwidth = {bandwidth!r} rad/s; expected a finite number > 0")
     m = float(np.max(np.diag(robot.dynamics("exact").mass_matrix(robot.home))))
@@ -85,10 +95,7 @@ def make_controller(name: str, model: Dynamics | Robot | None = None, *, dof: in
         GainError: unknown name (lists the valid ones), an unknown gain (lists the law's), a missing model
             or joint count, a ``dof`` that contradicts the model, or a bad gain.
     """
-    try:
-        cls = CONTROLLERS[name]
-    except KeyError:
-        raise GainError(f"unknown controller {name!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+    cls = controller_class(name)
     valid = [s.name for s in cls.GAINS]
     unknown = sorted(set(gains) - set(valid))
     if unknown:

@@ -97,7 +97,7 @@ class RobotCyclePlan(Plan):
         return self.reference
 
 
-def _vec(value, what: str, axes: list[int], robot: Robot) -> np.ndarray:
+def _vec(value, what: str, robot: Robot) -> np.ndarray:
     p = np.asarray(value, dtype=float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise PlanningError(f"{robot.name}: {what} = {value!r}; expected a finite point (x, y, z) [m]")
@@ -135,10 +135,10 @@ def plan_robot_cycle(robot: Robot, task: ThrowTask, time_step: float = CONTROL_P
     dyn = robot.dynamics("exact")
     home3 = dyn.points(robot.home[None, :])[0][0]
     off = [a for a in range(3) if a not in axes]
-    target = _vec(task.target, "target", axes, robot)
+    target = _vec(task.target, "target", robot)
     points = [home3]
     for k in range(n_obj):
-        points += [_vec(task.picks[k], f"picks[{k}]", axes, robot), _vec(task.releases[k], f"releases[{k}]", axes, robot)]
+        points += [_vec(task.picks[k], f"picks[{k}]", robot), _vec(task.releases[k], f"releases[{k}]", robot)]
     for p in [*points, target]:
         if off and np.abs(p[off] - home3[off]).max() > 1e-9:
             raise PlanningError(f"{robot.name}: the point {p} leaves the plane of its task {list(names)} (at "

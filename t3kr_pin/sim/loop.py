@@ -136,7 +136,8 @@ def simulate(
         Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
     releases = [SimRelease(i, float(t[k]), m, rec.X[k].copy(), Xd_all[k].copy()) for i, (k, m) in enumerate(release_samples)]
     # a chain without a tool frame records its base origin: no Cartesian error to judge (nor to report)
-    tool_error = Xref[:, :3] - rec.X[:, :3] if not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0) else np.zeros((n, 3))
+    tool = not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0)
+    tool_error = Xref[:, :3] - rec.X[:, :3] if tool else np.zeros((n, 3))
     failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, tool_error, robot.limit, criteria)
     return SimResult(
         t=t,
@@ -161,7 +162,7 @@ def simulate(
         failure=failure,
         failure_time=failure_time,
         warnings=warnings,
-        tool=not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0),
+        tool=tool,
     )
 
 

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from t3kr_pin.control import controller_class
 from t3kr_pin.experiments.perturbations import Perturbations, draw_case
 from t3kr_pin.experiments.studies.montecarlo import run_case
 
@@ -55,23 +56,13 @@ def gain_space(controller: str) -> dict[str, tuple[float, float]]:
     Raises:
         GainError: an unknown controller (listing the valid ones).
     """
-    return _controller_class(controller).gain_space()
+    return controller_class(controller).gain_space()
 
 
 def table2_gains(controller: str) -> dict[str, float]:
     """``controller``'s declared defaults of the tuned gains (Table 2's where the paper gives them; ERISE+'s δ
     from the paper's procedure), as :func:`gain_space` names them."""
-    return _controller_class(controller).default_gains()
-
-
-def _controller_class(controller: str):
-    from t3kr_pin.control import CONTROLLERS
-    from t3kr_pin.errors import GainError
-
-    try:
-        return CONTROLLERS[controller]
-    except KeyError:
-        raise GainError(f"unknown controller {controller!r}; valid controllers: {sorted(CONTROLLERS)}") from None
+    return controller_class(controller).default_gains()
 
 
 def score(row: dict) -> float:
