@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from t3kr_pin.errors import T3KRError
+from t3kr_pin.errors import ArgumentError, T3KRError
 
 __all__ = ["main"]
 
@@ -63,7 +63,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario, plan_scenario, run
     from t3kr_pin.output import check_file, staged_file
     from t3kr_pin.t3kr.robot import T3KR
-    from t3kr_pin.viz import Scene, start_viewer, stop_viewer
+    from t3kr_pin.viz import ChainScene, Scene, start_viewer, stop_viewer
 
     if args.html:
         check_file(args.html, args.force, "--html")  # before the work, not after it
@@ -77,7 +77,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
         print(f"warning: the run failed ({rec.failure}); showing it for diagnosis", file=sys.stderr)
     viewer = start_viewer()
     try:
-        scene = Scene(T3KR.load(), viewer)
+        # the T3KR with its visuals; another robot as its closed skeleton (the URDF's visuals are the T3KR's convention)
+        scene = Scene(T3KR.load(), viewer) if sc.is_t3kr else ChainScene(sc.load_robot().dynamics("exact"), viewer)
         scene.animate(rec.result, [e for e in planned[0].events if e.kind == "pick"], sc.target, slow_down=args.slow_down)
         if args.html:
             with staged_file(args.html, args.force, "--html") as tmp:
@@ -222,10 +223,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     sc = load_scenario(args.scenario)
     reserve = FeedbackBudget().torque_reserve if args.torque_reserve is None else args.torque_reserve
     budget = FeedbackBudget(reserve, args.jerk_cap, args.release_acceleration, args.release_window, args.intervals)
-    methods = METHODS if args.method == "all" else (args.method,)
+    method = args.method or ("casadi" if sc.is_t3kr else "scurve")  # CasADi and toppra run on the T3KR's closed forms
+    methods = METHODS if method == "all" else (method,)
     limit_sets = LIMIT_SETS if args.limits == "all" else (args.limits,)
     check_directory(args.out, args.force)
-    params = T3KRParams()
+    params = T3KRParams() if sc.is_t3kr else None
+    robot = sc.load_robot()
     jobs = [("scurve", "same-jerk")] if "scurve" in methods else []
     jobs += [(m, lim) for m in methods if m != "scurve" for lim in limit_sets if not (m == "toppra" and lim == "same-jerk")]
     if not jobs:
@@ -255,7 +258,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             w.writerows(rows)
         fig = plots.plan_comparison(
             [(f"{m} ({lim})", p[1].t, p[1].X, p[1].Xd, p[1].Xdd, np.asarray(rec["tau_motor_nm"])) for (m, lim), p, rec in entries],
-            params.motor_torque_limit, title=f"{sc.name}: planned cycles",
+            robot.limits.joint_torque / robot.limits.gear_ratio, title=f"{sc.name}: planned cycles",
         )
         fig.savefig(stage / "plans.png", dpi=110)
     print(f"{'method':8s} {'limits':9s} {'cycle [s]':>9s} {'|v|max [m/s]':>12s} {'|a|max [m/s2]':>13s} {'torque [N m]':>12s} {'miss [mm]':>9s}")
@@ -318,7 +321,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments import load_scenario, plan_scenario
     from t3kr_pin.experiments.run import warm_up
     from t3kr_pin.experiments.studies import dask_client, heldout_cases, heldout_rows, tune
-    from t3kr_pin.experiments.studies.tuning import table2_gains
+    from t3kr_pin.experiments.studies.tuning import baseline_label, table2_gains
 
     sc = load_scenario(args.scenario)
     controllers = _controller_list(args.controller, "--controller")
@@ -344,7 +347,7 @@ def _cmd_tune_gains(args: argparse.Namespace) -> int:
         cases = heldout_cases(sc, args.heldout, args.seed)
         planned = client.scatter(plans, broadcast=True) if plans else client.scatter([plan_scenario(sc)], broadcast=True)[0]
         for r in results:
-            held.append(heldout_rows(r.controller, table2_gains(r.controller), "table2", cases, planned, client))
+            held.append(heldout_rows(r.controller, table2_gains(r.controller, sc), baseline_label(sc), cases, planned, client))
             held.append(heldout_rows(r.controller, r.best, "tuned", cases, planned, client))
     _write_csv(out / "heldout.csv", held)
     lines = ["# Gains tuned by `t3kr tune` (equal budget per controller; see tuning.csv and heldout.csv)"]
@@ -381,8 +384,9 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
     from t3kr_pin.errors import ArgumentError
     from t3kr_pin.experiments.planning import PLANNERS, REFERENCES
 
-    planners = tuple(p.strip() for p in args.planners.split(",") if p.strip())
-    references = tuple(r.strip() for r in args.references.split(",") if r.strip())
+    # defaults: every planner and reference on the T3KR; another robot has the S-curve and the sampled reference
+    planners = tuple(p.strip() for p in (args.planners or ("scurve,toppra,casadi" if sc.is_t3kr else "scurve")).split(",") if p.strip())
+    references = tuple(r.strip() for r in (args.references or ("sampled,zoh" if sc.is_t3kr else "sampled")).split(",") if r.strip())
     if not planners or any(p not in PLANNERS for p in planners):  # before the compile and the cluster
         raise ArgumentError(f"--planners {args.planners!r}; expected some of {list(PLANNERS)}")
     if not references or any(r not in REFERENCES for r in references):
@@ -471,10 +475,13 @@ def _with_gains(sc, gains_file):
     """``sc`` with the ``[gains.NAME]`` tables of ``gains_file`` (e.g. a tuning's gains.toml) over its own."""
     if not gains_file:
         return sc
-    from t3kr_pin.experiments.scenario import load_gains
+    from t3kr_pin.experiments.scenario import SHIPPED_GAINS, load_gains
 
+    if not sc.is_t3kr and gains_file in SHIPPED_GAINS:
+        raise ArgumentError(f"--gains {gains_file}: the shipped gains were tuned on the T3KR; robot {sc.robot_spec.name!r} "
+                            "takes its scaled gains or a gains.toml tuned on it (`t3kr tune`)")
     merged = {k: dict(v) for k, v in sc.gains.items()}
-    for name, table in load_gains(gains_file).items():
+    for name, table in load_gains(gains_file, None if sc.is_t3kr else sc.load_robot()).items():
         merged.setdefault(name, {}).update(table)
     return sc.replace(gains=merged)
 
@@ -515,8 +522,17 @@ def _cmd_check(args: argparse.Namespace) -> int:
             failed += 1
             print(f"t3kr: error: {err}", file=sys.stderr, flush=True)
             continue
-        print(f"{source}: ok - {len(sc.picks)} objects, cycle {plan.duration:.3f} s, {len(ref)} samples of "
+        robot = "" if sc.is_t3kr else f"robot {sc.load_robot()!r}, "
+        print(f"{source}: ok - {robot}{len(sc.picks)} objects, cycle {plan.duration:.3f} s, {len(ref)} samples of "
               f"{sc.plant.control_period * 1e3:g} ms, controllers on the {sc.controller_model} model", flush=True)
+        for key, value, why in sc.derived:  # what the robot's files did not give, and how it was derived
+            print(f"  derived plant.{key} = {value:.4g}: {why}", flush=True)
+        if not sc.is_t3kr:
+            from t3kr_pin.control import CONTROLLERS, DEFAULT_BANDWIDTH
+
+            given = sorted(set(CONTROLLERS) - set(sc.gains))
+            print(f"  derived gains of {', '.join(given)}: scaled to the robot's inertia at home for a {DEFAULT_BANDWIDTH:g} "
+                  "rad/s bandwidth (t3kr_pin.control.scaled_gains; [gains.NAME] overrides)", flush=True)
     return 2 if failed else 0
 
 
@@ -741,7 +757,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--no-progress", action="store_true")
     p = sub.add_parser("plan", help="plan the scenario's cycle: S-curve, toppra or CasADi; plan.json and a comparison figure")
     p.add_argument("scenario", help="a scenario TOML file, or scenario1 / scenario2")
-    p.add_argument("--method", choices=["scurve", "toppra", "casadi", "all"], default="casadi", help="planner (default casadi)")
+    p.add_argument("--method", choices=["scurve", "toppra", "casadi", "all"], default=None,
+                   help="planner (default casadi for the T3KR; scurve, the only one, for another robot)")
     p.add_argument("--limits", choices=["same", "same-jerk", "torque", "all"], default="same-jerk",
                    help="besides torque and joint limits: same = the S-curve's TCP velocity and acceleration caps; "
                    "same-jerk (default) = its jerk cap too (CasADi only); torque = nothing more")
@@ -807,8 +824,9 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--trials", type=_workers, default=64, help="trials per controller (default 64)")
     p.add_argument("--train", type=_workers, default=8, help="training cases per trial (default 8)")
     p.add_argument("--heldout", type=_workers, default=100, help="held-out cases per frontier point (default 100)")
-    p.add_argument("--planners", default="scurve,toppra,casadi", help="comma-separated planners searched (default all three)")
-    p.add_argument("--references", default="sampled,zoh",
+    p.add_argument("--planners", default=None,
+                   help="comma-separated planners searched (default all three; scurve for a robot other than the T3KR)")
+    p.add_argument("--references", default=None,
                    help="reference kinds searched: sampled (the plan's accelerations), zoh (consistent with the torque hold)")
     p.add_argument("--batch", type=_workers, default=8, help="trials asked and told together (default 8; results do not depend on --workers)")
     p.add_argument("--sampler", choices=["tpe", "nsga2"], default="tpe", help="Optuna's multi-objective sampler (default tpe)")

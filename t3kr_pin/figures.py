@@ -53,14 +53,15 @@ def run_figures(scenario, rec) -> dict[str, Figure]:
     (empty for a run stopped as diverged, which has no time series)."""
     if rec.result is None:
         return {}
-    robot = T3KR.load()
+    robot = scenario.load_robot()
     r, label = rec.result, f"{scenario.name} / {rec.controller}"
-    flights = [fly(t.simulated_X, t.simulated_Xd, scenario.target) for t in rec.throws]
+    flights = [fly(t.simulated_X, t.simulated_Xd, scenario.target, gravity=robot.gravity) for t in rec.throws]
+    box = robot.kinematics.workspace_box() if scenario.is_t3kr else None
     return {
         "errors.png": plots.cartesian_errors([rec], f"{label}: Cartesian tracking errors"),
-        "torques.png": plots.torques([rec], robot.params.motor_torque_limit, f"{label}: motor torques"),
+        "torques.png": plots.torques([rec], robot.limits.joint_torque / robot.limits.gear_ratio, f"{label}: motor torques"),
         "path.png": plots.trajectory_3d(
-            r.X, carrying_mask(rec.plan, r.t), flights, scenario.target, robot.kinematics.workspace_box(),
+            r.X, carrying_mask(rec.plan, r.t), flights, scenario.target, box,
             title=f"{label}: the TCP's path and the objects' flights", picks=scenario.picks,
             releases=[t.simulated_X for t in rec.throws],
         ),

@@ -138,6 +138,11 @@ class Robot(ABC):
         """Names of the task coordinates the tool can move along: ``("x", "y", "z", "psi")`` for the T3KR,
         ``("x", "z")`` for a robot moving in the x-z plane. Empty without a tool frame."""
 
+    @property
+    @abstractmethod
+    def gravity(self) -> float:
+        """Magnitude of the gravity the robot works in [m/s²], along −z of the base frame (thrown objects fall along it)."""
+
     @abstractmethod
     def forward_kinematics(self, q) -> np.ndarray:
         """Task coordinates ``X`` (k,) of the tool at actuated ``q`` (dof,)."""

@@ -102,18 +102,19 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
     [N·m] drawn (Figs. 4 and 6), under ``title``; beside each joint, every controller's torque less the last
     record's (the three controllers' torques differ by a few percent of the limit: on one axis they would
     sit on each other). The legend is the figure's, above the panels, so it covers no curve."""
-    fig = Figure(figsize=(11, 8.5))
-    axes = fig.subplots(4, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]})
     runs = [rec for rec in records if rec.result is not None]
+    n = runs[0].result.tau.shape[1] if runs else 4  # the robot's joints
+    fig = Figure(figsize=(11, 2.1 * n + 0.1))
+    axes = fig.subplots(n, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]}, squeeze=False)
     base = runs[-1] if runs else None
     for rec in runs:
         r = rec.result
         motor = r.tau / r.gear_ratio
-        for j in range(4):
+        for j in range(n):
             axes[j, 0].plot(r.t, motor[:, j], **_style(rec))
             if rec is not base and base.result.t.shape == r.t.shape:
                 axes[j, 1].plot(r.t, motor[:, j] - base.result.tau[:, j] / base.result.gear_ratio, **_style(rec))
-    for j in range(4):
+    for j in range(n):
         for s in (-1, 1):
             axes[j, 0].axhline(s * limit, color="r", ls="--", lw=0.8)
         axes[j, 0].set_ylabel(f"$\\Gamma_{j + 1}$ [N m]")
@@ -123,9 +124,10 @@ def torques(records, limit: float, title="Control input torques (motor side)") -
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.suptitle(f"{title}\nmotor limit ±{limit} N m (red dashes)", fontsize=11)
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels) or 1, fontsize=8, bbox_to_anchor=(0.5, 0.945), frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    fig.suptitle(f"{title}\nmotor limit ±{limit:.4g} N m (red dashes)", fontsize=11)
+    top = 1.0 - 0.6 / fig.get_figheight()  # the title and the legend keep the same height above the panels
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels) or 1, fontsize=8, bbox_to_anchor=(0.5, top + 0.015), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, top))
     return fig
 
 
@@ -182,7 +184,7 @@ def plan_comparison(plans, limit: float, title="Planned cycles") -> Figure:
 
     Args:
         plans: ``(label, t, X, Xd, Xdd, tau_motor)`` per plan: times (n,) [s], TCP pose, velocity and
-            acceleration (n, ≥3) and motor torques (n, 4) [N·m].
+            acceleration (n, ≥3) and motor torques (n, dof) [N·m].
         limit: The motor torque limit [N·m].
         title: Figure title.
     """
@@ -208,7 +210,7 @@ def plan_comparison(plans, limit: float, title="Planned cycles") -> Figure:
     ax_p.set_ylabel("y [m]")
     ax_p.set_zlabel("z [m]")
     ax_p.set_title("TCP paths", fontsize=10)
-    fig.suptitle(f"{title}\nmotor limit {limit} N m (red dashes)", fontsize=11)
+    fig.suptitle(f"{title}\nmotor limit {limit:.4g} N m (red dashes)", fontsize=11)
     fig.tight_layout()
     return fig
 

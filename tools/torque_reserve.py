@@ -17,7 +17,7 @@ import platform
 import numpy as np
 
 from t3kr_pin.experiments import load_scenario, plan_scenario
-from t3kr_pin.experiments.perturbations import Perturbations, draw_case
+from t3kr_pin.experiments.perturbations import draw_case
 from t3kr_pin.experiments.run import run
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.robot import T3KR
@@ -43,7 +43,7 @@ def main() -> None:
     limit = params.joint_torque_limit
     print(f"{sc.name}: plan peak {np.abs(tau_plan).max() / limit:.3f} of the limit; {args.cases} cases, seed {args.seed}")
     box = robot.kinematics.workspace_box()
-    p = Perturbations.parse(sc.montecarlo, sc.name)
+    p = sc.perturbations()
     cases = [draw_case(sc, p, args.seed, k, box) for k in range(args.cases)]
     for c in args.controllers.split(","):
         shares, failed = [], 0

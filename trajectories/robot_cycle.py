@@ -28,7 +28,7 @@ from t3kr_pin.trajectories.cycle import Event
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference
 
-__all__ = ["ThrowTask", "RobotCyclePlan", "plan_robot_cycle"]
+__all__ = ["ThrowTask", "RobotCyclePlan", "PlannedThrow", "plan_robot_cycle"]
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
@@ -60,6 +60,15 @@ class ThrowTask:
     gravity: float = 9.81
 
 
+@dataclass(frozen=True)
+class PlannedThrow:
+    """A planned release: at ``time`` [s] the tool is at ``point`` [m] with ``velocity`` [m/s] (base frame)."""
+
+    time: float
+    point: np.ndarray
+    velocity: np.ndarray
+
+
 @dataclass
 class RobotCyclePlan(Plan):
     """A robot's pick-and-throw cycle: its joint reference on the control grid and the events on it.
@@ -89,6 +98,15 @@ class RobotCyclePlan(Plan):
     def limits(self) -> dict:
         return {"tcp_velocity_per_axis_m_s": self.task.velocity, "tcp_acceleration_per_axis_m_s2": self.task.acceleration,
                 "tcp_jerk_per_axis_m_s3": self.task.jerk}
+
+    @property
+    def releases(self) -> list[PlannedThrow]:
+        """Each object's planned release (in object order): the reference's tool state at its release sample."""
+        out = []
+        for e in sorted((e for e in self.events if e.kind == "release"), key=lambda e: e.index):
+            k = int(round(e.time / self.time_step))
+            out.append(PlannedThrow(e.time, self.reference.X[k].copy(), self.reference.Xd[k].copy()))
+        return out
 
     def sample(self, dt: float | None = None) -> JointReference:
         """The reference on its own grid (``dt`` must be :attr:`time_step` or ``None``: the plan is sampled once)."""

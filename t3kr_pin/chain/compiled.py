@@ -114,6 +114,23 @@ class ChainDynamics(Dynamics):
         return ChainDynamics(self.data, self.home_tree, self.home, self.actuated, self.source, self.torque_limit,
                              self.gear_ratio, payload)
 
+    def with_mass_scale(self, scale) -> ChainDynamics:
+        """The same chain with its bodies' masses and rotational inertias scaled: a model with an inertia error.
+
+        Args:
+            scale: ``(nj,)`` factors, one per Pinocchio joint ``1..njoints−1`` (the body it carries, fixed
+                links merged), each finite and > 0; the centres of mass stay where they are.
+
+        Raises:
+            ParameterError: a factor array of another length, or a factor that is not finite and > 0.
+        """
+        s = np.asarray(scale, dtype=float)
+        if s.shape != self.data.mass.shape or not np.all(np.isfinite(s)) or not np.all(s > 0):
+            raise ParameterError(f"{self.source}: mass scale {scale!r}; expected {self.data.mass.size} finite factors > 0")
+        data = self.data._replace(mass=self.data.mass * s, inertia=self.data.inertia * s[:, None, None])
+        return ChainDynamics(data, self.home_tree, self.home, self.actuated, self.source, self.torque_limit,
+                             self.gear_ratio, self.payload)
+
     def _q(self, q, what="q"):
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n,) or not np.all(np.isfinite(q)):

@@ -92,6 +92,11 @@ class ChainRobot(Robot):
     def task_axes(self) -> tuple[str, ...]:
         return tuple(_AXES[a] for a in self._axes)
 
+    @property
+    def gravity(self) -> float:
+        """The URDF model's gravity magnitude [m/s²] (Pinocchio's default 9.81 along −z)."""
+        return float(np.linalg.norm(self.chain.model.gravity.linear))
+
     def forward_kinematics(self, q) -> np.ndarray:
         """The tool frame's origin along :attr:`task_axes` [m], base frame, at actuated ``q`` [rad or m].
 
@@ -165,6 +170,44 @@ class ChainRobot(Robot):
         if name != "exact":
             raise ParameterError(f"{self.name}: dynamics model {name!r}; a loaded chain has ['exact']")
         return self._dyn if payload == 0.0 else self._dyn.with_payload(payload)
+
+    @property
+    def links(self) -> tuple[str, ...]:
+        """Names of the URDF's links (Pinocchio's body frames), in tree order."""
+        return tuple(f.name for f in self.chain.model.frames if str(f.type).endswith("BODY"))
+
+    def dynamics_with_error(self, error: float = 0.0, links: dict | None = None, payload: float = 0.0) -> Dynamics:
+        """The exact dynamics of this chain as a model with an inertia error (what a controller's model may get wrong).
+
+        Every body's mass and rotational inertia is ``(1 + error)`` times the true one, and a body carried by a link
+        named in ``links`` is ``(1 + links[name])`` times it instead (its centre of mass kept). Bodies welded by fixed
+        joints form one Pinocchio body: naming any of them scales that body.
+
+        Args:
+            error: Relative error on every body [-] (``0.25``: 25 % too heavy), finite and > −1.
+            links: ``{link name: relative error}`` overriding ``error`` for those links' bodies.
+            payload: [kg] at the tool frame.
+
+        Raises:
+            ParameterError: an error that is not a finite number > −1, or a link the URDF does not have (lists them).
+        """
+        model = self.chain.model
+        scale = np.full(model.njoints - 1, 1.0 + self._relative(error, "model error"))
+        for link, e in (links or {}).items():
+            if not model.existFrame(str(link)) or not str(model.frames[model.getFrameId(str(link))].type).endswith("BODY"):
+                raise ParameterError(f"{self.name}: model error on link {link!r}, which the URDF does not have; its links: "
+                                     f"{list(self.links)}")
+            joint = model.frames[model.getFrameId(str(link))].parentJoint
+            if joint == 0:
+                raise ParameterError(f"{self.name}: link {link!r} is fixed to the base: an error on its inertia changes no dynamics")
+            scale[joint - 1] = 1.0 + self._relative(e, f"model error of link {link!r}")
+        dyn = self._dyn if np.all(scale == 1.0) else self._dyn.with_mass_scale(scale)
+        return dyn if payload == 0.0 else dyn.with_payload(payload)
+
+    def _relative(self, e, what: str) -> float:
+        if isinstance(e, bool) or not isinstance(e, (int, float)) or not math.isfinite(e) or e <= -1.0:
+            raise ParameterError(f"{self.name}: {what} = {e!r}; expected a finite relative error > -1 (0.25: 25 % too heavy)")
+        return float(e)
 
     # ---- helpers ------------------------------------------------------------------------------
     def _need_tool(self, what: str) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 from t3kr_pin.errors import ScenarioError
 from t3kr_pin.params import T3KRParams
 
-__all__ = ["PERTURBATIONS", "DEFAULTS", "Perturbations", "Case", "draw_case"]
+__all__ = ["PERTURBATIONS", "DEFAULTS", "T3KR_PERTURBATIONS", "CHAIN_PERTURBATIONS", "chain_defaults", "Perturbations", "Case", "draw_case"]
 
 #: Perturbable quantities: ``name -> (unit, admissible (low, high), meaning)``.
 PERTURBATIONS = {
@@ -30,7 +30,13 @@ PERTURBATIONS = {
     "gear_ratio": ("-", (1.0, 100.0), "drive ratio (motor limit and rotor inertia scale with it)"),
     "picks": ("m", (0.0, 0.3), "jitter: each pick moved uniformly by up to this in x and y (kept in the workspace box)"),
     "target": ("m", (0.0, 0.5), "jitter: the target moved uniformly by up to this in x and y"),
+    "model_error": ("-", (-0.99, 10.0), "relative error on every body's mass and inertia in the controllers' model "
+                    "(robots other than the T3KR)"),
 }
+#: What a study of the T3KR perturbs; another robot has no I_arm or gear-ratio draw, and its model error is ``model_error``.
+T3KR_PERTURBATIONS = ("noise_std", "coulomb_friction", "viscous_friction", "arm_inertia_error", "masses", "gear_ratio",
+                      "picks", "target")
+CHAIN_PERTURBATIONS = ("noise_std", "coulomb_friction", "viscous_friction", "model_error", "masses", "picks", "target")
 
 #: Defaults when a study declares nothing: ``name -> (distribution, reason)``.
 DEFAULTS = {
@@ -43,6 +49,21 @@ DEFAULTS = {
     "picks": ({"fixed": 0.0}, "the scenario's picks; a jitter re-plans every case (~0.2 s each)"),
     "target": ({"fixed": 0.0}, "the scenario's target; a jitter re-plans every case"),
 }
+
+
+def chain_defaults(plant, masses) -> dict:
+    """The defaults of a study of a robot other than the T3KR, derived from its scenario: friction from none to three
+    times the scenario's ``plant`` values (as the T3KR's), the model error as the T3KR's I_arm error, the masses from
+    an empty gripper to twice the scenario's heaviest object ``masses`` [kg]."""
+    return {
+        "noise_std": DEFAULTS["noise_std"],
+        "coulomb_friction": ({"uniform": [0.0, 3.0 * plant.coulomb_friction]}, "none to x3 the scenario's Coulomb friction"),
+        "viscous_friction": ({"uniform": [0.0, 3.0 * plant.viscous_friction]}, "none to x3 the scenario's viscous friction"),
+        "model_error": ({"uniform": [-0.25, 0.5]}, "the paper's +25 % both ways, and twice it, on every body"),
+        "masses": ({"uniform": [0.0, min(10.0, 2.0 * max(masses))]}, "empty gripper to twice the scenario's heaviest object"),
+        "picks": DEFAULTS["picks"],
+        "target": DEFAULTS["target"],
+    }
 
 def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
     if name not in PERTURBATIONS:
@@ -82,18 +103,25 @@ class Perturbations:
     dists: tuple
 
     @classmethod
-    def parse(cls, table: dict | None, where: str = "scenario") -> Perturbations:
+    def parse(cls, table: dict | None, where: str = "scenario", defaults: dict | None = None) -> Perturbations:
         """From a ``[montecarlo]`` table (``None``: all defaults).
+
+        ``defaults``: ``name -> (distribution, reason)`` of a robot other than the T3KR (:func:`chain_defaults`):
+        its keys are then the only perturbations (default :data:`DEFAULTS`, the T3KR's).
 
         Raises:
             ScenarioError: an unknown key, a malformed distribution or a range outside the admissible one.
         """
         table = dict(table or {})
+        defaults = DEFAULTS if defaults is None else defaults
         out = {}
-        for name in PERTURBATIONS:
-            out[name] = _parse(name, table.pop(name, DEFAULTS[name][0]), where)
+        for name in defaults:
+            out[name] = _parse(name, table.pop(name, defaults[name][0]), where)
         if table:
             bad = sorted(table)[0]
+            if bad in PERTURBATIONS:
+                robot = "the T3KR" if defaults is DEFAULTS else "this robot"
+                raise ScenarioError(f"{where}: montecarlo.{bad} is not a perturbation of {robot}; expected one of {sorted(defaults)}")
             _parse(bad, table[bad], where)  # raises, naming the key
         return cls(tuple(out.items()))
 
@@ -106,11 +134,11 @@ class Perturbations:
 class Case:
     """One perturbed case: its ``index`` in the study, the ``scenario`` and robot ``params`` to run, the
     ``sampled`` values (column -> value), and whether its cycle must be planned anew (``replan``: a
-    pick or the target moved)."""
+    pick or the target moved). ``params`` is ``None`` for a robot other than the T3KR (its scenario says which)."""
 
     index: int
     scenario: object
-    params: T3KRParams
+    params: T3KRParams | None
     sampled: dict
     replan: bool
 
@@ -131,34 +159,45 @@ def draw_case(base, perturbations: Perturbations, seed: int, index: int, box=Non
     """
     rng = np.random.default_rng([int(seed), int(index)])
     d = dict(perturbations.dists)
+    chain = "arm_inertia_error" not in d
     sampled = {}
     plant = {}
-    for name in ("noise_std", "coulomb_friction", "viscous_friction", "arm_inertia_error"):
+    for name in ("noise_std", "coulomb_friction", "viscous_friction"):
         sampled[name] = plant[name] = _sample(rng, *d[name])
+    model_error = None
+    if chain:  # drawn where the T3KR draws its I_arm error: the streams stay aligned
+        sampled["model_error"] = model_error = _sample(rng, *d["model_error"])
+    else:
+        sampled["arm_inertia_error"] = plant["arm_inertia_error"] = _sample(rng, *d["arm_inertia_error"])
     masses = tuple(_sample(rng, *d["masses"]) for _ in base.masses)
     for k, m in enumerate(masses):
         sampled[f"mass_{k + 1}"] = m
-    gear = _sample(rng, *d["gear_ratio"])
-    sampled["gear_ratio"] = gear
+    gear = None
+    if not chain:
+        gear = sampled["gear_ratio"] = _sample(rng, *d["gear_ratio"])
+    # the jitter moves x and y, those of them the tool moves along for another robot (a planar robot stays in its plane)
+    axes = [0, 1] if not chain else [a for a, n in enumerate("xy") if n in base.load_robot().task_axes]
     jit = d["picks"][1][0]
     steps = rng.uniform(-1.0, 1.0, (len(base.picks), 2))  # drawn always: the stream does not depend on the spec
     picks = []
     for k, p in enumerate(base.picks):
         q = np.array(p, dtype=float)
-        q[:2] += jit * steps[k]
+        q[axes] += jit * steps[k][axes]
         if box is not None:
             q[:2] = np.clip(q[:2], box[0][:2], box[1][:2])
         picks.append(tuple(float(v) for v in q))
         sampled[f"pick_{k + 1}_x"], sampled[f"pick_{k + 1}_y"] = picks[-1][0], picks[-1][1]
     tstep = rng.uniform(-1.0, 1.0, 2)
     target = np.array(base.target, dtype=float)
-    target[:2] += d["target"][1][0] * tstep
+    target[axes] += d["target"][1][0] * tstep[axes]
     sampled["target_x"], sampled["target_y"] = float(target[0]), float(target[1])
     noise_seed = int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
     sampled["noise_seed"] = noise_seed
     scenario = base.replace(
         masses=masses, picks=tuple(picks), target=tuple(float(v) for v in target),
         plant=dataclasses.replace(base.plant, **plant), seed=noise_seed,
+        **({} if model_error is None else {"model_error": model_error}),
     )
     replan = jit > 0 or d["target"][1][0] > 0
-    return Case(index, scenario, dataclasses.replace(T3KRParams(), gear_ratio=gear), sampled, replan)
+    params = None if chain else dataclasses.replace(T3KRParams(), gear_ratio=gear)
+    return Case(index, scenario, params, sampled, replan)

@@ -20,6 +20,7 @@ for :func:`~t3kr_pin.experiments.run`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -37,7 +38,7 @@ from t3kr_pin.params import FeedbackBudget, T3KRParams
 from t3kr_pin.sim import Plant, zoh_consistent
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["reference_peak_torque", "plan_summary_rows", "load_plan_for", "REFERENCES", "method_of", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
+__all__ = ["chain_torques", "reference_peak_torque", "plan_summary_rows", "load_plan_for", "REFERENCES", "method_of", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
 #: Planner names.
 METHODS = ("scurve", "toppra", "casadi")
@@ -67,6 +68,7 @@ class LoadedPlan:
         target: The landing target [m]. scenario: The scenario's name.
         info: The planner's statistics (solver status, iterations, times), as the file holds them.
         reference: What its accelerations are: ``"sampled"`` or ``"zoh"`` (:data:`REFERENCES`).
+        robot: The :class:`~t3kr_pin.robots.RobotSpec` fields of the robot it was planned for (``None``: the T3KR).
     """
 
     method: str
@@ -78,6 +80,7 @@ class LoadedPlan:
     scenario: str = ""
     info: dict = field(default_factory=dict)
     reference: str = "sampled"
+    robot: dict | None = None
 
 
 def _limits_used(scenario: Scenario, plan, params: T3KRParams, budget: FeedbackBudget) -> dict:
@@ -206,10 +209,12 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
     if method == "toppra" and budget.jerk_cap is not None:
         raise ScenarioError("toppra cannot hold a jerk cap (TOPP-RA's constraints are linear in (s'', s'^2)); "
                             "use method 'casadi' or 'scurve', or no jerk cap")
-    params = params or T3KRParams()
     if method == "scurve" and budget.jerk_cap is not None:  # the S-curve's jerk: its acceleration over its ramp time
         accel = scenario.acceleration_g * 9.81
         scenario = scenario.replace(jerk_ramp_time=max(scenario.jerk_ramp_time, accel / budget.jerk_cap))
+    if not scenario.is_t3kr:
+        return _plan_chain(scenario, method, budget, reference, params)
+    params = params or T3KRParams()
     plan, ref = plan_scenario(scenario, params)
     robot = T3KR.from_params(params)
     dyn = robot.dynamics("exact", backend="closed_form")
@@ -231,6 +236,48 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
     return plan, ref
 
 
+def _plan_chain(scenario: Scenario, method: str, budget: FeedbackBudget, reference: str, params):
+    """:func:`plan_with` for a robot other than the T3KR: its S-curve cycle (ruckig per task axis), the torque on
+    the control grid by its exact model within the reserve."""
+    from t3kr_pin.errors import PlanningError
+
+    robot = scenario.load_robot()
+    if params is not None:
+        raise ScenarioError(f"{scenario.name}: T3KRParams given for robot {robot.name!r}")
+    if method != "scurve":
+        raise PlanningError(f"{scenario.name}: the {method} planner runs on the T3KR's closed forms only; robot "
+                            f"{robot.name!r} plans with 'scurve' (ruckig's per-axis S-curves in its task coordinates)")
+    if reference != "sampled":
+        raise PlanningError(f"{scenario.name}: reference {reference!r} is solved on the T3KR's plant only; robot "
+                            f"{robot.name!r} takes 'sampled'")
+    if budget.release_acceleration is not None:
+        raise PlanningError(f"{scenario.name}: a release acceleration bound is for toppra and CasADi; robot {robot.name!r}'s "
+                            "S-curve releases at zero tool acceleration already")
+    plan, ref = plan_scenario(scenario)
+    tau = chain_torques(robot, ref)
+    peak = float(np.abs(tau).max())
+    limit = robot.limits.joint_torque
+    reserved = limit * (1.0 - budget.torque_reserve)
+    if peak > reserved * (1.0 + 1e-3):
+        raise PlanningError(
+            f"{scenario.name}: the scurve plan needs {peak:.4g} N m at a joint of {robot.name}, over the {reserved:.4g} N m "
+            f"left by a torque reserve of {budget.torque_reserve:g} (limit {limit:.4g} N m); lower the acceleration cap or "
+            "the reserve"
+        )
+    return plan, ref
+
+
+def chain_torques(robot, ref) -> np.ndarray:
+    """Joint torques (n, dof) [N·m] of ``robot``'s exact model along ``ref`` (each sample with its payload)."""
+    tau = np.empty_like(ref.q)
+    models = {}
+    for k in range(len(ref.t)):
+        m = float(ref.payload[k])
+        dyn = models.get(m) or models.setdefault(m, robot.dynamics("exact", payload=m))
+        tau[k] = dyn.inverse_dynamics(ref.q[k], ref.qd[k], ref.qdd[k])
+    return tau
+
+
 def method_of(plan) -> str:
     """The registry name of the planner that made ``plan`` (by its type)."""
     from t3kr_pin.trajectories import OptimalCyclePlan, TimeOptimalPlan
@@ -244,15 +291,22 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
     ``scenario``'s cycle planned by ``method`` under the ``limits`` set and the feedback ``budget`` it was given
     (default ``FeedbackBudget()``), with the ``reference`` kind its accelerations are (:data:`REFERENCES`), its motor torques recomputed with the exact model of the robot ``params`` (default
     :class:`T3KRParams`)."""
-    params = params or T3KRParams()
     budget = budget or FeedbackBudget()
-    robot = T3KR.from_params(params)
-    dyn = robot.dynamics("exact", backend="closed_form")
-    models = {m: dyn.with_payload(m) for m in np.unique(ref.payload)}
-    tau = np.empty_like(ref.q)
-    for m, model in models.items():
-        sel = ref.payload == m
-        tau[sel] = model.inverse_dynamics(ref.q[sel], ref.qd[sel], ref.qdd[sel], ref.X[sel])
+    if scenario.is_t3kr:
+        params = params or T3KRParams()
+        robot = T3KR.from_params(params)
+        dyn = robot.dynamics("exact", backend="closed_form")
+        models = {m: dyn.with_payload(m) for m in np.unique(ref.payload)}
+        tau = np.empty_like(ref.q)
+        for m, model in models.items():
+            sel = ref.payload == m
+            tau[sel] = model.inverse_dynamics(ref.q[sel], ref.qd[sel], ref.qdd[sel], ref.X[sel])
+        gear, used = params.gear_ratio, _limits_used(scenario, plan, params, budget)
+    else:
+        robot = scenario.load_robot()
+        tau, gear = chain_torques(robot, ref), robot.limits.gear_ratio
+        used = {**plan.limits, "torque_reserve": budget.torque_reserve, "jerk_cap_per_axis_m_s3": budget.jerk_cap,
+                "dwell_s": scenario.dwell, "flight_time_s": scenario.flight_time}
     releases = []
     for e, r in zip((e for e in plan.events if e.kind == "release"), plan.releases):
         releases.append({"t": e.time, "index": e.index, "X": np.asarray(r.point).tolist(), "Xd": np.asarray(r.velocity).tolist()})
@@ -265,7 +319,7 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
         "format": _FORMAT,
         "scenario": scenario.name,
         "method": method,
-        "limits": {"set": "same-jerk" if method == "scurve" else limits, **_limits_used(scenario, plan, params, budget)},
+        "limits": {"set": "same-jerk" if method == "scurve" else limits, **used},
         "reference": reference,
         "cycle_time_s": float(plan.duration),
         "control_period_s": float(scenario.plant.control_period),
@@ -275,8 +329,11 @@ def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params:
         "qd": ref.qd.tolist(),
         "qdd": ref.qdd.tolist(),
         "payload_kg": ref.payload.tolist(),
-        "tau_motor_nm": (tau / params.gear_ratio).tolist(),
+        "tau_motor_nm": (tau / gear).tolist(),
         "X": ref.X.tolist(),
+        # another robot's tool rates are in the file (the T3KR's are recomputed by its closed forms)
+        **({} if scenario.is_t3kr else {"robot": dataclasses.asdict(scenario.robot_spec), "Xd": ref.Xd.tolist(),
+                                        "Xdd": ref.Xdd.tolist()}),
         "releases": releases,
         "events": [{"kind": e.kind, "index": e.index, "t": e.time, "mass_kg": e.mass} for e in plan.events],
         "planner": info,
@@ -336,13 +393,19 @@ def load_plan(path, kinematics=None):
         raise ScenarioError(f"{path}: format {data.get('format') if isinstance(data, dict) else None!r}; expected {_FORMAT!r}")
     t = _field(data, "t", path, (None,))
     n = len(t)
-    q, qd, qdd = (_field(data, k, path, (n, 4)) for k in ("q", "qd", "qdd"))
-    X = _field(data, "X", path, (n, 4))
+    robot = data.get("robot")
+    if robot is None:  # the T3KR's
+        q, qd, qdd = (_field(data, k, path, (n, 4)) for k in ("q", "qd", "qdd"))
+        X = _field(data, "X", path, (n, 4))
+        kin = kinematics or T3KR.load().kinematics
+        J = kin.jacobian(q, X)
+        Xd = np.einsum("nij,nj->ni", J, qd)
+        Xdd = np.einsum("nij,nj->ni", J, qdd) + kin.acceleration_bias(q, qd, X)
+    else:
+        q = _field(data, "q", path, (n, None))
+        qd, qdd = (_field(data, k, path, q.shape) for k in ("qd", "qdd"))
+        X, Xd, Xdd = (_field(data, k, path, (n, 3)) for k in ("X", "Xd", "Xdd"))
     payload = _field(data, "payload_kg", path, (n,))
-    kin = kinematics or T3KR.load().kinematics
-    J = kin.jacobian(q, X)
-    Xd = np.einsum("nij,nj->ni", J, qd)
-    Xdd = np.einsum("nij,nj->ni", J, qdd) + kin.acceleration_bias(q, qd, X)
     try:
         events = [Event(str(e["kind"]), int(e["index"]), float(e["t"]), float(e["mass_kg"])) for e in _field(data, "events", path)]
         releases = [
@@ -354,7 +417,7 @@ def load_plan(path, kinematics=None):
     plan = LoadedPlan(
         str(data.get("method", "")), dict(data.get("limits", {})), float(_field(data, "cycle_time_s", path)), events,
         releases, _field(data, "target", path, (3,)), str(data.get("scenario", "")), dict(data.get("planner", {})),
-        str(data.get("reference", "sampled")),
+        str(data.get("reference", "sampled")), dict(robot) if isinstance(robot, dict) else None,
     )
     return plan, JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, list(events))
 
@@ -368,6 +431,12 @@ def load_plan_for(sc: Scenario, path):
             (the message names both and the command that plans this one).
     """
     plan, ref = load_plan(path)
+    mine = None if sc.is_t3kr else dataclasses.asdict(sc.robot_spec)
+    if plan.robot != mine:
+        of = "the T3KR" if plan.robot is None else f"robot {plan.robot.get('name')!r}"
+        raise ScenarioError(f"{path}: planned for {of}, but scenario {sc.name} runs "
+                            f"{'the T3KR' if mine is None else repr(sc.robot_spec.name)}; plan it for this scenario "
+                            f"(`t3kr plan {sc.name} ...`)")
     period = float(ref.t[1] - ref.t[0]) if len(ref.t) > 1 else float("nan")
     if not abs(period - sc.plant.control_period) <= 1e-12:
         raise ScenarioError(

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from t3kr_pin.errors import SimulationError, T3KRError
+from t3kr_pin.errors import ScenarioError, SimulationError, T3KRError
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.sim import Metrics, SimResult, simulate
@@ -99,20 +99,27 @@ class RunRecord:
 
 
 def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
-    """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the robot (default :class:`T3KRParams`)."""
-    from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
+    """``(plan, reference)`` of a scenario's cycle, events on the control grid; ``params``: the T3KR (default
+    :class:`T3KRParams`). Another robot's cycle is :func:`~t3kr_pin.trajectories.plan_robot_cycle` of its
+    :meth:`~t3kr_pin.experiments.Scenario.throw_task` (``params`` must then be ``None``)."""
+    from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle, plan_robot_cycle
 
-    robot = T3KR.from_params(params or T3KRParams())
-    spec = CycleSpec(
-        home=scenario.home,
-        picks=scenario.picks,
-        masses=scenario.masses,
-        target=scenario.target,
-        limits=Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time),
-        dwell=scenario.dwell,
-    )
     T = scenario.plant.control_period
     try:
+        if not scenario.is_t3kr:
+            if params is not None:
+                raise ScenarioError(f"{scenario.name}: T3KRParams given for robot {scenario.robot_spec.name!r}")
+            plan = plan_robot_cycle(scenario.load_robot(), scenario.throw_task(), time_step=T)
+            return plan, plan.sample(T)
+        robot = T3KR.from_params(params or T3KRParams())
+        spec = CycleSpec(
+            home=scenario.home,
+            picks=scenario.picks,
+            masses=scenario.masses,
+            target=scenario.target,
+            limits=Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time),
+            dwell=scenario.dwell,
+        )
         plan = plan_cycle(robot.kinematics, spec, time_step=T)
         return plan, plan.sample(T)
     except T3KRError as err:  # a pick outside the workspace, a target too far: name the file
@@ -122,11 +129,23 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
 
 
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
-    """Controller ``name`` as ``scenario`` sets it up (model, its I_arm error, gain side, overrides) for the robot ``params``."""
-    from t3kr_pin.control import CONTROLLERS, make_controller
+    """Controller ``name`` as ``scenario`` sets it up (model, its error, gain side, overrides) for its robot.
 
-    params = params or T3KRParams()
+    The T3KR (``params``, default :class:`T3KRParams`): Table 2 gains on the motor or joint side, the model of
+    :func:`controller_dynamics`. Another robot: gains scaled to it (:func:`~t3kr_pin.control.scaled_gains`) under the
+    scenario's ``[gains.NAME]``, on its exact model with the scenario's model error.
+    """
+    from t3kr_pin.control import CONTROLLERS, controller_class, make_controller, scaled_gains
+
     gains = dict(scenario.gains.get(name, {}))
+    if not scenario.is_t3kr:
+        cls = controller_class(name)
+        robot = scenario.load_robot()
+        gains = {**scaled_gains(name, robot), **gains}
+        if cls.model_based:
+            return make_controller(name, controller_dynamics(scenario), **gains)
+        return make_controller(name, dof=robot.dof, **gains)
+    params = params or T3KRParams()
     cls = CONTROLLERS.get(name)
     if cls is not None and "feedback_scale" not in gains and any(s.name == "feedback_scale" for s in cls.GAINS):
         gains["feedback_scale"] = params.gear_ratio if scenario.gain_side == "motor" else 1.0
@@ -137,11 +156,14 @@ def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = 
 
 
 def controller_dynamics(scenario: Scenario, params: T3KRParams | None = None):
-    """The model-based controllers' dynamics model of ``scenario`` on the nominal robot ``params``.
+    """The model-based controllers' dynamics model of ``scenario`` on the nominal robot.
 
-    ``"codourey"`` and ``"exact"`` carry the plant's ``arm_inertia_error`` on I_arm (the paper's
-    model error); an ``"identified:PATH"`` model is the file's constants as they are.
+    The T3KR (``params``): ``"codourey"`` and ``"exact"`` carry the plant's ``arm_inertia_error`` on I_arm
+    (the paper's model error); an ``"identified:PATH"`` model is the file's constants as they are. Another
+    robot: its exact model with ``robot.model_error`` / ``robot.link_errors`` on its bodies' masses and inertias.
     """
+    if not scenario.is_t3kr:
+        return scenario.load_robot().dynamics_with_error(scenario.model_error, scenario.link_errors)
     params = params or T3KRParams()
     name = scenario.controller_model
     path = identified_path(name)
@@ -172,7 +194,9 @@ def run(
     """
     from t3kr_pin.trajectories import fly
 
-    params = params or T3KRParams()
+    t3kr = scenario.is_t3kr
+    if t3kr:
+        params = params or T3KRParams()
     t0 = time.perf_counter()
     plan, ref = planned if planned is not None else plan_scenario(scenario, params)
     ctrl = build_controller(scenario, controller, params)
@@ -180,9 +204,9 @@ def run(
         res = simulate(
             ref,
             ctrl,
-            params=scenario.true_robot(params),  # the [robot] table changes the simulated robot only
+            params=scenario.true_robot(params) if t3kr else None,  # the [robot] table changes the simulated robot only
             plant=scenario.plant,
-            model=scenario.plant_model,
+            model=scenario.plant_model if t3kr else scenario.load_robot().dynamics("exact"),
             seed=scenario.seed,
             inform_payload=scenario.inform_payload,
             progress=progress,
@@ -194,13 +218,15 @@ def run(
             scenario.name, controller, scenario.plant_model if isinstance(scenario.plant_model, str) else "",
             None, [], plan.duration, time.perf_counter() - t0, None, plan, str(err), err.time,
         )
+    mark_kernels_cached()  # the shared kernels are compiled now: later commands need not announce it
     target = np.asarray(scenario.target, dtype=float)
+    gravity = params.gravity if t3kr else scenario.throw_task().gravity
     throws = []
     released = [e for e in plan.events if e.kind == "release"]
     # a failed run throws nothing worth reporting (its objects may not even come down)
     for rel, sim_rel, ev in [] if res.failed else zip(plan.releases, res.releases, released):
-        fp = fly(rel.point, rel.velocity, target, gravity=params.gravity)
-        fs = fly(sim_rel.X[:3], sim_rel.Xd[:3], target, gravity=params.gravity)
+        fp = fly(rel.point, rel.velocity, target, gravity=gravity)
+        fs = fly(sim_rel.X[:3], sim_rel.Xd[:3], target, gravity=gravity)
         throws.append(
             Throw(
                 ev.index, ev.mass, ev.time, rel.point, rel.velocity, sim_rel.X[:3], sim_rel.Xd[:3],
@@ -208,7 +234,7 @@ def run(
             )
         )
     return RunRecord(
-        scenario.name, controller, res.plant_model, res.metrics(), throws, plan.duration, time.perf_counter() - t0,
+        scenario.name, controller, res.plant_model if t3kr else f"exact {scenario.robot_spec.name}", res.metrics(), throws, plan.duration, time.perf_counter() - t0,
         res if keep_result else None,
         plan,
         res.failure,

@@ -10,19 +10,23 @@ from importlib import resources
 from pathlib import Path
 
 from t3kr_pin.errors import ScenarioError, T3KRError
-from t3kr_pin.experiments.perturbations import Perturbations
+from t3kr_pin.experiments.perturbations import Perturbations, chain_defaults
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
+from t3kr_pin.robots import ROBOTS, RobotSpec, plant_defaults
 from t3kr_pin.t3kr.identified import identified_path, resolve_identified
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "shipped_plan", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "SHIPPED_GAINS",
            "SHIPPED_PLANS"]
 
+#: One G [m/s²] (the unit of ``motion.acceleration_g``: the standard gravity, whatever the robot's own).
+STANDARD_GRAVITY = 9.81
 #: The paper's two scenarios (shipped with the package).
 PAPER_SCENARIOS = ("scenario1", "scenario2")
 #: Every scenario shipped with the package, by name: the paper's, ``identification`` (scenario 1 on a true
 #: robot whose masses and inertias differ from the nominal ones; the default of ``t3kr identify``) and
-#: ``identification-9g`` (the same robot on scenario 2's 9 G cycle).
-SHIPPED_SCENARIOS = PAPER_SCENARIOS + ("identification", "identification-9g")
+#: ``identification-9g`` (the same robot on scenario 2's 9 G cycle) and ``delta`` (the project's spatial Delta throwing
+#: two objects: a robot other than the T3KR through the same commands).
+SHIPPED_SCENARIOS = PAPER_SCENARIOS + ("identification", "identification-9g", "delta")
 #: Gains shipped with the package, by name (``--gains NAME``): ``operating-point``, the gains of the chosen
 #: frontier point (with ``--plan operating-point``), and ``erise+-robust``, the paper's ERISE+ law tuned for
 #: the landing tail at 9 G (``t3kr tune scenario2 --objective cvar-landing``). Their origin is in each file.
@@ -63,6 +67,14 @@ class Scenario:
             :mod:`t3kr_pin.experiments.perturbations`), ``{}`` for the defaults.
         source: How errors name the file it came from (``"scenario file 'x.toml'"``; ``""`` for one
             built in code).
+        robot_spec: Which robot (:class:`~t3kr_pin.robots.RobotSpec`; the T3KR by default); :meth:`load_robot`.
+        releases: Release points [m], one per pick, of a robot other than the T3KR (whose release search
+            places them); ``()`` for the T3KR. flight_time: Each object's flight from release to target [s] there.
+        model_error, link_errors: A loaded chain's controllers' model error: every body's mass and inertia
+            ``× (1 + model_error)``, or ``× (1 + link_errors[link])`` for the named links (the T3KR's is
+            ``plant.arm_inertia_error`` on I_arm).
+        derived: ``(key, value, reason)`` of every default this scenario's robot did not give and that was derived
+            from it (printed by ``t3kr check``).
     """
 
     name: str = "scenario"
@@ -86,6 +98,45 @@ class Scenario:
     identification: dict = field(default_factory=dict)
     montecarlo: dict = field(default_factory=dict)
     source: str = field(default="", compare=False)
+    robot_spec: RobotSpec = field(default_factory=RobotSpec)
+    releases: tuple = ()
+    flight_time: float = 0.3
+    model_error: float = 0.0
+    link_errors: dict = field(default_factory=dict)
+    derived: tuple = field(default=(), compare=False)
+
+    @property
+    def is_t3kr(self) -> bool:
+        """Whether the scenario's robot is the T3KR (its planner, models and the paper's gains)."""
+        return self.robot_spec.is_t3kr
+
+    def perturbations(self, where: str | None = None) -> Perturbations:
+        """The ``[montecarlo]`` table's distributions (:mod:`~t3kr_pin.experiments.perturbations`): the T3KR's defaults, or
+        for another robot those derived from this scenario (:func:`~t3kr_pin.experiments.perturbations.chain_defaults`).
+        ``where`` names the scenario in errors (default its name)."""
+        defaults = None if self.is_t3kr else chain_defaults(self.plant, self.masses)
+        return Perturbations.parse(self.montecarlo, where or self.name, defaults)
+
+    def throw_task(self):
+        """The cycle of a robot other than the T3KR as a :class:`~t3kr_pin.trajectories.ThrowTask`: its picks,
+        releases, target, masses and flight time; per-axis caps ``velocity`` [m/s], ``acceleration_g`` × 9.81 m/s²
+        and that over ``jerk_ramp_time`` for the jerk (the T3KR's acceleration cap is on ‖Ẍ‖; ruckig's are per axis).
+
+        Raises:
+            ScenarioError: the scenario's robot is the T3KR (its cycle is a :class:`~t3kr_pin.trajectories.CycleSpec`).
+        """
+        from t3kr_pin.trajectories import ThrowTask
+
+        if self.is_t3kr:
+            raise ScenarioError(f"{self.name}: the T3KR's cycle is planned by plan_cycle (its release search), not a ThrowTask")
+        a = self.acceleration_g * STANDARD_GRAVITY
+        return ThrowTask(self.picks, self.releases, self.target, self.masses, self.flight_time, self.velocity, a,
+                         a / self.jerk_ramp_time, self.dwell, self.load_robot().gravity)
+
+    def load_robot(self):
+        """The scenario's nominal robot (:class:`~t3kr_pin.interfaces.Robot`), loaded once per process; the T3KR
+        is :class:`~t3kr_pin.t3kr.robot.T3KR` of :class:`T3KRParams`."""
+        return self.robot_spec.load()
 
     def true_robot(self, params: T3KRParams | None = None) -> T3KRParams:
         """The simulated robot: ``params`` (default :class:`T3KRParams`, the nominal robot the planner and
@@ -132,14 +183,34 @@ def load_scenario(source: str | Path) -> Scenario:
     except ValidationError as err:
         raise ScenarioError(format_error(err, where)) from None
     m = f.motion
-    _, plant_params = _params_of(f.plant, PlantParams, "plant", where, skip=("model", "seed"))
-    robot, _ = _params_of(f.robot, T3KRParams, "robot", where)
+    spec, chain_keys = _robot_spec(f.robot, source, where)
+    given_plant = {k for k, v in f.plant.model_dump().items() if v is not None}
+    derived = ()
+    if spec.is_t3kr:
+        _, plant_params = _params_of(f.plant, PlantParams, "plant", where, skip=("model", "seed"))
+        robot, _ = _params_of(f.robot, T3KRParams, "robot", where, skip=chain_keys)
+        if m.releases is not None:
+            raise ScenarioError(f"{where}: motion.releases is for robots other than the T3KR, whose release search places "
+                                "each release (remove it, or name another robot in [robot])")
+        robot_value = None
+    else:
+        robot_value = _load_robot(spec, where)
+        _check_chain_tables(f, given_plant, where)
+        fields = plant_defaults(robot_value, _params_of(f.plant, PlantParams, "plant", where, skip=("model", "seed"))[1])
+        derived = tuple((k, v, why) for k, (v, why) in fields.items() if k not in given_plant)
+        base = {k: v for k, (v, _) in fields.items()}
+        given = {k: v for k, v in f.plant.model_dump().items() if v is not None and k not in ("model", "seed")}
+        try:
+            plant_params = PlantParams(**{**base, **given})
+        except T3KRError as err:
+            raise ScenarioError(f"{where}: [plant]: {err}") from None
+        robot = {}
     identification, ip = _params_of(f.identification, IdentificationParams, "identification", where)
     _check_identification_controller(ip.controller, where)
-    _check_gains(f.gains, where)
-    controller_model = _controller_model(f.controllers.model, source, where)
-    Perturbations.parse(f.montecarlo, where)  # refuses a bad distribution or range now, not in a study
-    return Scenario(
+    _check_gains(f.gains, where, robot_value)
+    controller_model = _controller_model(f.controllers.model if spec.is_t3kr or "model" in f.controllers.model_fields_set
+                                         else "exact", source, where)
+    out = Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
         description=f.description,
         acceleration_g=m.acceleration_g,
@@ -161,7 +232,105 @@ def load_scenario(source: str | Path) -> Scenario:
         identification=identification,
         montecarlo={k: dict(v) for k, v in f.montecarlo.items()},
         source=where,
+        robot_spec=spec,
+        releases=() if m.releases is None else tuple(tuple(p) for p in m.releases),
+        flight_time=m.flight_time,
+        model_error=f.robot.model_error or 0.0,
+        link_errors=dict(f.robot.link_errors or {}),
+        derived=derived,
     )
+    out.perturbations(where)  # refuses a bad distribution or range now, not in a study
+    if not spec.is_t3kr:
+        _check_model_error(out, robot_value, where)
+    return out
+
+
+def _check_model_error(sc: Scenario, robot, where: str) -> None:
+    try:
+        robot.dynamics_with_error(sc.model_error, sc.link_errors)
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: [robot]: {err}") from None
+
+
+def _robot_spec(table, source, where: str) -> tuple[RobotSpec, tuple]:
+    """The ``[robot]`` table's robot, its paths resolved against the scenario file's folder; and the keys that are not
+    T3KRParams fields (to skip when the rest is read as the T3KR's)."""
+    from t3kr_pin.experiments.schema import ROBOT_KEYS
+
+    given = {k: getattr(table, k) for k in ROBOT_KEYS if getattr(table, k) is not None}
+    name, urdf, yaml = given.get("name"), given.get("urdf"), given.get("yaml")
+    if urdf is None and yaml is not None:
+        raise ScenarioError(f"{where}: robot.yaml = {yaml!r} without robot.urdf; a loaded robot needs both files")
+    if urdf is None and name is None:
+        name = "t3kr"
+    if urdf is None and name not in ROBOTS:
+        raise ScenarioError(f"{where}: robot.name = {name!r} names no robot; expected one of {list(ROBOTS)}, or robot.urdf "
+                            "and robot.yaml (paths relative to the scenario file)")
+    if urdf is not None and yaml is None:
+        raise ScenarioError(f"{where}: robot.urdf = {urdf!r} needs robot.yaml, its loop-closure file")
+    if name == "t3kr" and urdf is None:
+        extra = sorted(set(given) - {"name"})
+        if extra:
+            raise ScenarioError(f"{where}: robot.{extra[0]} is not for the T3KR (its tool, limits and model error come from "
+                                f"T3KRParams and plant.arm_inertia_error); it is for robots other than the T3KR")
+        return RobotSpec(), ROBOT_KEYS
+    others = sorted(k for k, v in table.model_dump().items() if v is not None and k not in ROBOT_KEYS)
+    if others:
+        raise ScenarioError(f"{where}: robot.{others[0]} is a T3KRParams field: it changes the T3KR only, and this scenario's "
+                            f"robot is {name or urdf!r}; its keys: {[k for k in ROBOT_KEYS if k != 'name' or urdf is None]}")
+    shipped = isinstance(source, str) and source in SHIPPED_SCENARIOS
+    base = Path(str(resources.files("t3kr_pin").joinpath("scenarios"))) if shipped else Path(source).resolve().parent
+    if urdf is not None:
+        paths = []
+        for key, value in (("urdf", urdf), ("yaml", yaml)):
+            path = (base / value).resolve()
+            if not path.is_file():
+                raise ScenarioError(f"{where}: robot.{key} = {value!r}: no file {path}")
+            paths.append(str(path))
+        urdf, yaml = paths
+        name = name or (Path(urdf).parent.name if Path(urdf).stem == "robot" else Path(urdf).stem)
+    return RobotSpec(name, urdf, yaml, given.get("tool_frame"), given.get("torque_limit")), ROBOT_KEYS
+
+
+def _load_robot(spec: RobotSpec, where: str):
+    """The scenario's robot, its loader's warnings shown here (once per process, where the files are checked)."""
+    import warnings
+
+    try:
+        robot = spec.load()
+    except T3KRError as err:
+        raise ScenarioError(f"{where}: [robot]: {err}") from None
+    if spec not in _ANNOUNCED:
+        _ANNOUNCED.add(spec)
+        for w in spec.load_warnings():
+            warnings.warn(w.message, w.category, stacklevel=4)
+    return robot
+
+
+_ANNOUNCED: set = set()
+
+
+def _check_chain_tables(f, given_plant: set, where: str) -> None:
+    """What only the T3KR has, refused for another robot in one line each."""
+    name = "this scenario's robot"
+    if f.plant.model != "exact":
+        raise ScenarioError(f"{where}: plant.model = {f.plant.model!r}: the Codourey model is the T3KR's; {name} has 'exact'")
+    if "arm_inertia_error" in given_plant:
+        raise ScenarioError(f"{where}: plant.arm_inertia_error is the T3KR's I_arm error; {name}'s controllers' model error "
+                            "is robot.model_error (every body) or robot.link_errors (per link)")
+    if "model" in f.controllers.model_fields_set and f.controllers.model != "exact":
+        raise ScenarioError(f"{where}: controllers.model = {f.controllers.model!r}: {name} has the 'exact' model (with "
+                            "robot.model_error); 'codourey' and identified models are the T3KR's")
+    if "gain_side" in f.controllers.model_fields_set:
+        raise ScenarioError(f"{where}: controllers.gain_side is for the paper's Table 2 gains of the T3KR; {name}'s gains are "
+                            "joint side, scaled to its inertia (t3kr_pin.control.scaled_gains) or given in [gains.NAME]")
+    moved = sorted(k for k in ("home",) if k in f.motion.model_fields_set)
+    if moved:
+        raise ScenarioError(f"{where}: motion.home: {name} starts and ends each cycle at its YAML home")
+    missing = [k for k in ("picks", "masses", "target", "releases") if k not in f.motion.model_fields_set]
+    if missing:
+        raise ScenarioError(f"{where}: [motion] needs {', '.join(missing)} for {name} (the defaults are the T3KR's "
+                            "workspace): points [m] in its base frame")
 
 
 def _params_of(table, params_cls, section: str, where: str, skip=()):
@@ -199,22 +368,25 @@ def _check_identification_controller(name: str, where: str) -> None:
         raise ScenarioError(f"{where}: identification.controller = {name!r} names no controller; valid: {sorted(CONTROLLERS)}")
 
 
-def _check_gains(gains: dict, where: str) -> None:
-    """Build every controller of ``gains`` once: unknown names and bad values fail here, before any run."""
+def _check_gains(gains: dict, where: str, robot=None) -> None:
+    """Build every controller of ``gains`` once (on ``robot``, default the T3KR): unknown names and bad values
+    fail here, before any run."""
     from t3kr_pin.control import CONTROLLERS, make_controller
 
     for name, table in gains.items():
         if name not in CONTROLLERS:
             raise ScenarioError(f"{where}: gains.{name} names no controller; valid: {sorted(CONTROLLERS)}")
         try:  # the model gives every law its joint count, and the model-based ones their model
-            make_controller(name, _gain_check_model(), **table)
+            make_controller(name, _gain_check_model() if robot is None else robot, **table)
         except T3KRError as err:
             raise ScenarioError(f"{where}: [gains.{name}]: {err}") from None
 
 
-def load_gains(source: str | Path) -> dict:
+def load_gains(source: str | Path, robot=None) -> dict:
     """``{controller: {gain: value}}`` from ``source``: a TOML file of ``[gains.NAME]`` tables (e.g. a tuning's
     ``gains.toml``), or the name of shipped gains (:data:`SHIPPED_GAINS`).
+
+    ``robot``: the :class:`~t3kr_pin.interfaces.Robot` the gains are checked on (default the T3KR).
 
     Raises:
         ScenarioError: unreadable file, malformed TOML, other keys, or a bad gain (checked as in a scenario).
@@ -234,7 +406,7 @@ def load_gains(source: str | Path) -> dict:
         f = ScenarioFile.model_validate({"gains": data.get("gains", {})})
     except ValidationError as err:
         raise ScenarioError(format_error(err, where)) from None
-    _check_gains(f.gains, where)
+    _check_gains(f.gains, where, robot)
     return {k: dict(v) for k, v in f.gains.items()}
 
 

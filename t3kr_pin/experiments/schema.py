@@ -27,7 +27,7 @@ from pydantic import (
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
 from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX
 
-__all__ = ["ScenarioFile", "format_error"]
+__all__ = ["ScenarioFile", "ROBOT_KEYS", "format_error"]
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Point = Annotated[list[Finite], Field(min_length=3, max_length=3)]
@@ -50,11 +50,17 @@ class Motion(BaseModel):
     ]  # [kg]
     target: Point = [0.90, 0.10, -0.80]
     dwell: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = 0.05  # [s] a gripper closes in well under 10 s
+    # a robot other than the T3KR releases where it is told (the T3KR's release search places its own)
+    releases: Annotated[list[Point], Field(min_length=1, max_length=20)] | None = None
+    flight_time: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] = 0.3  # [s] release to landing
 
     @model_validator(mode="after")
     def _one_mass_per_pick(self) -> Motion:
         if len(self.masses) != len(self.picks):
             raise ValueError(f"motion.masses has {len(self.masses)} entries for {len(self.picks)} picks; expected one mass per pick")
+        if self.releases is not None and len(self.releases) != len(self.picks):
+            raise ValueError(f"motion.releases has {len(self.releases)} entries for {len(self.picks)} picks; expected one "
+                             "release point per pick")
         return self
 
 
@@ -77,8 +83,20 @@ Plant = _params_table("Plant", PlantParams, extra={
 })
 #: ``[identification]``: every :class:`IdentificationParams` field.
 Identification = _params_table("Identification", IdentificationParams)
-#: ``[robot]``: any :class:`T3KRParams` field, for the simulated (true) robot only.
-Robot = _params_table("Robot", T3KRParams, types={"forearm_model": Literal["rod", "dumbbell"]})
+#: ``[robot]``: which robot (``name``: a registry name, or ``urdf`` + ``yaml`` [+ ``tool_frame``, ``torque_limit``]),
+#: the controllers' model error of a loaded chain (``model_error``, ``link_errors``), and for the T3KR any
+#: :class:`T3KRParams` field, for the simulated (true) robot only.
+Robot = _params_table("Robot", T3KRParams, types={"forearm_model": Literal["rod", "dumbbell"]}, extra={
+    "name": (StrictStr | None, None),
+    "urdf": (StrictStr | None, None),
+    "yaml": (StrictStr | None, None),
+    "tool_frame": (StrictStr | None, None),
+    "torque_limit": (Annotated[float, Field(gt=0, allow_inf_nan=False)] | None, None),  # [N m] joint side
+    "model_error": (Annotated[float, Field(gt=-1, le=10, allow_inf_nan=False)] | None, None),  # [-]
+    "link_errors": (dict[StrictStr, Annotated[float, Field(gt=-1, le=10, allow_inf_nan=False)]] | None, None),
+})
+#: The ``[robot]`` keys that say which robot it is and how its controllers' model errs (the rest are T3KRParams').
+ROBOT_KEYS = ("name", "urdf", "yaml", "tool_frame", "torque_limit", "model_error", "link_errors")
 
 
 class Controllers(BaseModel):
@@ -97,7 +115,7 @@ class Controllers(BaseModel):
         raise ValueError(f"controllers.model = {value!r}; expected 'codourey', 'exact' or 'identified:PATH' (a t3kr identify model.toml)")
 
 
-GainValue = Finite | Annotated[list[Finite], Field(min_length=4, max_length=4)]
+GainValue = Finite | Annotated[list[Finite], Field(min_length=1, max_length=20)]  # per joint: the robot checks the count
 
 
 class ScenarioFile(BaseModel):
@@ -113,6 +131,14 @@ class ScenarioFile(BaseModel):
     controllers: Controllers = Controllers()
     gains: dict[str, dict[str, GainValue]] = {}
     montecarlo: dict[str, dict[str, Finite | list[Finite]]] = {}  # ranged by t3kr_pin.experiments.perturbations
+
+    @model_validator(mode="before")
+    @classmethod
+    def _robot_by_name(cls, data):
+        """``robot = "delta"`` is ``[robot] name = "delta"``."""
+        if isinstance(data, dict) and isinstance(data.get("robot"), str):
+            data = {**data, "robot": {"name": data["robot"]}}
+        return data
 
 
 _SECTION_KEYS = {

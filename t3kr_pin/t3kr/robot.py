@@ -158,6 +158,11 @@ class T3KR(Robot):
         return ("x", "y", "z", "psi")
 
     # ---- kinematics -----------------------------------------------------------------------
+    @property
+    def gravity(self) -> float:
+        """``T3KRParams.gravity`` [m/s²]."""
+        return float(self.params.gravity)
+
     def inverse_kinematics(self, X, guess=None) -> np.ndarray:
         """Actuated angles [rad] of pose(s) ``X`` ``(..., 4)`` [m, rad]; elbow-out branch (closed form: ``guess`` is
         not needed and not used).

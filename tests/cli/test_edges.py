@@ -37,7 +37,8 @@ def _run(argv, capsys):
         ("[plant]\nseed = -1\n", r"plant.seed = -1; expected a number >= 0"),
         ("[gains.ffpd]\nkp = -1.0\n", r"\[gains.ffpd\]: FFPD gain 'kp' = -1.0"),
         ("[gains.rise]\nalpha = 1.0\n", r"\[gains.rise\]: controller 'rise' has no gain \['alpha'\]"),
-        ("[gains.\"erise+\"]\nbeta = [1.0, 2.0]\n", r"gains.erise\+.beta = \[1.0, 2.0\]; expected"),
+        ("[gains.\"erise+\"]\nbeta = [1.0, 2.0]\n", r"\[gains.erise\+\]: ERISE\+ gain 'beta' = \[1.0, 2.0\] has shape \(2,\); expected a finite non-negative scalar or 4 "
+         r"per-joint values"),
     ],
 )
 def test_bad_scenario_files_give_one_line(tmp_path, capsys, text, pattern):

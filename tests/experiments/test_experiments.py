@@ -95,7 +95,7 @@ def test_malformed_scenarios_name_the_key(tmp_path, text, pattern):
 
 
 def test_missing_scenario_file(tmp_path):
-    with pytest.raises(ScenarioError, match=r"does not exist \(shipped scenarios: \['scenario1', 'scenario2', 'identification', 'identification-9g'\]\)"):
+    with pytest.raises(ScenarioError, match=r"does not exist \(shipped scenarios: \['scenario1', 'scenario2', 'identification', 'identification-9g', 'delta'\]\)"):
         load_scenario(tmp_path / "nope.toml")
 
 

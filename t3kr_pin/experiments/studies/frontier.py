@@ -50,7 +50,7 @@ from t3kr_pin.experiments.studies.tuning import gain_space, table2_gains, traini
 from t3kr_pin.output import replace_atomically
 from t3kr_pin.params import FeedbackBudget
 
-__all__ = ["PLAN_SPACE", "RELEASE_ACCELERATIONS", "PlanChoice", "FrontierPoint", "frontier", "frontier_rows", "pareto", "FRONTIER_SAMPLERS"]
+__all__ = ["plan_space", "PLAN_SPACE", "RELEASE_ACCELERATIONS", "PlanChoice", "FrontierPoint", "frontier", "frontier_rows", "pareto", "FRONTIER_SAMPLERS"]
 
 #: The plan parameters searched: ``name -> (low, high, step)``; ``planner`` is one of the planners given.
 PLAN_SPACE = {
@@ -60,6 +60,18 @@ PLAN_SPACE = {
 }
 #: The release-acceleration bounds searched [m/s², per axis]; 0 is none (toppra and CasADi; the S-curve releases at 0).
 RELEASE_ACCELERATIONS = (0.0, 5.0, 10.0, 20.0, 40.0)
+
+
+def plan_space(scenario) -> tuple[dict, tuple]:
+    """``(PLAN_SPACE, RELEASE_ACCELERATIONS)`` searched on ``scenario``'s robot: the T3KR's (6-14 G, the ranges its
+    frontier was run with), or for another robot its acceleration cap from half to twice the scenario's in eighths
+    of it (nothing of the T3KR's 6-14 G applies to it) and no release bound (its S-curve releases at zero acceleration)."""
+    if scenario.is_t3kr:
+        return PLAN_SPACE, RELEASE_ACCELERATIONS
+    a = float(scenario.acceleration_g)
+    return {**PLAN_SPACE, "acceleration_g": (0.5 * a, 2.0 * a, a / 8.0)}, (0.0,)
+
+
 #: The limit set each planner is run with: toppra cannot hold a jerk cap, CasADi holds the S-curve's.
 _LIMITS = {"scurve": "same-jerk", "toppra": "same", "casadi": "same-jerk"}
 #: Samplers :func:`frontier` accepts.
@@ -239,6 +251,13 @@ def frontier(
         raise ArgumentError(f"frontier: planners {list(planners)}; expected some of {list(PLANNERS)}")
     if not references or any(r not in REFERENCES for r in references):
         raise ArgumentError(f"frontier: references {list(references)}; expected some of {list(REFERENCES)}")
+    if not scenario.is_t3kr and (set(planners) != {"scurve"} or set(references) != {"sampled"}):
+        raise ArgumentError(f"frontier: robot {scenario.robot_spec.name!r} plans with planner 'scurve' and reference "
+                            "'sampled' only (toppra, CasADi and the zoh reference run on the T3KR's closed forms); pass "
+                            "--planners scurve --references sampled")
+    plan_params, releases = plan_space(scenario)
+    a_lo, a_hi, _ = plan_params["acceleration_g"]
+    j_lo, j_hi, _ = plan_params["jerk_ramp_time"]
     if not (isinstance(batch, int) and batch >= 1):
         raise ArgumentError(f"frontier: batch = {batch!r}; expected an integer >= 1")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -254,13 +273,15 @@ def frontier(
             study.tell(t.number, state=TrialState.FAIL)
     space = {"planner": optuna.distributions.CategoricalDistribution(list(planners)),
              "reference": optuna.distributions.CategoricalDistribution(list(references)),
-             "release_acceleration": optuna.distributions.CategoricalDistribution(list(RELEASE_ACCELERATIONS))}
-    space.update({k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in PLAN_SPACE.items()})
-    space.update({k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gain_space(controller).items()})
-    if not study.trials:  # the scenario's own plan and Table 2 gains first: the baseline is on the map
-        study.enqueue_trial({"planner": planners[0], "reference": references[0], "release_acceleration": 0.0, "acceleration_g": float(np.clip(scenario.acceleration_g, 6, 14)),
-                             "jerk_ramp_time": float(np.clip(scenario.jerk_ramp_time, 0.01, 0.04)), "torque_reserve": 0.0,
-                             **table2_gains(controller)})
+             "release_acceleration": optuna.distributions.CategoricalDistribution(list(releases))}
+    space.update({k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in plan_params.items()})
+    gains = gain_space(controller, scenario)
+    space.update({k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gains.items()})
+    if not study.trials:  # the scenario's own plan and its baseline gains first: the baseline is on the map
+        study.enqueue_trial({"planner": planners[0], "reference": references[0], "release_acceleration": 0.0,
+                             "acceleration_g": float(np.clip(scenario.acceleration_g, a_lo, a_hi)),
+                             "jerk_ramp_time": float(np.clip(scenario.jerk_ramp_time, j_lo, j_hi)), "torque_reserve": 0.0,
+                             **table2_gains(controller, scenario)})
     cases = training_cases(scenario, train, seed)
     if any(c.replan for c in cases):
         raise ArgumentError("frontier: the scenario's [montecarlo] table jitters the picks or the target; the frontier "
@@ -269,7 +290,7 @@ def frontier(
     bar = _bar(progress, trials, done, f"frontier {controller}", "trial")
     while done < trials:
         asked = [study.ask(space) for _ in range(min(batch, trials - done))]
-        tasks = [(scenario, controller, {k: v for k, v in t.params.items() if k in gain_space(controller)}, t.params, cases,
+        tasks = [(scenario, controller, {k: v for k, v in t.params.items() if k in gains}, t.params, cases,
                   str(out / "plans"), intervals) for t in asked]
         results = [_trial_task(a) for a in tasks] if client is None else client.gather(client.map(_trial_task, tasks, pure=False))
         for trial, result in zip(asked, results):  # in trial order: the same history on any cluster
@@ -308,7 +329,7 @@ def _judge(study, scenario, controller: str, heldout: int, seed: int, out: Path,
     bar = _bar(progress, len(front), 0, f"held-out {controller}", "point")
     for t in sorted(front, key=lambda t: t.number):
         choice = _choice(t.params)
-        gains = {k: v for k, v in t.params.items() if k in gain_space(controller)}
+        gains = {k: v for k, v in t.params.items() if k in gain_space(controller, scenario)}
         where = out / "points" / f"{controller}-{t.number:04d}"
         where.mkdir(exist_ok=True)
         plan_file = where / "plan.json"

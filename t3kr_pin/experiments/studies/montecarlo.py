@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from t3kr_pin.errors import ScenarioError, StudyError, T3KRError
-from t3kr_pin.experiments.perturbations import PERTURBATIONS, Perturbations, draw_case
+from t3kr_pin.experiments.perturbations import PERTURBATIONS, draw_case
 from t3kr_pin.experiments.planning import load_plan_for
 from t3kr_pin.experiments.run import plan_scenario, run
 from t3kr_pin.output import replace_atomically
@@ -52,12 +52,14 @@ class MonteCarloStudy:
         plan = {} if self.plan_file is None else {"plan_sha256": hashlib.sha256(Path(self.plan_file).read_bytes()).hexdigest()}
         return {
             "scenario": sc.name, "runs": self.runs, "controllers": list(self.controllers), "seed": self.seed,
-            "perturbations": Perturbations.parse(sc.montecarlo, sc.name).as_dict(),
+            "perturbations": sc.perturbations().as_dict(),
             "motion": [sc.acceleration_g, sc.velocity, sc.jerk_ramp_time, list(sc.home), [list(p) for p in sc.picks],
                        list(sc.target), sc.dwell],
             "plant": dataclasses.asdict(sc.plant), "plant_model": sc.plant_model,
             "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
             **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
+            **({} if sc.is_t3kr else {"robot_spec": dataclasses.asdict(sc.robot_spec), "releases": [list(p) for p in sc.releases],
+                                      "flight_time": sc.flight_time, "model_error": [sc.model_error, sc.link_errors]}),
             **_identified_key(sc.controller_model),
             **plan,  # absent without --plan: earlier studies still resume
         }
@@ -69,7 +71,7 @@ class MonteCarloStudy:
             ScenarioError: a plan file with perturbations that move the picks or the target (each case
                 would need its own plan), or a plan file of another task (:func:`~t3kr_pin.experiments.planning.load_plan_for`).
         """
-        p = Perturbations.parse(self.scenario.montecarlo, self.scenario.name)
+        p = self.scenario.perturbations()
         moved = [n for n, (kind, v) in p.dists if n in ("picks", "target") and v[0] > 0]
         if self.plan_file is not None:
             if moved:
@@ -217,8 +219,8 @@ def montecarlo(study: MonteCarloStudy, out, client=None, resume: bool = False, p
             raise ScenarioError(f"'{out}' already holds a study; pass --resume to complete it or --force to start over")
         meta.write_text(json.dumps(key, indent=1))
         old = []
-    perturb = Perturbations.parse(study.scenario.montecarlo, study.scenario.name)
-    box = T3KR.load().kinematics.workspace_box()
+    perturb = study.scenario.perturbations()
+    box = T3KR.load().kinematics.workspace_box() if study.scenario.is_t3kr else None  # another robot has no box
     cases = [draw_case(study.scenario, perturb, study.seed, k, box) for k in range(study.runs)]
     done = {}
     for r in old:

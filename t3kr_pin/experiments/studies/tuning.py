@@ -37,11 +37,11 @@ from pathlib import Path
 
 import numpy as np
 
-from t3kr_pin.control import controller_class
-from t3kr_pin.experiments.perturbations import Perturbations, draw_case
+from t3kr_pin.control import controller_class, scaled_gains
+from t3kr_pin.experiments.perturbations import draw_case
 from t3kr_pin.experiments.studies.montecarlo import run_case
 
-__all__ = ["SAMPLERS", "OBJECTIVES", "trial_outcome", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
+__all__ = ["baseline_label", "SAMPLERS", "OBJECTIVES", "trial_outcome", "table2_gains", "FAILURE_PENALTY_MM", "gain_space", "score", "TuningResult", "tune", "evaluate", "heldout_rows", "training_cases", "heldout_cases"]
 
 #: Score of a failed case [mm] (see the module docstring).
 FAILURE_PENALTY_MM = 10.0
@@ -49,20 +49,38 @@ FAILURE_PENALTY_MM = 10.0
 _DELTA_RANGE = (1e9, 1e14)
 
 
-def gain_space(controller: str) -> dict[str, tuple[float, float]]:
-    """``gain -> (low, high)`` searched log-uniformly for ``controller``: its declared tuning ranges
-    (:meth:`~t3kr_pin.control.Controller.gain_space`; ÷10 .. ×10 the default, δ over 1e9 .. 1e14).
+def gain_space(controller: str, scenario=None) -> dict[str, tuple[float, float]]:
+    """``gain -> (low, high)`` searched log-uniformly for ``controller`` on ``scenario``'s robot (default the T3KR).
+
+    The T3KR: the declared tuning ranges (:meth:`~t3kr_pin.control.Controller.gain_space`; ÷10 .. ×10 Table 2,
+    δ over 1e9 .. 1e14). Another robot: ÷10 .. ×10 its scaled gains (:func:`~t3kr_pin.control.scaled_gains`), the
+    dimensionless ``ks`` over its declared range, and a gain whose scaled value is 0 (ERISE+'s δ: the paper's was
+    tuned on the T3KR) held at 0, not searched: nothing of the robot sets its scale.
 
     Raises:
         GainError: an unknown controller (listing the valid ones).
     """
-    return controller_class(controller).gain_space()
+    declared = controller_class(controller).gain_space()
+    if scenario is None or scenario.is_t3kr:
+        return declared
+    scaled = scaled_gains(controller, scenario.load_robot())
+    values = {name: float(np.max(scaled.get(name, 0.0))) for name in declared}
+    return {name: (v / 10.0, 10.0 * v) for name, v in values.items() if v > 0}
 
 
-def table2_gains(controller: str) -> dict[str, float]:
-    """``controller``'s declared defaults of the tuned gains (Table 2's where the paper gives them; ERISE+'s δ
-    from the paper's procedure), as :func:`gain_space` names them."""
-    return controller_class(controller).default_gains()
+def table2_gains(controller: str, scenario=None) -> dict[str, float]:
+    """The gains a tuning starts from and its held-out table compares with: on the T3KR ``controller``'s declared
+    defaults (Table 2's where the paper gives them; ERISE+'s δ from the paper's procedure), on another robot of
+    ``scenario`` its scaled gains; as :func:`gain_space` names them."""
+    if scenario is None or scenario.is_t3kr:
+        return controller_class(controller).default_gains()
+    scaled = scaled_gains(controller, scenario.load_robot())
+    return {k: float(np.max(scaled[k])) for k in gain_space(controller, scenario)}
+
+
+def baseline_label(scenario=None) -> str:
+    """How the held-out table names the starting gains: ``"table2"`` on the T3KR, ``"scaled"`` on another robot."""
+    return "table2" if scenario is None or scenario.is_t3kr else "scaled"
 
 
 def score(row: dict) -> float:
@@ -85,8 +103,8 @@ def heldout_cases(scenario, n: int, seed: int):
 def _cases(scenario, n: int, seed: int):
     from t3kr_pin.t3kr.robot import T3KR
 
-    box = T3KR.load().kinematics.workspace_box()
-    p = Perturbations.parse(scenario.montecarlo, scenario.name)
+    box = T3KR.load().kinematics.workspace_box() if scenario.is_t3kr else None  # another robot has no box
+    p = scenario.perturbations()
     return [draw_case(scenario, p, seed, k, box) for k in range(n)]
 
 
@@ -226,14 +244,14 @@ def tune(
 
         raise ArgumentError(f"tune: objective = {objective!r}; expected one of {list(OBJECTIVES)}")
     constrained = objective != "rmse"
-    space = {k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gain_space(controller).items()}
+    space = {k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gain_space(controller, scenario).items()}
     storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
     study = optuna.create_study(
         study_name=f"{scenario.name}-{controller}-train{train}-seed{seed}" + ("" if sampler == "tpe" else f"-{sampler}")
         + ("" if objective == "rmse" else f"-{objective}") + (f"-plans-{plans_label}" if plans else ""),
         storage=storage, load_if_exists=True, direction="minimize", sampler=_sampler(sampler, seed, constrained),
     )
-    defaults = table2_gains(controller)
+    defaults = table2_gains(controller, scenario)
     finished = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if not study.trials:
         study.enqueue_trial(defaults)
