@@ -158,7 +158,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.model:
         sc = sc.replace(plant_model=args.model)
     if args.controller_model:
-        sc = sc.replace(controller_model=_controller_model_option(args.controller_model))
+        sc = (sc.replace(controller_model=_controller_model_option(args.controller_model)) if sc.is_t3kr
+              else sc.with_controller_model(args.controller_model))
     planned, what = None, ""
     if args.plan:
         from t3kr_pin.experiments.planning import load_plan_for
@@ -279,7 +280,8 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
 
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.controller_model:
-        sc = sc.replace(controller_model=_controller_model_option(args.controller_model))
+        sc = (sc.replace(controller_model=_controller_model_option(args.controller_model)) if sc.is_t3kr
+              else sc.with_controller_model(args.controller_model))
     controllers = _controller_list(args.controllers, "--controllers")
     out = _study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the cases finished so far are kept in {out / 'runs.csv'}; rerun with --resume to complete the study"
@@ -585,19 +587,28 @@ def _cmd_export_controller(args: argparse.Namespace) -> int:
     check_directory(args.out, args.force)  # before the work: a wrong --out loses nothing
     sc = _with_gains(load_scenario(args.scenario), args.gains)
     if args.model is not None:
-        sc = sc.replace(controller_model=_controller_model_option(args.model, ExportError, "--model"))
-    params = T3KRParams()
-    ctrl = build_controller(sc, args.controller, params)
-    home = np.array([*sc.home, 0.0])  # the cycle starts and ends there (x, y, z [m], psi [rad])
+        sc = (sc.replace(controller_model=_controller_model_option(args.model, ExportError, "--model")) if sc.is_t3kr
+              else sc.with_controller_model(args.model))
+    if sc.is_t3kr:
+        params = T3KRParams()
+        ctrl = build_controller(sc, args.controller, params)
+        home = np.array([*sc.home, 0.0])  # the cycle starts and ends there (x, y, z [m], psi [rad])
+        gear, limit, start_q = params.gear_ratio, params.joint_torque_limit, T3KR.from_params(params).kinematics.inverse_kinematics(home)
+    else:  # another robot: its closure starts at its home, where its cycle starts
+        robot = sc.load_robot()
+        ctrl = build_controller(sc, args.controller)
+        home, gear, limit, start_q = None, robot.limits.gear_ratio, robot.limits.joint_torque, robot.home
     start = time.perf_counter()
     print(f"t3kr: compiling {args.controller} for C (numba, then LLVM; ~5 s)", file=sys.stderr, flush=True)
     with staged_directory(args.out, args.force) as stage:  # all files or none (a failed build, Ctrl-C)
         ex = export_controller(
-            ctrl, stage, control_period=sc.plant.control_period, gear_ratio=params.gear_ratio,
-            joint_torque_limit=params.joint_torque_limit, velocity_filter_cutoff=sc.plant.velocity_filter_cutoff,
-            pose_guess=home, start_angles=T3KR.from_params(params).kinematics.inverse_kinematics(home), cpu=args.cpu,
-            provenance={"scenario": sc.name, "gains_file": args.gains or "", "controller_model": sc.controller_model,
-                        "arm_inertia_error": sc.plant.arm_inertia_error, "gain_side": sc.gain_side},
+            ctrl, stage, control_period=sc.plant.control_period, gear_ratio=gear,
+            joint_torque_limit=limit, velocity_filter_cutoff=sc.plant.velocity_filter_cutoff,
+            pose_guess=home, start_angles=start_q, cpu=args.cpu,
+            provenance={"scenario": sc.name, "robot": sc.robot_spec.name, "gains_file": args.gains or "",
+                        "controller_model": sc.controller_model,
+                        **({"arm_inertia_error": sc.plant.arm_inertia_error, "gain_side": sc.gain_side} if sc.is_t3kr else
+                           {"model_error": sc.model_error, "link_errors": dict(sc.link_errors)})},
         )
         built = ""
         if not args.no_build:
@@ -618,6 +629,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     check_directory(args.out, args.force)  # before the work: a wrong --out loses nothing
     sc = load_scenario(args.scenario)
     start = time.perf_counter()
+    if not sc.is_t3kr:
+        return _identify_chain(sc, args, start)
     res = identify(sc, seed=args.seed, progress=lambda msg: print(f"t3kr: {msg}", file=sys.stderr, flush=True))
     with staged_directory(args.out, args.force) as stage:  # all files or none
         (stage / "model.toml").write_text(res.model().to_toml(), encoding="utf-8")
@@ -650,6 +663,37 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     c = res.chain
     print(f"closed chain: {len(c.names)} base parameters, cond {c.condition_number:.0f}, LMI-consistent residual "
           f"{c.consistent.cost_pct:+.2f} % vs least squares")
+    print(f"wrote {args.out}/: model.toml, report.csv, report.md, validation_torques.png, excitation.png "
+          f"in {time.perf_counter() - start:.1f} s; use it with [controllers] model = \"identified:{Path(args.out) / 'model.toml'}\"")
+    return 0
+
+
+def _identify_chain(sc, args, start: float) -> int:
+    """``t3kr identify`` of a scenario whose robot is a loaded chain: its base parameters and the consistent model."""
+    from t3kr_pin import plots
+    from t3kr_pin.experiments.identify_chain import chain_report_markdown, chain_report_rows, identify_chain
+    from t3kr_pin.output import staged_directory
+
+    res = identify_chain(sc, seed=args.seed, progress=lambda msg: print(f"t3kr: {msg}", file=sys.stderr, flush=True))
+    with staged_directory(args.out, args.force) as stage:  # all files or none
+        (stage / "model.toml").write_text(res.model().to_toml(), encoding="utf-8")
+        _write_csv(stage / "report.csv", chain_report_rows(res))
+        (stage / "report.md").write_text(chain_report_markdown(res), encoding="utf-8")
+        t, measured, predicted = res.figures_data
+        plots.identification_validation(t, measured, predicted, res.validation["identified"][1],
+                                        title=f"{sc.name}: cross-validation on the pick-and-throw cycle").savefig(
+            stage / "validation_torques.png", dpi=110)
+        te, qe, Xe = res.excitation_data
+        plots.excitation(te, qe, Xe, title=f"the chosen excitation, one period (cond(W_base) {min(res.candidate_conditions):.3g})").savefig(
+            stage / "excitation.png", dpi=110)
+    for note in res.notes:
+        print(f"t3kr: note: {note}", file=sys.stderr)
+    rel = res.estimate.rel_std_pct
+    print(f"{sc.name} ({res.robot}): {res.base.size} base parameters, cond(W_base) {res.condition_number:.3g}; {len(res.base_names)} "
+          f"essential, %sigma median {np.median(rel):.2f}, largest {rel.max():.2f}")
+    print("cycle torque error (cross-validation): " + ", ".join(f"{k} {v[1]:.2f} %" for k, v in res.validation.items()))
+    print("mass matrix vs the true chain's: " + ", ".join(f"{k} median {100 * v[0]:.2f} %, max {100 * v[1]:.2f} %"
+                                                         for k, v in res.mass_matrix_error.items()))
     print(f"wrote {args.out}/: model.toml, report.csv, report.md, validation_torques.png, excitation.png "
           f"in {time.perf_counter() - start:.1f} s; use it with [controllers] model = \"identified:{Path(args.out) / 'model.toml'}\"")
     return 0

@@ -219,13 +219,14 @@ def identification_validation(t, measured, predicted, error_pct: float, title="C
     """Measured and predicted joint torques [N·m] against time [s] (one panel per joint, the error below each).
 
     Args:
-        t: Times [s] (m,); measured, predicted: torques (m, 4) [N·m, joint side].
+        t: Times [s] (m,); measured, predicted: torques (m, n) [N·m, joint side].
         error_pct: The RMS error in % of the RMS torque, for the title.
         title: Figure title.
     """
-    fig = Figure(figsize=(10, 8))
-    axes = fig.subplots(4, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]})
-    for j in range(4):
+    n = measured.shape[1]
+    fig = Figure(figsize=(10, 2 * n))
+    axes = fig.subplots(n, 2, sharex=True, gridspec_kw={"width_ratios": [3, 2]}, squeeze=False)
+    for j in range(n):
         axes[j, 0].plot(t, measured[:, j], color="k", lw=1.4, label="measured (filtered)")
         axes[j, 0].plot(t, predicted[:, j], color="tab:orange", lw=0.8, ls="--", label="identified model")
         axes[j, 1].plot(t, measured[:, j] - predicted[:, j], color="tab:red", lw=0.7)
@@ -245,19 +246,20 @@ def excitation(t, q, X, title="Optimised excitation") -> Figure:
     """The exciting motion: joint angles [rad] and the TCP position [m] against time [s].
 
     Args:
-        t: Times [s] (m,); q: joint angles (m, 4) [rad]; X: TCP poses (m, 4) [m, rad].
+        t: Times [s] (m,); q: joint angles (m, n) [rad]; X: tool positions (m, 3) or T3KR poses (m, 4) [m, rad].
         title: Figure title.
     """
     fig = Figure(figsize=(10, 5))
     a, b = fig.subplots(1, 2)
-    for j in range(4):
+    for j in range(q.shape[1]):
         a.plot(t, q[:, j], lw=1.0, label=f"$q_{j + 1}$")
     a.set_xlabel("t [s]")
     a.set_ylabel("joint angle [rad]")
     a.legend(fontsize=8)
     for i, name in enumerate(("x", "y", "z")):
         b.plot(t, X[:, i], lw=1.0, label=name)
-    b.plot(t, X[:, 3], lw=1.0, ls="--", label="ψ [rad]")
+    if X.shape[1] > 3:  # the T3KR's nacelle angle
+        b.plot(t, X[:, 3], lw=1.0, ls="--", label="ψ [rad]")
     b.set_xlabel("t [s]")
     b.set_ylabel("TCP [m]")
     b.legend(fontsize=8)

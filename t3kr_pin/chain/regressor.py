@@ -29,14 +29,14 @@ import scipy.linalg
 from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.errors import ParameterError
 
-__all__ = ["ChainRegressor", "BaseParameters", "INERTIAL_NAMES", "base_parameters"]
+__all__ = ["ChainRegressor", "BaseParameters", "INERTIAL_NAMES", "base_parameters", "body_names"]
 
 #: The ten inertial parameters of a body, in Pinocchio's ``toDynamicParameters`` order.
 INERTIAL_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 _UNITS = {"m": "kg", "mx": "kg*m", "my": "kg*m", "mz": "kg*m", "rotor": "kg*m^2", "fc": "N*m", "fv": "N*m*s/rad"}
 
 
-def _body_names(model: pin.Model) -> list[str]:
+def body_names(model: pin.Model) -> list[str]:
     """A name per joint 1..njoints−1: the first link (BODY frame) it carries, else the joint's own name."""
     names = []
     for j in range(1, model.njoints):
@@ -74,7 +74,7 @@ class ChainRegressor:
         self._nb = self._model.njoints - 1
         self._idx_v = np.asarray(base.idx_v)
         n = len(self._idx_v)
-        bodies = [f"{b}.{p}" for b in _body_names(self._model) for p in INERTIAL_NAMES]
+        bodies = [f"{b}.{p}" for b in body_names(self._model) for p in INERTIAL_NAMES]
         motors = [f"{m}.{p}" for m in base.actuated for p in ("rotor", "fc", "fv")]
         self._payload_point = None
         if base.payload_frame is not None:

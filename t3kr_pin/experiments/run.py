@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from t3kr_pin.chain.identified import cached_identified_chain_model
 from t3kr_pin.errors import ScenarioError, SimulationError, T3KRError
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
@@ -160,9 +161,13 @@ def controller_dynamics(scenario: Scenario, params: T3KRParams | None = None):
 
     The T3KR (``params``): ``"codourey"`` and ``"exact"`` carry the plant's ``arm_inertia_error`` on I_arm
     (the paper's model error); an ``"identified:PATH"`` model is the file's constants as they are. Another
-    robot: its exact model with ``robot.model_error`` / ``robot.link_errors`` on its bodies' masses and inertias.
+    robot: its exact model with ``robot.model_error`` / ``robot.link_errors`` on its bodies' masses and inertias, or an
+    ``"identified:PATH"`` chain model (:class:`~t3kr_pin.chain.identified.IdentifiedChainModel`) as it is.
     """
     if not scenario.is_t3kr:
+        path = identified_path(scenario.controller_model)
+        if path is not None:  # the identified inertias as they are, like the T3KR's identified model
+            return cached_identified_chain_model(path).dynamics(scenario.load_robot())
         return scenario.load_robot().dynamics_with_error(scenario.model_error, scenario.link_errors)
     params = params or T3KRParams()
     name = scenario.controller_model

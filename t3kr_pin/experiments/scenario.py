@@ -13,7 +13,7 @@ from t3kr_pin.errors import ScenarioError, T3KRError
 from t3kr_pin.experiments.perturbations import Perturbations, chain_defaults
 from t3kr_pin.params import IdentificationParams, PlantParams, T3KRParams
 from t3kr_pin.robots import ROBOTS, RobotSpec, plant_defaults
-from t3kr_pin.t3kr.identified import identified_path, resolve_identified
+from t3kr_pin.t3kr.identified import IDENTIFIED_PREFIX, identified_path, resolve_identified
 
 __all__ = ["Scenario", "load_scenario", "load_gains", "shipped_plan", "PAPER_SCENARIOS", "SHIPPED_SCENARIOS", "SHIPPED_GAINS",
            "SHIPPED_PLANS"]
@@ -109,6 +109,26 @@ class Scenario:
     def is_t3kr(self) -> bool:
         """Whether the scenario's robot is the T3KR (its planner, models and the paper's gains)."""
         return self.robot_spec.is_t3kr
+
+    def with_controller_model(self, name: str, base: str | Path | None = None) -> Scenario:
+        """A copy whose controllers run model ``name``: the T3KR's ``"codourey"``, ``"exact"`` or ``"identified:PATH"``, another
+        robot's ``"exact"`` or ``"identified:PATH"`` (its ``t3kr identify`` file); a relative ``PATH`` against ``base``
+        (default the current folder), the file read and checked now.
+
+        Raises:
+            ScenarioError: a name the robot has no model of, or a missing, bad or other robot's model file.
+        """
+        valid = ("codourey", "exact") if self.is_t3kr else ("exact",)
+        if name not in valid and identified_path(name) is None:
+            raise ScenarioError(f"{self.name}: controller model {name!r}; expected {' or '.join(valid)} or identified:PATH (a "
+                                "`t3kr identify` model.toml)")
+        if identified_path(name) is not None:
+            base = Path.cwd() if base is None else Path(base)
+            try:
+                name = resolve_identified(name, base) if self.is_t3kr else resolve_chain_model(name, base, self.load_robot())
+            except T3KRError as err:
+                raise ScenarioError(f"{self.name}: controller model {name!r}: {err}") from None
+        return self.replace(controller_model=name)
 
     def perturbations(self, where: str | None = None) -> Perturbations:
         """The ``[montecarlo]`` table's distributions (:mod:`~t3kr_pin.experiments.perturbations`): the T3KR's defaults, or
@@ -209,7 +229,7 @@ def load_scenario(source: str | Path) -> Scenario:
     _check_identification_controller(ip.controller, where)
     _check_gains(f.gains, where, robot_value)
     controller_model = _controller_model(f.controllers.model if spec.is_t3kr or "model" in f.controllers.model_fields_set
-                                         else "exact", source, where)
+                                         else "exact", source, where, robot_value)
     out = Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
         description=f.description,
@@ -318,9 +338,9 @@ def _check_chain_tables(f, given_plant: set, where: str) -> None:
     if "arm_inertia_error" in given_plant:
         raise ScenarioError(f"{where}: plant.arm_inertia_error is the T3KR's I_arm error; {name}'s controllers' model error "
                             "is robot.model_error (every body) or robot.link_errors (per link)")
-    if "model" in f.controllers.model_fields_set and f.controllers.model != "exact":
+    if "model" in f.controllers.model_fields_set and f.controllers.model != "exact" and identified_path(f.controllers.model) is None:
         raise ScenarioError(f"{where}: controllers.model = {f.controllers.model!r}: {name} has the 'exact' model (with "
-                            "robot.model_error); 'codourey' and identified models are the T3KR's")
+                            "robot.model_error) or an identified one ('identified:PATH', from t3kr identify); 'codourey' is the T3KR's")
     if "gain_side" in f.controllers.model_fields_set:
         raise ScenarioError(f"{where}: controllers.gain_side is for the paper's Table 2 gains of the T3KR; {name}'s gains are "
                             "joint side, scaled to its inertia (t3kr_pin.control.scaled_gains) or given in [gains.NAME]")
@@ -342,15 +362,31 @@ def _params_of(table, params_cls, section: str, where: str, skip=()):
         raise ScenarioError(f"{where}: [{section}]: {err}") from None
 
 
-def _controller_model(name: str, source, where: str) -> str:
-    """The controllers' model name, an ``identified:PATH`` resolved against the scenario file's folder and read once."""
+def _controller_model(name: str, source, where: str, robot=None) -> str:
+    """The controllers' model name, an ``identified:PATH`` resolved against the scenario file's folder and read once
+    (for ``robot`` other than the T3KR, a chain's model file that must fit it)."""
     if identified_path(name) is None:
         return name
     shipped = isinstance(source, str) and source in SHIPPED_SCENARIOS
+    base = Path.cwd() if shipped else Path(source).resolve().parent
     try:
-        return resolve_identified(name, Path.cwd() if shipped else Path(source).resolve().parent)
+        return resolve_identified(name, base) if robot is None else resolve_chain_model(name, base, robot)
     except T3KRError as err:
         raise ScenarioError(f"{where}: controllers.model = {name!r}: {err}") from None
+
+
+def resolve_chain_model(name: str, base, robot) -> str:
+    """``"identified:PATH"`` of a chain's model file (``t3kr identify`` on a loaded chain), ``PATH`` made absolute
+    against the folder ``base``, the file read and checked to fit ``robot``.
+
+    Raises:
+        ModelFileError: the file is missing or bad, or it is another robot's.
+    """
+    from t3kr_pin.chain.identified import load_identified_chain_model
+
+    path = (Path(base) / identified_path(name).expanduser()).resolve()
+    load_identified_chain_model(path).dynamics(robot)
+    return IDENTIFIED_PREFIX + str(path)
 
 
 @functools.lru_cache(maxsize=1)

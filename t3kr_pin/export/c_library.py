@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 from numba import carray, njit, types
 
+from t3kr_pin.chain.compiled import ChainDynamics
 from t3kr_pin.errors import ExportError
 from t3kr_pin.jit import FASTMATH
 from t3kr_pin.signals import ModelPoint
@@ -60,10 +61,11 @@ class _Field:
 
     name: str  # C member name
     values: np.ndarray  # initial value, its shape is the member's
-    ctype: str  # "double" or "int64_t"
+    ctype: str  # "double", "int64_t" or "uint8_t"
     scalar: bool  # a NamedTuple's float/int field: the kernel reads element 0
     section: str  # gains, model, configuration, state, scratch, output
     note: str = ""
+    initial: bool = False  # a state member the struct starts with its value (a warm start), not zeros
 
 
 @dataclass(frozen=True)
@@ -115,7 +117,9 @@ def _ctype(path, arr: np.ndarray) -> str:
         return "double"
     if arr.dtype == np.int64:
         return "int64_t"
-    raise ExportError(f"export: {'.'.join(path)} has dtype {arr.dtype}; expected float64 or int64")
+    if arr.dtype == np.bool_:  # numba's booleans are one byte
+        return "uint8_t"
+    raise ExportError(f"export: {'.'.join(path)} has dtype {arr.dtype}; expected float64, int64 or bool")
 
 
 class _Builder:
@@ -152,7 +156,8 @@ class _Builder:
             self.fields[first] = dataclasses.replace(self.fields[first], note=note)
 
     def signature(self):
-        P = {"double": types.CPointer(types.float64), "int64_t": types.CPointer(types.int64)}
+        P = {"double": types.CPointer(types.float64), "int64_t": types.CPointer(types.int64),
+             "uint8_t": types.CPointer(types.boolean)}
         ptr = types.CPointer(types.float64)
         args = [P[f.ctype] for f in self.fields] + [types.float64, ptr, ptr, ptr, ptr, types.int32]
         return types.int32(*args)
@@ -176,19 +181,30 @@ def _t3kr_point(cmodel, q0, X0):
     return sk.t3kr_ctrl_begin(cmodel, q0, X0)
 
 
+@njit(cache=True)
+def _chain_point(cmodel, q0, P0):
+    """A chain controller model's work (scratch and closure warm start), built as the loop builds it."""
+    return sk.chain_ctrl_begin(cmodel, q0, P0)
+
+
 def _model_of(controller, law):
-    """``(cmodel, payload [kg], description)`` of the controller's compiled T3KR model (``cmodel`` None for a law without one)."""
+    """``(cmodel, payload [kg], description, kind)`` of the controller's compiled model: a T3KR closed form
+    (``"closed_form"``) or any loaded chain's :class:`~t3kr_pin.chain.compiled.ChainDynamics` (``"chain"``);
+    ``cmodel`` None for a law without one."""
     if law.model_point == ModelPoint.NONE:
-        return None, 0.0, "none"
+        return None, 0.0, "none", "closed_form"
     model = getattr(controller, "model", None)
+    if isinstance(model, ChainDynamics):
+        return model.data, float(model.payload), f"exact chain ({model.source})", "chain"
     form = getattr(model, "compiled_form", None)
     if form is None:
         raise ExportError(
             f"export: controller {getattr(controller, 'name', type(controller).__name__)}'s model {type(model).__name__} "
-            "has no compiled T3KR form; the C export covers the T3KR closed-form models (codourey, exact)"
+            "has no compiled form; the C export covers the T3KR closed-form models (codourey, exact) and any loaded "
+            "chain's compiled dynamics (ChainDynamics)"
         )
     cf = form()
-    return sk.ControllerModel(cf.geometry, cf.mass), float(cf.payload), str(getattr(model, "name", type(model).__name__))
+    return sk.ControllerModel(cf.geometry, cf.mass), float(cf.payload), str(getattr(model, "name", type(model).__name__)), "closed_form"
 
 
 def _ir_module(disp, sig):
@@ -287,7 +303,8 @@ def export_controller(
     Args:
         controller: A controller of :mod:`t3kr_pin.control` with a compiled law (PD, FFPD, PD+, CT,
             RISE, ERISE+, or your own :class:`~t3kr_pin.control.base.LawController`); a model-based one
-            must carry a T3KR closed-form model (Codourey or the exact closed form), which is baked in.
+            must carry a compiled model, which is baked in: a T3KR closed form (Codourey or the exact one) or any
+            loaded chain's :class:`~t3kr_pin.chain.compiled.ChainDynamics` (its closure warm-started at home).
         out_dir: The folder to write (created; existing files of the same names are replaced).
         control_period: The sampling period ``T`` [s] the rate estimate divides by (0.4 ms in the paper).
         gear_ratio: The reduction ratio ``N`` (motor torque = joint torque / N), documented in the header.
@@ -296,9 +313,11 @@ def export_controller(
         velocity_filter_cutoff: Cut-off [Hz] of the first-order filter on the rate estimate (0: none),
             as :class:`~t3kr_pin.params.PlantParams` sets it.
         pose_guess: The TCP pose ``(x, y, z, ψ)`` [m, rad] (base frame) the first forward kinematics
-            starts from, near where the robot starts; required for a model-based law (the CLI passes
-            the scenario's home). Later steps start from the last pose.
-        start_angles: Joint angles [rad] at ``pose_guess``: the example program holds them (default zeros).
+            starts from, near where the robot starts; required for a model-based law on the T3KR (the CLI
+            passes the scenario's home). Later steps start from the last pose. For a chain: its closed tree
+            configuration (nq,) (default the model's home).
+        start_angles: Joint angles [rad] at ``pose_guess``: the example program holds them (default zeros; a
+            chain's home).
         cpu: LLVM CPU of the object: ``"native"`` (this machine's, the default), ``"generic"``, this
             machine's CPU name, or on x86-64 a micro-architecture level (``"x86-64"`` … ``"x86-64-v4"``).
             The LLVM IR is written too, to emit the object for another target.
@@ -323,10 +342,21 @@ def export_controller(
     n = model.n if model is not None else (arrays[0].shape[0] if arrays else 0)
     if n < 1:
         raise ExportError(f"export: controller {cname}'s joint count is unknown (no model and no per-joint gain)")
-    cmodel, payload, model_name = _model_of(controller, law)
+    cmodel, payload, model_name, kind = _model_of(controller, law)
     b = _Builder()
     b.bind("gains", gains, "gains", "gains", f"the law's {type(gains).__name__}")
-    if cmodel is not None:
+    if cmodel is not None and kind == "chain":
+        P0 = np.asarray(controller.model.home_tree if pose_guess is None else pose_guess, dtype=float)
+        if P0.shape != (cmodel.nq,) or not np.isfinite(P0).all():
+            raise ExportError(f"export: pose_guess = {pose_guess!r}; expected the chain's closed tree configuration ({cmodel.nq} values)")
+        q0 = controller.model.home if start_angles is None else np.asarray(start_angles, dtype=float)
+        b.bind("cmodel", cmodel, "model", "model", "the chain's arrays (t3kr_pin.chain.kernels.ChainData, SI units)")
+        b.bind("point", _chain_point(cmodel, np.asarray(q0, dtype=float), P0), "point", "state",
+               "the closure's warm start and scratch (t3kr_pin.chain.kernels.ChainWork)")
+        # the whole work starts as built: the closed configuration, its kinematics and the validity flags
+        b.fields = [dataclasses.replace(f, initial=True) if f.name.startswith("point_") else f for f in b.fields]
+        start_angles = q0
+    elif cmodel is not None:
         if pose_guess is None:
             raise ExportError(f"export: controller {cname} evaluates a model: give pose_guess, the TCP pose (x, y, z, psi) [m, rad] near the start")
         X0 = np.asarray(pose_guess, dtype=float)
@@ -334,7 +364,7 @@ def export_controller(
             raise ExportError(f"export: pose_guess = {pose_guess!r}; expected 4 finite values (x, y, z [m], psi [rad])")
         b.bind("cmodel", cmodel, "model", "model", "closed-form T3KR: geometry [m, rad], mass constants [kg, kg m^2, m/s^2]")
         b.bind("point", _t3kr_point(cmodel, np.zeros(n), X0), "point", "state", "the model's scratch (kinematics, Jacobians)")
-        b.fields = [dataclasses.replace(f, note="the pose [m, rad] its forward kinematics starts from: the last one")
+        b.fields = [dataclasses.replace(f, note="the pose [m, rad] its forward kinematics starts from: the last one", initial=True)
                     if f.name == "point_X" else f for f in b.fields]
     else:
         b.lines.append("    cmodel = 0.0\n    point = 0.0")
@@ -352,7 +382,7 @@ def export_controller(
         b.bind(var, np.zeros(shape), f"scratch_{var}", "scratch")
     b.bind("tau", np.zeros(n), "tau", "output", "the last commanded joint torque [N m]")
     src = b.source()
-    sample = sk.control_sample_for(law.step, law.model_point, "closed_form")
+    sample = sk.control_sample_for(law.step, law.model_point, kind)
     ns = dict(b.namespace, SAMPLE=sample)
     t0 = time.perf_counter()
     exec(compile(src, f"<t3kr export {cname}>", "exec"), ns)
@@ -521,8 +551,8 @@ def _initializer(f: _Field) -> str:
 def _wrapper(fields: list[_Field], facts: dict) -> str:
     n = facts["dof"]
     args = ", ".join(("&c->" + f.name) if f.scalar else (f"&c->{f.name}" + "[0]" * f.values.ndim) for f in fields)
-    protos = ", ".join(("double *" if f.ctype == "double" else "int64_t *") for f in fields)
-    init = "\n".join(f"    .{f.name} = {_initializer(f)}," for f in fields if f.section in ("gains", "model", "configuration") or f.name == "point_X")
+    protos = ", ".join(f"{f.ctype} *" for f in fields)
+    init = "\n".join(f"    .{f.name} = {_initializer(f)}," for f in fields if f.section in ("gains", "model", "configuration") or f.initial)
     return f"""/* t3kr_ctrl.c: the C interface of the exported {facts['controller']} controller (generated by t3kr-pin; do not edit).
  * The law itself is t3kr_ctrl_kernel.o: the simulator's compiled controller sample, emitted by LLVM. */
 #include "t3kr_ctrl.h"

@@ -22,14 +22,13 @@ kept in the file for laws that do.
 
 from __future__ import annotations
 
-import functools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from t3kr_pin.chain.identified import per_file_version, read_model_file
 from t3kr_pin.errors import ModelFileError, T3KRError
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LUMPED_UNITS, LumpedDynamics
@@ -98,17 +97,7 @@ def load_identified_model(path: str | Path) -> IdentifiedModel:
         ModelFileError: a missing or unreadable file, malformed TOML, another format, or a missing,
             non-finite or negative constant (one line naming the file, the key and what was expected).
     """
-    path = Path(path)
-    where = f"identified model '{path}'"
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelFileError(f"{where} does not exist (write one with `t3kr identify SCENARIO --out DIR`)") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ModelFileError(f"{where} cannot be read: {err}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ModelFileError(f"{where}: malformed TOML: {err}") from None
-    return _parse(data, where)
+    return _parse(*read_model_file(path))
 
 
 def _parse(data: dict, where: str) -> IdentifiedModel:
@@ -151,19 +140,8 @@ def _parse(data: dict, where: str) -> IdentifiedModel:
     return model
 
 
-@functools.lru_cache(maxsize=32)
-def _cached(path: str, mtime_ns: int, size: int) -> IdentifiedModel:
-    return load_identified_model(path)
-
-
-def cached_identified_model(path: str | Path) -> IdentifiedModel:
-    """:func:`load_identified_model` of ``path``, read once per file version (path, modification time, size)."""
-    p = Path(path)
-    try:
-        st = p.stat()
-    except OSError:
-        return load_identified_model(p)  # raises the ModelFileError
-    return _cached(str(p), st.st_mtime_ns, st.st_size)
+#: :func:`load_identified_model`, read once per file version (path, modification time, size).
+cached_identified_model = per_file_version(load_identified_model)
 
 
 def identified_path(name: str) -> Path | None:

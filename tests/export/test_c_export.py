@@ -95,14 +95,20 @@ def test_exported_torques_equal_the_simulators(recorded, compiler, tmp_path, sce
     assert not rec.failed, rec.failure
     res = rec.result
     ex = _export(sc, name, tmp_path / name)
+    assert_replays(ex, compiler, res, ref, f"{name} on {scenario}")
+    assert np.abs(res.tau_cmd).max() > 1.0  # the run commanded real torques (N m), not zeros
+
+
+def assert_replays(ex, compiler, res, ref, label: str) -> None:
+    """The export ``ex``, built and driven with the run ``res``'s measured angles and the reference ``ref``, gives the
+    run's commanded torques to 1e-9 relative on every sample (each sample scaled by its largest torque)."""
     build(ex.directory, targets=("lib",), cc=compiler)
     lib = Library(ex.directory)
     tau, status = lib.drive(lib.new(), res.t, res.q_meas, ref.q, ref.qd, ref.qdd)
     assert (status == 0).all(), f"statuses {np.unique(status)}"
     scale = np.maximum(np.abs(res.tau_cmd).max(axis=1), 1e-6 * np.abs(res.tau_cmd).max())
     rel = np.abs(tau - res.tau_cmd).max(axis=1) / scale
-    assert rel.max() <= 1e-9, f"{name} on {scenario}: worst relative difference {rel.max():.2e} at sample {rel.argmax()}"
-    assert np.abs(res.tau_cmd).max() > 1.0  # the run commanded real torques (N m), not zeros
+    assert rel.max() <= 1e-9, f"{label}: worst relative difference {rel.max():.2e} at sample {rel.argmax()}"
 
 
 def test_two_controllers_side_by_side_keep_their_own_state(recorded, compiler, tmp_path):

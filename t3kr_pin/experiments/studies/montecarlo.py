@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from t3kr_pin.chain.identified import cached_identified_chain_model
 from t3kr_pin.errors import ScenarioError, StudyError, T3KRError
 from t3kr_pin.experiments.perturbations import PERTURBATIONS, draw_case
 from t3kr_pin.experiments.planning import load_plan_for
@@ -60,7 +61,7 @@ class MonteCarloStudy:
             **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
             **({} if sc.is_t3kr else {"robot_spec": dataclasses.asdict(sc.robot_spec), "releases": [list(p) for p in sc.releases],
                                       "flight_time": sc.flight_time, "model_error": [sc.model_error, sc.link_errors]}),
-            **_identified_key(sc.controller_model),
+            **_identified_key(sc.controller_model, sc.is_t3kr),
             **plan,  # absent without --plan: earlier studies still resume
         }
 
@@ -81,10 +82,15 @@ class MonteCarloStudy:
         return None if moved else plan_scenario(self.scenario)
 
 
-def _identified_key(model: str) -> dict:
-    """An identified model's constants (a study resumes only on the same model file content)."""
+def _identified_key(model: str, t3kr: bool = True) -> dict:
+    """An identified model's values (a study resumes only on the same model file content)."""
     path = identified_path(model)
-    return {} if path is None else {"controller_constants": cached_identified_model(path).constants}
+    if path is None:
+        return {}
+    if t3kr:
+        return {"controller_constants": cached_identified_model(path).constants}
+    m = cached_identified_chain_model(path)
+    return {"controller_bodies": {k: list(v) for k, v in m.bodies.items()}, "controller_motors": {k: list(v) for k, v in m.motors.items()}}
 
 
 def _with_masses(planned, masses):
