@@ -14,6 +14,7 @@ nav:
   - Assumptions and the model: assumptions.md
   - Trajectories and planners: trajectories.md
   - Using the library: use.md
+  - Your robot in a scenario: robots.md
   - Viewer and notebooks: viewer.md
   - Layout and layers: layout.md
   - Speed: speed.md
