@@ -26,7 +26,7 @@ from mujoco_comparison import CALLS_PER_STEP, MujocoRun
 from t3kr_pin import PlantParams, load_closed_chain
 from t3kr_pin.chain.compiled import ChainDynamics
 from t3kr_pin.control import PD
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import joint_motion
 
 KP, KD = 200.0, 5.0
@@ -50,20 +50,20 @@ def bench(name: str) -> None:
     n = len(ref)
     pd = PD(kp=KP, kd=KD, dof=dyn.n)
     print(f"\n{name}: {chain}\n  {ref.t[-1]:.3f} s, {n} periods of {T * 1e3:g} ms; joint PD {KP:g} / {KD:g}")
-    conv = simulate(ref, pd, model=dyn, plant=dataclasses.replace(nominal, substeps=64))
-    conv32 = simulate(ref, pd, model=dyn, plant=dataclasses.replace(nominal, substeps=32))
+    conv = simulate(Plant.of(dyn, dataclasses.replace(nominal, substeps=64)), ref, pd)
+    conv32 = simulate(Plant.of(dyn, dataclasses.replace(nominal, substeps=32)), ref, pd)
     print(f"  converged reference: 64 RK4 substeps (32 differ from it by {np.abs(conv32.q - conv.q).max():.1e} rad)")
     short = ref.head(0.05)
-    simulate(ref, pd, model=dyn, plant=nominal)  # compile, or load from the cache
+    simulate(Plant.of(dyn, nominal), ref, pd)  # compile, or load from the cache
     runs = {f"MuJoCo {k}, {T * 1e3:g} ms step": MujocoRun(chain, ref, k, T, dyn.torque_limit, 1, KP, KD) for k in CALLS_PER_STEP}
     for r in runs.values():
         r.run()
     walls = {k: [] for k in ["project (RK4, exact closed chain)", *runs]}
     for _ in range(ROUNDS):
         t0 = time.perf_counter()
-        res = simulate(ref, pd, model=dyn, plant=nominal)
+        res = simulate(Plant.of(dyn, nominal), ref, pd)
         t1 = time.perf_counter()
-        simulate(short, pd, model=dyn, plant=nominal)
+        simulate(Plant.of(dyn, nominal), short, pd)
         t2 = time.perf_counter()
         walls["project (RK4, exact closed chain)"].append(((t1 - t0) - (t2 - t1)) / (n - len(short)))
         for k, r in runs.items():

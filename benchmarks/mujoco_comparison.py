@@ -30,7 +30,8 @@ from numba.extending import intrinsic
 from t3kr_pin import T3KR, ClosedChain, PlantParams, export_mjcf
 from t3kr_pin.control import PD
 from t3kr_pin.experiments import load_scenario, plan_scenario
-from t3kr_pin.sim import simulate
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.sim import Plant, simulate
 
 KP, KD = 33000.0, 220.0  # joint PD [N m/rad], [N m s/rad]
 ROUNDS = 7
@@ -196,12 +197,12 @@ def main() -> None:
     print(f"scenario 1, {ref.t[-1]:.3f} s, {n} steps of {T * 1e3:g} ms; joint PD {KP:g} / {KD:g}; torque limit {limit:g} N m (joint)")
 
     print("converged reference: the project's plant with 64 RK4 substeps ...", flush=True)
-    conv = simulate(ref, pd, plant=dataclasses.replace(nominal, substeps=64))
-    conv32 = simulate(ref, pd, plant=dataclasses.replace(nominal, substeps=32))
+    conv = simulate(Plant.of(T3KRParams(), dataclasses.replace(nominal, substeps=64)), ref, pd)
+    conv32 = simulate(Plant.of(T3KRParams(), dataclasses.replace(nominal, substeps=32)), ref, pd)
     print(f"  (32 vs 64 substeps differ by {1e3 * np.abs(conv32.q - conv.q).max():.1e} mrad)")
 
     short = ref.head(0.05)
-    simulate(ref, pd, plant=nominal)  # compile or load from the cache
+    simulate(Plant.of(T3KRParams(), nominal), ref, pd)  # compile or load from the cache
     # MuJoCo's step = the control period, and 4 steps per period (ctrl held over them)
     variants = [(name, 1) for name in CALLS_PER_STEP] + [("Euler", 4), ("implicitfast", 4)]
     runs = {
@@ -212,9 +213,9 @@ def main() -> None:
     walls = {name: [] for name in ["project"] + list(runs)}
     for _ in range(ROUNDS):
         t0 = time.perf_counter()
-        res = simulate(ref, pd, plant=nominal)
+        res = simulate(Plant.of(T3KRParams(), nominal), ref, pd)
         t1 = time.perf_counter()
-        simulate(short, pd, plant=nominal)
+        simulate(Plant.of(T3KRParams(), nominal), short, pd)
         t2 = time.perf_counter()
         walls["project"].append(((t1 - t0) - (t2 - t1)) / (n - len(short)))  # per step, fixed setup removed
         for name, r in runs.items():

@@ -13,7 +13,8 @@ from _machine import machine, median_s
 
 from t3kr_pin import T3KR, PlantParams, SimulationError
 from t3kr_pin.control import make_controller
-from t3kr_pin.sim import simulate
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, fly, plan_cycle, sampled_release_misses, time_optimal_cycle
 
 
@@ -53,7 +54,7 @@ def main() -> None:
             for name, r in cycles.items():
                 ct = make_controller("ct", dyn_cf, kp=wn**2, kd=2 * wn)
                 try:
-                    res = simulate(r, ct, plant=PlantParams().nominal(), inform_payload=True)
+                    res = simulate(Plant.of(T3KRParams(), PlantParams().nominal()), r, ct, inform_payload=True)
                 except SimulationError as err:
                     print(f"   CT {wn:.0f} rad/s on {name}: failed ({err})")
                     continue

@@ -17,8 +17,9 @@ from numba import njit
 
 from t3kr_pin import T3KR
 from t3kr_pin.experiments import build_controller, load_scenario, plan_scenario
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.sim import kernels as sk
-from t3kr_pin.sim import simulate
 from t3kr_pin.t3kr import dynamics_kernels as dk
 from t3kr_pin.t3kr import kinematics_kernels as kk
 
@@ -88,13 +89,13 @@ def main() -> None:
     cycle, n = float(ref.t[-1]), len(ref)
     for name in ("erise+", "ffpd", "rise"):
         c = build_controller(sc, name)
-        res = simulate(ref, c, plant=sc.plant, seed=sc.seed)  # compile or load from the cache
-        wall = median_s(lambda: simulate(ref, c, plant=sc.plant, seed=sc.seed), repeat=7)
+        res = simulate(Plant.of(T3KRParams(), sc.plant), ref, c, seed=sc.seed)  # compile or load from the cache
+        wall = median_s(lambda: simulate(Plant.of(T3KRParams(), sc.plant), ref, c, seed=sc.seed), repeat=7)
         print(f"{name:7s}: {cycle:.3f} s cycle ({n} control steps) in {wall * 1e3:.0f} ms median -> "
               f"{cycle / wall:.1f}x real time, {wall / n * 1e6:.1f} us per step ({res.loop} loop)")
     c = build_controller(sc, "erise+")
     short = ref.head(0.4)
-    wall = median_s(lambda: simulate(short, c, plant=sc.plant, seed=sc.seed, compiled=False), repeat=3)
+    wall = median_s(lambda: simulate(Plant.of(T3KRParams(), sc.plant), short, c, seed=sc.seed, compiled=False), repeat=3)
     print(f"erise+ Python loop (same kernels, one call each): {len(short)} steps in {wall * 1e3:.0f} ms -> "
           f"{float(short.t[-1]) / wall:.1f}x real time, {wall / len(short) * 1e6:.1f} us per step")
 
@@ -107,9 +108,9 @@ def main() -> None:
     print(f"  per ERISE+ step: plant RK4 {rk_us:.2f} + pose at the sample {fk_us:.2f} + controller model "
           f"{fk_us + terms_us:.2f} = {rk_us + 2 * fk_us + terms_us:.2f} us; the rest is the loop (sensor, law, records)")
 
-    base = simulate(ref, c, plant=sc.plant, seed=sc.seed).metrics()
+    base = simulate(Plant.of(T3KRParams(), sc.plant), ref, c, seed=sc.seed).metrics()
     for sub in (2, 4):
-        m = simulate(ref, c, plant=dataclasses.replace(sc.plant, substeps=sub), seed=sc.seed).metrics()
+        m = simulate(Plant.of(T3KRParams(), dataclasses.replace(sc.plant, substeps=sub)), ref, c, seed=sc.seed).metrics()
         print(f"plant RK4 substeps {sub} vs default {sc.plant.substeps}: RMSE_x {m.rmse_x_mm:.6f} vs {base.rmse_x_mm:.6f} mm "
               f"({100 * (m.rmse_x_mm / base.rmse_x_mm - 1):+.4f} %), RMSE_q {100 * (m.rmse_q_deg / base.rmse_q_deg - 1):+.4f} %")
 

@@ -14,15 +14,15 @@ if __name__ == "__main__":
     from t3kr_pin import PlantParams, load_closed_chain
     from t3kr_pin.chain.compiled import ChainDynamics
     from t3kr_pin.control import make_controller
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
     from t3kr_pin.trajectories import joint_motion
 
     chain = load_closed_chain(ROBOTS / "five_bar" / "robot.urdf", ROBOTS / "five_bar" / "robot.yaml")
     dyn = ChainDynamics.from_chain(chain, torque_limit=20.0)            # [N m], joint side
     h = dyn.home
     ref = joint_motion([h, h + 0.15, h], 3.0, 30.0, 600.0, 4e-4, points=dyn.points)   # ruckig, rest to rest
-    result = simulate(ref, make_controller("erise+", dyn, lambda1=50.0, lambda2=5.0, ks=2.0, beta=0.5),
-                      model=dyn, plant=PlantParams())
+    ctrl = make_controller("erise+", dyn, lambda1=50.0, lambda2=5.0, ks=2.0, beta=0.5)
+    result = simulate(Plant.of(dyn, PlantParams()), ref, ctrl)          # the chain's plant: its limit, friction
     print(result.loop, result.metrics().rmse_q_deg)                      # "compiled" and the joint RMSE [deg]
     assert result.loop == "compiled" and not result.failed
     assert np.all(np.isfinite(result.q))

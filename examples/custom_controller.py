@@ -9,7 +9,7 @@ from numba import njit
 
 from t3kr_pin import T3KR
 from t3kr_pin.control import CompiledLaw, LawController, ModelPoint
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 
 
@@ -47,5 +47,5 @@ if __name__ == "__main__":
     robot = T3KR.load()
     plan = plan_cycle(robot.kinematics, CycleSpec(limits=Limits.at(4.2)), time_step=4e-4)
     ref = plan.sample(4e-4)
-    result = simulate(ref, PID(kp=33000.0, ki=1.0e5, kd=220.0))
+    result = simulate(Plant.of(robot), ref, PID(kp=33000.0, ki=1.0e5, kd=220.0))
     print(result.loop, f"RMSE_x = {result.metrics().rmse_x_mm:.3f} mm")  # "compiled": the law ran in the compiled loop

@@ -2,9 +2,12 @@
 
 Layer 0: :mod:`t3kr_pin.chain` (any closed chain: loader, closure, dynamics, MJCF export),
 :mod:`t3kr_pin.t3kr` (the robot: parameters' URDF, closed-form kinematics and dynamics, the
-Codourey model), the interfaces, parameters and errors. Simulation (:mod:`t3kr_pin.sim`) and
+Codourey model), the robot registry, the interfaces, parameters and errors. Control
+(:mod:`t3kr_pin.control`), planning (:mod:`t3kr_pin.trajectories`), simulation (:mod:`t3kr_pin.sim`) and
 applications (:mod:`t3kr_pin.experiments`, :mod:`t3kr_pin.cli`) live in subpackages imported on
-demand. The public names below keep working from ``t3kr_pin`` whichever module holds them.
+demand; the names a script starts with (``load_robot``, ``Plant``, ``simulate``, ``make_controller``, the
+planners, ``load_scenario``, ``run``) are here too. The public names below keep working from ``t3kr_pin``
+whichever module holds them.
 """
 
 from importlib import import_module
@@ -58,6 +61,20 @@ _LAZY = {
     "ChainRobot": ".chain.robot",
     "load_robot": ".robots",
     "ROBOTS": ".robots",
+    "RobotSpec": ".robots",
+    # the layers above the model, for the first lines of a script (imported only when asked for)
+    "Plant": ".sim.plant",
+    "simulate": ".sim.loop",
+    "make_controller": ".control",
+    "CONTROLLERS": ".control",
+    "plan_cycle": ".trajectories.cycle",
+    "CycleSpec": ".trajectories.cycle",
+    "Limits": ".trajectories.limits",
+    "plan_robot_cycle": ".trajectories.robot_cycle",
+    "ThrowTask": ".trajectories.robot_cycle",
+    "fly": ".trajectories.ballistic",
+    "load_scenario": ".experiments.scenario",
+    "run": ".experiments.run",
 }
 
 
@@ -76,6 +93,19 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "Plant",
+    "simulate",
+    "make_controller",
+    "CONTROLLERS",
+    "plan_cycle",
+    "CycleSpec",
+    "Limits",
+    "plan_robot_cycle",
+    "ThrowTask",
+    "fly",
+    "load_scenario",
+    "run",
+    "RobotSpec",
     "Robot",
     "RobotLimits",
     "ChainRobot",

@@ -30,7 +30,7 @@ import numpy as np
 from t3kr_pin import ExactDynamics, PlantParams, T3KRError, load_closed_chain
 from t3kr_pin.chain.compiled import ChainDynamics
 from t3kr_pin.control import CONTROLLERS, make_controller
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import joint_motion
 
 
@@ -87,7 +87,7 @@ def simulate_five(directory: Path, bandwidth: float = 100.0) -> list[str]:
     for name, g in gains.items():
         ctrl = make_controller(name, dyn, **g)
         try:
-            r = simulate(ref, ctrl, model=dyn, plant=plant)
+            r = simulate(Plant.of(dyn, plant), ref, ctrl)
             lines.append(f"    {name:7s} RMSE_q {r.metrics().rmse_q_deg:.5f} deg{', failed: ' + r.failure if r.failed else ''}")
         except T3KRError as err:
             lines.append(f"    {name:7s} diverged: {err}")

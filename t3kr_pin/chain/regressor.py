@@ -37,7 +37,8 @@ _UNITS = {"m": "kg", "mx": "kg*m", "my": "kg*m", "mz": "kg*m", "rotor": "kg*m^2"
 
 
 def body_names(model: pin.Model) -> list[str]:
-    """A name per joint 1..njoints−1: the first link (BODY frame) it carries, else the joint's own name."""
+    """A name per joint 1..njoints−1 of the Pinocchio ``model``: the first link (BODY frame) it carries, else the
+    joint's own name (the bodies of the chain's regressor and of an identified model file)."""
     names = []
     for j in range(1, model.njoints):
         links = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == j]

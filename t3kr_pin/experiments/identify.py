@@ -44,7 +44,7 @@ from t3kr_pin.identification.estimation import (
 from t3kr_pin.identification.excitation import ExcitationLimits, OptimisedExcitation, optimise_excitation
 from t3kr_pin.identification.processing import Samples, prepare
 from t3kr_pin.params import IdentificationParams, T3KRParams
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 from t3kr_pin.t3kr.identified import IdentifiedModel
 from t3kr_pin.t3kr.lumped import LUMPED_NAMES, LumpedDynamics, LumpedRegressor, constants_of
@@ -143,7 +143,7 @@ def measure(reference, scenario: Scenario, true: T3KRParams, nominal: T3KRParams
         SimulationError: the tracking run failed (an excitation the controller cannot follow).
     """
     ctrl = build_controller(scenario, ip.controller, nominal)
-    res = simulate(reference, ctrl, params=true, plant=scenario.plant, model=scenario.plant_model, seed=seed,
+    res = simulate(Plant.of(true, scenario.plant, scenario.plant_model), reference, ctrl, seed=seed,
                    inform_payload=scenario.inform_payload)
     if res.failed:
         raise SimulationError(f"identification run: {res.failure}", res.failure_time)

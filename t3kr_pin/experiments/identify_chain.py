@@ -35,7 +35,7 @@ from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.chain.identified import IdentifiedChainModel
 from t3kr_pin.chain.regressor import INERTIAL_NAMES, BaseParameters, ChainRegressor, body_names
 from t3kr_pin.errors import LoopClosureError, ScenarioError, SimulationError
-from t3kr_pin.experiments.run import build_controller, plan_scenario
+from t3kr_pin.experiments.run import build_controller, plan_scenario, scenario_plant
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.identification.estimation import ConsistentSolution, Estimate, consistent_chain_parameters, weighted_least_squares
 from t3kr_pin.identification.excitation import FourierExcitation
@@ -168,8 +168,7 @@ def _reference(ex, dyn, duration: float, dt: float) -> JointReference:
 
 
 def _measure(reference, scenario: Scenario, ip: IdentificationParams, noise: float, gear: float, seed: int, controller) -> Samples:
-    res = simulate(reference, controller, plant=scenario.plant, model=scenario.load_robot().dynamics("exact"), seed=seed,
-                   inform_payload=scenario.inform_payload)
+    res = simulate(scenario_plant(scenario), reference, controller, seed=seed, inform_payload=scenario.inform_payload)
     if res.failed:
         raise SimulationError(f"identification run: {res.failure}", res.failure_time)
     rng = np.random.default_rng([seed, 1])

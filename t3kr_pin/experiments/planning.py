@@ -232,7 +232,7 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
             f"{params.motor_torque_limit} N m)" + ("; lower the acceleration cap or the reserve" if method == "scurve" else "")
         )
     if reference == "zoh":
-        ref = zoh_consistent(ref, Plant(params, scenario.plant.nominal()))
+        ref = zoh_consistent(ref, Plant.of(params, scenario.plant.nominal()))
     return plan, ref
 
 

@@ -18,12 +18,12 @@ from t3kr_pin.chain.identified import cached_identified_chain_model
 from t3kr_pin.errors import ScenarioError, SimulationError, T3KRError
 from t3kr_pin.experiments.scenario import Scenario
 from t3kr_pin.params import T3KRParams
-from t3kr_pin.sim import Metrics, SimResult, simulate
+from t3kr_pin.sim import Metrics, Plant, SimResult, simulate
 from t3kr_pin.sim.kernels import kernels_cached, mark_kernels_cached
 from t3kr_pin.t3kr.identified import cached_identified_model, identified_path
 from t3kr_pin.t3kr.robot import T3KR
 
-__all__ = ["Throw", "RunRecord", "plan_scenario", "build_controller", "controller_dynamics", "run", "run_many", "warm_up", "pool_map"]
+__all__ = ["Throw", "RunRecord", "plan_scenario", "scenario_plant", "build_controller", "controller_dynamics", "run", "run_many", "warm_up", "pool_map"]
 
 
 @dataclass
@@ -129,6 +129,15 @@ def plan_scenario(scenario: Scenario, params: T3KRParams | None = None):
         raise
 
 
+def scenario_plant(scenario: Scenario, params: T3KRParams | None = None) -> Plant:
+    """The simulated robot of ``scenario`` (:class:`~t3kr_pin.sim.Plant`) with its perturbations: the T3KR ``params``
+    (default :class:`T3KRParams`, the nominal robot) with the ``[robot]`` table's differences, on the plant model
+    ``plant.model``; another robot as its files describe it (its exact compiled chain)."""
+    if not scenario.is_t3kr:
+        return Plant.of(scenario.load_robot(), scenario.plant)
+    return Plant.of(scenario.true_robot(params or T3KRParams()), scenario.plant, scenario.plant_model)
+
+
 def build_controller(scenario: Scenario, name: str, params: T3KRParams | None = None):
     """Controller ``name`` as ``scenario`` sets it up (model, its error, gain side, overrides) for its robot.
 
@@ -207,11 +216,9 @@ def run(
     ctrl = build_controller(scenario, controller, params)
     try:
         res = simulate(
+            scenario_plant(scenario, params),
             ref,
             ctrl,
-            params=scenario.true_robot(params) if t3kr else None,  # the [robot] table changes the simulated robot only
-            plant=scenario.plant,
-            model=scenario.plant_model if t3kr else scenario.load_robot().dynamics("exact"),
             seed=scenario.seed,
             inform_payload=scenario.inform_payload,
             progress=progress,

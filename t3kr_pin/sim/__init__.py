@@ -7,7 +7,7 @@ kernels are in :mod:`t3kr_pin.sim.kernels`.
 
 from t3kr_pin.sim.consistent import zoh_consistent
 from t3kr_pin.sim.loop import simulate
-from t3kr_pin.sim.plant import Plant
+from t3kr_pin.sim.plant import ChainPlant, Plant, T3KRPlant
 from t3kr_pin.sim.result import Metrics, SimRelease, SimResult
 
-__all__ = ["simulate", "Plant", "SimResult", "SimRelease", "Metrics", "zoh_consistent"]
+__all__ = ["simulate", "Plant", "T3KRPlant", "ChainPlant", "SimResult", "SimRelease", "Metrics", "zoh_consistent"]

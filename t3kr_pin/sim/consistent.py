@@ -22,7 +22,7 @@ import dataclasses
 import numpy as np
 
 from t3kr_pin.errors import SimulationError
-from t3kr_pin.sim.plant import Plant
+from t3kr_pin.sim.plant import Plant, T3KRPlant
 
 __all__ = ["zoh_consistent"]
 
@@ -33,15 +33,15 @@ def zoh_consistent(reference, plant: Plant, iterations: int = 2):
     Args:
         reference: A joint reference sampled at the control period (``t``, ``q``, ``qd``, ``qdd``,
             ``X``, ``payload``; a dataclass such as :class:`t3kr_pin.trajectories.JointReference`).
-        plant: The T3KR plant whose hold and integration to match (e.g. ``Plant(params, PlantParams().nominal())``:
+        plant: The T3KR plant whose hold and integration to match (e.g. ``Plant.of(params, PlantParams().nominal())``:
             the nominal robot without friction); its dynamics give ``M`` and ``h`` [SI, joint side].
         iterations: Newton steps per period (2 reach the rounding level).
 
     Raises:
         SimulationError: the plant leaves its assembly along the reference (a reference the robot cannot follow).
     """
-    if plant.kind == "chain":
-        raise SimulationError("zoh_consistent: written for the T3KR plant; a chain plant is not supported yet")
+    if not isinstance(plant, T3KRPlant):
+        raise SimulationError(f"zoh_consistent: written for the T3KR plant (T3KRPlant); {plant!r} is not supported yet")
     t = np.asarray(reference.t, dtype=float)
     T = float(t[1] - t[0])
     q, qd, X, pay = (np.asarray(a, dtype=float) for a in (reference.q, reference.qd, reference.X, reference.payload))

@@ -29,37 +29,32 @@ __all__ = ["simulate"]
 
 
 def simulate(
+    plant,
     reference,
-    controller,
-    params: T3KRParams | None = None,
-    plant: PlantParams | None = None,
-    model=Model.EXACT,
-    backend: str = DEFAULT_BACKEND,
+    controller=None,
+    /,
+    *legacy,
     seed: int = 0,
     inform_payload: bool = False,
     max_error: float | None = None,
     progress: bool = False,
     compiled: bool = True,
     criteria: FailureCriteria | None = None,
+    **legacy_keywords,
 ) -> SimResult:
-    """Run ``controller`` on the simulated robot (the T3KR, or the loaded chain of ``model``) along ``reference``; a pure function of its inputs.
+    """Run ``controller`` on ``plant`` along ``reference``; a pure function of its inputs.
 
     Args:
+        plant: The simulated robot (:class:`~t3kr_pin.sim.plant.Plant`, built by :meth:`Plant.of(robot, perturbations)
+            <t3kr_pin.sim.plant.Plant.of>`): its true dynamics, friction, noise, timing and torque limit.
         reference: Joint reference sampled at the control period (duck-typed: ``t``, ``q``,
             ``qd``, ``qdd``, ``X``, ``payload``, ``events``; e.g. a
-            :class:`t3kr_pin.trajectories.JointReference`). The robot starts at rest on its first sample.
+            :class:`t3kr_pin.trajectories.JointReference`). The robot starts at rest on its first sample;
+            its sampling period must equal ``plant.perturbations.control_period`` [s].
         controller: Any object with ``reset(t0, measurement, setpoint)`` and
             ``__call__(t, measurement, setpoint) -> τ`` [N·m, joint side] (e.g. from
             :mod:`t3kr_pin.control`); it is deep-copied, the caller's object is left untouched.
             One whose ``compiled_law()`` returns ``(law, gains)`` can run in the compiled loop.
-        params: The true robot (default :class:`T3KRParams`).
-        plant: Perturbations and timing (default :class:`PlantParams`); the reference's
-            sampling period must equal ``plant.control_period`` [s].
-        model: Plant model: a name of :data:`t3kr_pin.t3kr.models.MODELS`, a T3KR Dynamics instance, or
-            the :class:`~t3kr_pin.chain.compiled.ChainDynamics` of any loaded chain (whose torque
-            limit and gear ratio then apply, and whose payload frame's position is recorded as ``X``).
-        backend: Backend of the ``"exact"`` plant (:class:`~t3kr_pin.t3kr.models.Backend`): ``"closed_form"``
-            (the default, :data:`~t3kr_pin.t3kr.models.DEFAULT_BACKEND`) or ``"pinocchio"``.
         seed: Seed of the measurement noise.
         inform_payload: Tell the controller the carried payload at pick/release (the paper
             does not: default False).
@@ -71,16 +66,26 @@ def simulate(
         criteria: When the finished run counts as failed (default :class:`FailureCriteria`);
             a failed run comes back with ``failure`` set.
 
+    ``plant``, ``reference`` and ``controller`` are positional. The form of 0.1, ``simulate(reference, controller,
+    params=T3KRParams, plant=PlantParams, model=..., backend=...)``, still runs (it builds the plant with
+    :meth:`Plant.of`) and warns: a ``DeprecationWarning`` that says what to write.
+
     Returns:
         A :class:`SimResult`; its metrics use the plant's true state, never the measurement.
 
     Raises:
         SimulationError: the run diverged (non-finite torque, error above ``max_error``,
             the mechanism left its assembly); the message says when and why.
+        ArgumentError: a plant, reference or controller of the wrong kind or shape (one line naming it).
     """
-    _check_inputs(reference, controller, params, plant, criteria)
-    params = params or T3KRParams()
-    plant_p = plant or PlantParams()
+    if not isinstance(plant, Plant):
+        plant, reference, controller = _legacy_call(plant, reference, controller, legacy, legacy_keywords)
+    elif legacy or legacy_keywords:
+        extra = list(legacy_keywords) or [f"{len(legacy)} more positional arguments"]
+        raise ArgumentError(f"simulate(plant, reference, controller, *, seed, ...): unexpected {extra}; the plant holds the "
+                            "robot, its model and the perturbations (Plant.of(robot, perturbations, model))")
+    params, plant_p = None, plant.perturbations
+    _check_inputs(reference, controller, params, plant_p, criteria)
     criteria = criteria or FailureCriteria()
     if max_error is None:
         max_error = criteria.max_joint_error
@@ -95,7 +100,7 @@ def simulate(
     qref, qdref, qddref = (np.ascontiguousarray(a, dtype=float) for a in (reference.q, reference.qd, reference.qdd))
     Xref = np.ascontiguousarray(reference.X, dtype=float)
     pay = np.ascontiguousarray(reference.payload, dtype=float)
-    robot = Plant(params, plant_p, model, backend)
+    robot = plant
     _check_dof(reference, robot)
     ctrl = copy.deepcopy(controller)
     rng = np.random.default_rng(seed)
@@ -105,15 +110,15 @@ def simulate(
     X0 = robot.pose(q0, X0=Xref[0])
     fc = plant_p.velocity_filter_cutoff
     filt = 0.0 if not fc else 1.0 - np.exp(-2.0 * np.pi * fc * Tc)
-    rec = sk.records(n, m, 3 if robot.kind == "chain" else 4)
+    rec = sk.records(n, m, robot.pose_width)
     inputs, why = _compiled_inputs(ctrl, robot, pay, inform_payload)
     if compiled and inputs is not None:
         law, gains, cmodel, ctrl_pay = inputs
-        loop = sk.closed_loop_for(law.step, law.model_point, robot.kind)
+        loop = sk.closed_loop_for(law.step, law.model_point, robot.HOOKS)
         state = np.zeros(law.state_length(m))
-        C0d = X0 if robot.kind == "chain" else Xref[0].copy()
+        P0, C0d = robot.loop_start(X0, Xref[0])
         status, k = loop(
-            t, qref, qdref, qddref, noise, Tc, filt, plant_p.substeps, robot.compiled, X0, pay, robot.limit,
+            t, qref, qdref, qddref, noise, Tc, filt, plant_p.substeps, robot.compiled, P0, pay, robot.limit,
             cmodel, X0, C0d, ctrl_pay, gains, state, float(max_error), q0, qd0, rec,
         )
         loop_name, reason = "compiled", f"law {law.step.py_func.__name__} in the compiled loop"
@@ -129,14 +134,10 @@ def simulate(
         raise err
     if release_samples is None:  # a reference without events: releases are where the payload drops
         release_samples = [(k, float(pay[k - 1])) for k in range(1, n) if pay[k - 1] > 0 and pay[k] == 0]
-    if robot.kind == "chain":  # the payload frame's true velocity
-        Xd_all = robot.dynamics.points(rec.q, rec.qd)[1]
-    else:  # true TCP velocity Ẋ = J(q) q̇, for all samples at once
-        J = robot.kinematics.jacobian(rec.q, rec.X)
-        Xd_all = np.einsum("nij,nj->ni", J, rec.qd)
+    Xd_all = robot.velocities(rec.q, rec.qd, rec.X)
     releases = [SimRelease(i, float(t[k]), m, rec.X[k].copy(), Xd_all[k].copy()) for i, (k, m) in enumerate(release_samples)]
     # a chain without a tool frame records its base origin: no Cartesian error to judge (nor to report)
-    tool = not (robot.kind == "chain" and robot.dynamics.data.pay_joint < 0)
+    tool = robot.tool
     tool_error = Xref[:, :3] - rec.X[:, :3] if tool else np.zeros((n, 3))
     failure, failure_time, warnings = assess(t, rec.tau_cmd, rec.saturated, tool_error, robot.limit, criteria)
     return SimResult(
@@ -166,6 +167,39 @@ def simulate(
     )
 
 
+def _legacy_call(reference, controller, params, legacy, kw):
+    # (called with simulate's first three positions: here the reference, the controller and a positional params)
+    """``(plant, reference, controller)`` of the 0.1 form ``simulate(reference, controller, params, plant, model, backend)``."""
+    import warnings
+
+    names = ("params", "plant", "model", "backend")
+    # the 0.1 positions: reference, controller, then params, plant, model, backend
+    positional = ([] if params is None else [params]) + list(legacy)
+    given = dict(zip(names, positional))
+    ref, ctrl = reference, controller
+    if len(positional) > 4:
+        raise ArgumentError("simulate: too many positional arguments; write simulate(plant, reference, controller, *, seed=...)")
+    if any(k in given for k in kw):
+        raise ArgumentError(f"simulate: {sorted(set(kw) & set(given))} given twice")
+    given.update(kw)
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        raise ArgumentError(f"simulate: unknown arguments {unknown}; expected simulate(plant, reference, controller, *, seed, "
+                            "inform_payload, max_error, progress, compiled, criteria)")
+    p, pp = given.get("params"), given.get("plant")
+    model, backend = given.get("model", Model.EXACT), given.get("backend", DEFAULT_BACKEND)
+    for name, value, cls in (("params", p, T3KRParams), ("plant", pp, PlantParams)):
+        if value is not None and not isinstance(value, cls):
+            raise ArgumentError(f"simulate: {name} = {value!r}; expected a {cls.__name__} or None")
+    if isinstance(model, ChainDynamics) and p is not None:
+        raise ArgumentError(f"simulate: params (T3KRParams) given with a chain's model ({model.source}), whose own limits apply")
+    warnings.warn("simulate(reference, controller, params=, plant=, model=, backend=) is deprecated and will be removed in "
+                  "0.3; write simulate(Plant.of(robot or model, perturbations), reference, controller, seed=...)",
+                  DeprecationWarning, stacklevel=3)
+    source = model if isinstance(model, ChainDynamics) else (p or T3KRParams())
+    return Plant.of(source, pp, model if not isinstance(model, ChainDynamics) else Model.EXACT, backend), ref, ctrl
+
+
 def _check_inputs(reference, controller, params, plant, criteria) -> None:
     """Duck types and shapes of :func:`simulate`'s arguments, as one clear error each."""
     missing = [a for a in ("t", "q", "qd", "qdd", "X", "payload") if not hasattr(reference, a)]
@@ -186,9 +220,8 @@ def _check_inputs(reference, controller, params, plant, criteria) -> None:
             f"simulate: controller {controller!r} ({type(controller).__name__}) has no reset() and __call__(); "
             "expected a t3kr_pin.control controller (e.g. make_controller('pd', dof=4))"
         )
-    for name, value, cls in (("params", params, T3KRParams), ("plant", plant, PlantParams), ("criteria", criteria, FailureCriteria)):
-        if value is not None and not isinstance(value, cls):
-            raise ArgumentError(f"simulate: {name} = {value!r}; expected a {cls.__name__} or None")
+    if criteria is not None and not isinstance(criteria, FailureCriteria):
+        raise ArgumentError(f"simulate: criteria = {criteria!r}; expected a FailureCriteria or None")
 
 
 def _check_dof(reference, robot: Plant) -> None:
@@ -199,10 +232,9 @@ def _check_dof(reference, robot: Plant) -> None:
             f"simulate: reference.q has {m} columns; the plant {robot.model_name} has {robot.dof} actuated joints"
         )
     nx = np.shape(reference.X)[1]
-    if nx != (3 if robot.kind == "chain" else 4):
-        raise ArgumentError(
-            f"simulate: reference.X has {nx} columns; expected {'3 (the payload frame position [m])' if robot.kind == 'chain' else '4 (the TCP pose)'}"
-        )
+    if nx != robot.pose_width:
+        what = "the TCP pose (x, y, z, psi)" if robot.pose_width == 4 else "the tool frame's position [m]"
+        raise ArgumentError(f"simulate: reference.X has {nx} columns; expected {robot.pose_width} ({what}) for {robot.model_name}")
 
 
 def _release_samples(reference, t: np.ndarray, Tc: float):
@@ -241,28 +273,14 @@ def _compiled_inputs(ctrl, robot: Plant, pay, inform_payload):
     if robot.compiled is None:
         return None, f"plant model {robot.model_name} has no compiled form"
     law, gains = spec
-    chain = robot.kind == "chain"
     if law.model_point == ModelPoint.NONE:
-        own = robot.compiled.data if chain else sk.ControllerModel(robot.compiled.geometry, robot.compiled.mass)
-        return (law, gains, own, np.zeros(pay.size)), ""
-    model = getattr(ctrl, "model", None)
-    if chain:
-        if not isinstance(model, ChainDynamics):
-            return None, f"controller {_name(ctrl)}'s model {type(model).__name__} is not a compiled chain model"
-        if model.data.nq != robot.compiled.data.nq or model.n != robot.dof:
-            raise ArgumentError(
-                f"simulate: controller {_name(ctrl)}'s model ({model.source}: nq {model.data.nq}, {model.n} motors) is not "
-                f"the plant's chain ({robot.dynamics.source}: nq {robot.compiled.data.nq}, {robot.dof} motors)"
-            )
-        base = model.payload
-        ctrl_pay = pay + base if inform_payload else np.full(pay.size, base)
-        return (law, gains, model.data, ctrl_pay), ""
-    form = getattr(model, "compiled_form", None)
-    if form is None:
-        return None, f"controller {_name(ctrl)}'s model {type(model).__name__} has no compiled form"
-    cf = form()
-    ctrl_pay = pay + cf.payload if inform_payload else np.full(pay.size, cf.payload)
-    return (law, gains, sk.ControllerModel(cf.geometry, cf.mass), ctrl_pay), ""
+        return (law, gains, robot.own_model(), np.zeros(pay.size)), ""
+    got, why = robot.controller_model(ctrl, getattr(ctrl, "model", None), _name(ctrl))
+    if got is None:
+        return None, why
+    cmodel, base = got
+    ctrl_pay = pay + base if inform_payload else np.full(pay.size, base)
+    return (law, gains, cmodel, ctrl_pay), ""
 
 
 class _PythonController:

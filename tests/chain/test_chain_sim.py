@@ -13,7 +13,7 @@ from t3kr_pin.chain.dynamics import ExactDynamics
 from t3kr_pin.chain.loader import build_closed_chain
 from t3kr_pin.control import make_controller
 from t3kr_pin.errors import ArgumentError, ParameterError, PlanningError
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import joint_motion
 
 from ..robots import delta, five_bar
@@ -103,7 +103,7 @@ def _free_run(dyn, duration=0.1, substeps=4):
     q = np.tile(dyn.home + 0.05, (n, 1))
     z, X = np.zeros_like(q), np.zeros((n, 3))
     ref = JointReference(t, q, z + 0.5, z, X, X, X, np.zeros(n), [])
-    return simulate(ref, make_controller("pd", None, kp=0.0, kd=0.0, dof=dyn.n), model=dyn, plant=pp, max_error=10.0)
+    return simulate(Plant.of(dyn, pp), ref, make_controller("pd", None, kp=0.0, kd=0.0, dof=dyn.n), max_error=10.0)
 
 
 @pytest.mark.parametrize("name", ["delta", "five_bar"])
@@ -133,8 +133,8 @@ def test_compiled_and_python_loops_compute_the_same_run(name):
     ref = _cycle(dyn).head(0.3)
     pp = PlantParams(coulomb_friction=0.0, viscous_friction=0.0)
     for ctrl in (make_controller("pd", None, kp=200.0, kd=5.0, dof=dyn.n), make_controller("erise+", dyn, lambda1=50, lambda2=5, ks=2, beta=0.5, delta=0.0)):
-        a = simulate(ref, ctrl, model=dyn, plant=pp)
-        b = simulate(ref, ctrl, model=dyn, plant=pp, compiled=False)
+        a = simulate(Plant.of(dyn, pp), ref, ctrl)
+        b = simulate(Plant.of(dyn, pp), ref, ctrl, compiled=False)
         assert (a.loop, b.loop) == ("compiled", "python")
         np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-11)
         np.testing.assert_allclose(a.tau_cmd, b.tau_cmd, rtol=0, atol=1e-9 * np.abs(a.tau_cmd).max())
@@ -158,9 +158,9 @@ def test_five_controllers_track_a_loaded_chain(name):
     for c, g in GAINS.items():
         model = dyn if c in ("pd+", "ct", "erise+") else None
         ctrl = make_controller(c, model, **g, **({} if model is not None else {"dof": dyn.n}))
-        r = simulate(ref, ctrl, model=dyn, plant=PlantParams())
+        r = simulate(Plant.of(dyn, PlantParams()), ref, ctrl)
         assert r.loop == "compiled" and not r.failed, (c, r.failure)
-        rmse[c] = simulate(ref, ctrl, model=dyn, plant=quiet).metrics().rmse_q_deg
+        rmse[c] = simulate(Plant.of(dyn, quiet), ref, ctrl).metrics().rmse_q_deg
     assert max(rmse["pd+"], rmse["ct"], rmse["erise+"]) < rmse["pd"] / 20, rmse
 
 
@@ -177,7 +177,7 @@ def test_payload_moves_the_recorded_point_and_pickles():
     heavier = dyn.with_payload(0.5)
     assert heavier.mass_matrix(q)[0, 0] > dyn.mass_matrix(q)[0, 0]
     ref = _cycle(dyn).head(0.2)
-    r = simulate(ref, make_controller("ct", dyn), model=dyn, plant=PlantParams())
+    r = simulate(Plant.of(dyn, PlantParams()), ref, make_controller("ct", dyn))
     X, _ = dyn.points(r.q[-3:])
     np.testing.assert_allclose(r.X[-3:], X, atol=1e-12)
 
@@ -200,7 +200,7 @@ def test_bad_chain_inputs_are_named():
         dyn.mass_matrix(np.zeros(3))
     ref = _cycle(ChainDynamics.from_chain(_chain("delta"), torque_limit=20.0)).head(0.05)
     with pytest.raises(ArgumentError, match=r"reference.q has 3 columns; the plant chain .* has 2 actuated joints"):
-        simulate(ref, make_controller("pd", None, dof=3), model=dyn)
+        simulate(Plant.of(dyn), ref, make_controller("pd", None, dof=3))
     with pytest.raises(ParameterError, match=r"floating base cannot be simulated"):
         from t3kr_pin.chain.kernels import chain_data
 
@@ -231,8 +231,8 @@ def test_pinocchio_exact_dynamics_as_the_controllers_model_runs_as_the_compiled_
     dyn = ChainDynamics.from_chain(ch, torque_limit=20.0)
     ref = _cycle(dyn).head(0.2)
     pp = PlantParams(noise_std=0.0, coulomb_friction=0.0, viscous_friction=0.0)
-    a = simulate(ref, make_controller("ct", ExactDynamics(ch)), model=dyn, plant=pp)
-    b = simulate(ref, make_controller("ct", dyn), model=dyn, plant=pp)
+    a = simulate(Plant.of(dyn, pp), ref, make_controller("ct", ExactDynamics(ch)))
+    b = simulate(Plant.of(dyn, pp), ref, make_controller("ct", dyn))
     assert a.loop == "python" and "not a compiled chain model" in a.loop_reason and b.loop == "compiled"
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-9)
     with pytest.raises(TypeError, match=r"cannot be pickled .* use the chain's compiled ChainDynamics"):
@@ -252,6 +252,6 @@ def test_a_chain_without_a_tool_frame_has_no_cartesian_metrics_rather_than_zero(
     for ch in (with_tool, bare):
         dyn = ChainDynamics.from_chain(ch, torque_limit=20.0)
         ref = _cycle(dyn).head(0.2)
-        runs.append(simulate(ref, make_controller("pd", dyn, kp=200.0, kd=5.0), model=dyn, plant=pp).metrics())
+        runs.append(simulate(Plant.of(dyn, pp), ref, make_controller("pd", dyn, kp=200.0, kd=5.0)).metrics())
     assert runs[0].rmse_x_mm > 0 and runs[1].rmse_x_mm is None and runs[1].max_x_mm is None
     assert runs[1].rmse_q_deg == pytest.approx(runs[0].rmse_q_deg, rel=1e-9)

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from t3kr_pin import T3KR, ExactDynamics, LoopClosureError, ModelFileError, load_closed_chain
+from t3kr_pin import T3KR, ExactDynamics, LoopClosureError, ModelFileError, T3KRParams, load_closed_chain
 from t3kr_pin.errors import ModelFileWarning
 from t3kr_pin.t3kr.urdf_gen import urdf_text, yaml_text
 
@@ -217,17 +217,17 @@ def test_implausible_inertials_are_refused_naming_the_link(files, old, new, patt
 
 def test_wrong_shapes_at_the_api_are_the_projects_errors(robot):
     from t3kr_pin import ArgumentError
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
 
     with pytest.raises(ArgumentError, match=r"inverse_kinematics: X has shape \(3,\); expected \(4,\) or \(n, 4\)"):
         robot.inverse_kinematics([0.1, 0.1, -0.7])
     with pytest.raises(ValueError):  # also a ValueError, as NumPy users expect
         robot.forward_kinematics(np.zeros(3))
     with pytest.raises(TypeError, match=r"simulate: controller 'x' \(str\) has no reset\(\) and __call__\(\)"):
-        simulate(object.__new__(type("R", (), {"t": np.zeros(3), "q": np.zeros((3, 4)), "qd": np.zeros((3, 4)),
+        simulate(Plant.of(T3KRParams()), object.__new__(type("R", (), {"t": np.zeros(3), "q": np.zeros((3, 4)), "qd": np.zeros((3, 4)),
                                                "qdd": np.zeros((3, 4)), "X": np.zeros((3, 4)), "payload": np.zeros(3)})), "x")
     with pytest.raises(ArgumentError, match=r"simulate: reference list has no \['t'"):
-        simulate([1, 2, 3], "x")
+        simulate(Plant.of(T3KRParams()), [1, 2, 3], "x")
 
 
 def test_unknown_and_unsupported_yaml_keys_are_refused_by_name(files):

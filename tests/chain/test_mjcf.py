@@ -198,12 +198,13 @@ def test_mujoco_rk4_closed_loop_follows_the_project_simulator(robot):
     from t3kr_pin import PlantParams
     from t3kr_pin.control import PD
     from t3kr_pin.experiments import load_scenario, plan_scenario
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.params import T3KRParams
+    from t3kr_pin.sim import Plant, simulate
 
     _, ref = plan_scenario(load_scenario("scenario1").replace(masses=(0.0, 0.0, 0.0)))
     ref = ref.head(0.1)
     kp, kd, T = 33000.0, 220.0, PlantParams().control_period
-    res = simulate(ref, PD(kp=kp, kd=kd, dof=4), plant=PlantParams().nominal())
+    res = simulate(Plant.of(T3KRParams(), PlantParams().nominal()), ref, PD(kp=kp, kd=kd, dof=4))
     chain = robot.chain
     ex = export_mjcf(chain, integrator="RK4")
     m, d = _mj(ex)

@@ -133,7 +133,7 @@ def test_every_law_with_scaled_gains_throws_with_the_spatial_delta():
     import warnings
 
     from t3kr_pin import PlantParams, load_robot
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
     from t3kr_pin.trajectories import ThrowTask, plan_robot_cycle
 
     with warnings.catch_warnings():
@@ -147,7 +147,7 @@ def test_every_law_with_scaled_gains_throws_with_the_spatial_delta():
     pp = PlantParams(coulomb_friction=0.0, viscous_friction=0.0)  # the T3KR's friction is not this robot's
     rmse = {}
     for name in CONTROLLERS:
-        res = simulate(ref, make_controller(name, delta), model=dyn, plant=pp)
+        res = simulate(Plant.of(dyn, pp), ref, make_controller(name, delta))
         assert not res.failed and len(res.releases) == 2, (name, res.failure)
         rmse[name] = res.metrics().rmse_x_mm
     assert max(rmse["ffpd"], rmse["pd+"], rmse["ct"], rmse["erise+"]) < rmse["pd"] / 5, rmse

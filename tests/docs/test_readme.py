@@ -43,3 +43,19 @@ def test_the_budget_command_and_the_readme_give_a_change_the_same_sign():
     assert "0.0960 ( -46.1 %)" in line and "+" not in line.split("0.0960")[1].split(")")[0]
     row = next(ln for ln in tool._budget(rows).splitlines() if ln.startswith("| 25 % I_arm error"))
     assert "0.0960 (−46 %)" in row
+
+
+def test_the_readme_first_example_runs_and_tracks():
+    """The README's first example, run as a user pastes it: the compiled loop, a sub-millimetre RMSE_x."""
+    import contextlib
+    import io
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    code = re.search(r"## A first example\n\n```python\n(.*?)```", text, re.S).group(1)
+    scope = {}
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        exec(compile(code, "README.md", "exec"), scope)
+    rmse, loop = out.getvalue().split()
+    assert loop == "compiled" and 0.0 < float(rmse) < 1.0
+    assert scope["result"].metrics().rmse_x_mm == float(rmse)

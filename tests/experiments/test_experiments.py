@@ -108,7 +108,7 @@ def test_robot_table_changes_the_simulated_robot_only(tmp_path):
     import dataclasses
 
     from t3kr_pin.params import T3KRParams
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
 
     f = tmp_path / "heavy.toml"
     f.write_text("[robot]\nrear_arm_mass = 4.264\nnacelle_mass = 6.8\n")
@@ -119,8 +119,7 @@ def test_robot_table_changes_the_simulated_robot_only(tmp_path):
     planned = plan_scenario(sc)
     heavy = run(sc, "ffpd", planned=planned).result
     nominal = run(sc.replace(robot={}), "ffpd", planned=planned).result
-    by_hand = simulate(planned[1], build_controller(sc, "ffpd"), params=dataclasses.replace(T3KRParams(), **sc.robot),
-                       plant=sc.plant, model=sc.plant_model, seed=sc.seed)
+    by_hand = simulate(Plant.of(dataclasses.replace(T3KRParams(), **sc.robot), sc.plant, model=sc.plant_model), planned[1], build_controller(sc, "ffpd"), seed=sc.seed)
     np.testing.assert_array_equal(heavy.tau_cmd, by_hand.tau_cmd)
     assert np.abs(heavy.tau_cmd - nominal.tau_cmd).max() > 1.0  # N m: 30 % heavier arms and nacelle
     # the controller's model is the nominal one: its mass matrix does not see the table

@@ -12,7 +12,8 @@ import pytest
 
 from t3kr_pin import PlantParams
 from t3kr_pin.control import PD, make_controller
-from t3kr_pin.sim import simulate
+from t3kr_pin.params import T3KRParams
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import CycleSpec, Limits, plan_cycle
 
 from ..conftest import workspace_samples
@@ -42,15 +43,15 @@ PID = _example().PID
 
 def test_a_users_compiled_law_runs_in_the_compiled_loop(ref):
     pid = PID(28630.0, 0.0, 220.0)
-    fast = simulate(ref, pid, plant=NOMINAL)
+    fast = simulate(Plant.of(T3KRParams(), NOMINAL), ref, pid)
     assert fast.loop == "compiled"
     # independent reference: the library's own PD law with the same gains (ki = 0)
-    pd = simulate(ref, PD(kp=28630.0, kd=220.0, dof=4), plant=NOMINAL)
+    pd = simulate(Plant.of(T3KRParams(), NOMINAL), ref, PD(kp=28630.0, kd=220.0, dof=4))
     # equal but for the last bits: a law linked from numba's cache is not inlined into the loop, so
     # whether kp e + kd ė is fused (FMA) can differ between the two laws; the closed loop carries a
     # last-bit difference to ~3e-11 relative over the cycle (measured), far below any tracking figure
     np.testing.assert_allclose(fast.tau_cmd, pd.tau_cmd, rtol=1e-8, atol=1e-8)
-    slow = simulate(ref, pid, plant=NOMINAL, compiled=False)
+    slow = simulate(Plant.of(T3KRParams(), NOMINAL), ref, pid, compiled=False)
     assert slow.loop == "python" and slow.loop_reason == "compiled=False"
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
 
@@ -60,7 +61,7 @@ def test_the_integral_state_acts(ref):
     recomputed here from the run's own recorded errors, its integral a running sum (the law's rectangle
     rule, dt = 0 at the first sample)."""
     kp, ki, kd = 28630.0, 2e5, 220.0
-    a = simulate(ref, PID(kp, ki, kd), plant=NOMINAL)
+    a = simulate(Plant.of(T3KRParams(), NOMINAL), ref, PID(kp, ki, kd))
     assert a.loop == "compiled"
     n = len(a.t)
     e, ed = ref.q[:n] - a.q_meas, ref.qd[:n] - a.qd_est
@@ -83,23 +84,23 @@ class _PythonOnly:
 
 
 def test_simulate_says_which_loop_ran_and_why(robot, ref):
-    res = simulate(ref, _PythonOnly(), plant=NOMINAL)
+    res = simulate(Plant.of(T3KRParams(), NOMINAL), ref, _PythonOnly())
     assert res.loop == "python" and "no compiled law" in res.loop_reason
     # same law as PD: the two loops agree (the Python loop uses the same sensor, saturation and RK4 kernels)
-    pd = simulate(ref, PD(kp=28630.0, kd=220.0, dof=4), plant=NOMINAL)
+    pd = simulate(Plant.of(T3KRParams(), NOMINAL), ref, PD(kp=28630.0, kd=220.0, dof=4))
     np.testing.assert_allclose(res.tau_cmd, pd.tau_cmd, rtol=1e-12, atol=1e-9)
-    pin_plant = simulate(ref.head(0.05), PD(kp=28630.0, kd=220.0, dof=4), plant=NOMINAL, backend="pinocchio")
+    pin_plant = simulate(Plant.of(T3KRParams(), NOMINAL, backend="pinocchio"), ref.head(0.05), PD(kp=28630.0, kd=220.0, dof=4))
     assert pin_plant.loop == "python" and "has no compiled form" in pin_plant.loop_reason
     model = robot.dynamics("exact", backend="pinocchio")
-    ffpd = simulate(ref.head(0.05), make_controller("ffpd", model), plant=NOMINAL)
+    ffpd = simulate(Plant.of(T3KRParams(), NOMINAL), ref.head(0.05), make_controller("ffpd", model))
     assert ffpd.loop == "python" and "ExactDynamics has no compiled form" in ffpd.loop_reason
 
 
 def test_exact_means_one_thing_whatever_the_backend(robot, ref):
     # "exact" is the closed chain's rigid-body dynamics; the backend is only how it is computed
     short = ref.head(0.05)
-    a = simulate(short, PD(kp=28630.0, kd=220.0, dof=4), plant=NOMINAL, backend="closed_form")
-    b = simulate(short, PD(kp=28630.0, kd=220.0, dof=4), plant=NOMINAL, backend="pinocchio")
+    a = simulate(Plant.of(T3KRParams(), NOMINAL, backend="closed_form"), short, PD(kp=28630.0, kd=220.0, dof=4))
+    b = simulate(Plant.of(T3KRParams(), NOMINAL, backend="pinocchio"), short, PD(kp=28630.0, kd=220.0, dof=4))
     np.testing.assert_allclose(a.q, b.q, atol=1e-12)
     np.testing.assert_allclose(a.X, b.X, atol=1e-12)
 

@@ -115,9 +115,8 @@ def test_a_failed_run_names_saturation_and_friction_too_stiff_for_the_robot():
     from t3kr_pin import PlantParams, SimulationError, T3KRParams, load_robot
     from t3kr_pin.chain.compiled import ChainDynamics
     from t3kr_pin.control import make_controller
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
     from t3kr_pin.sim.loop import RK4_REAL_STABILITY, _likely_causes
-    from t3kr_pin.sim.plant import Plant
     from t3kr_pin.trajectories import joint_motion
 
     with warnings.catch_warnings():
@@ -128,7 +127,7 @@ def test_a_failed_run_names_saturation_and_friction_too_stiff_for_the_robot():
     ref = joint_motion(np.array([h, h + 0.15, h - 0.1, h]), 3.0, 30.0, 600.0, 4e-4, dwell=0.05, points=weak.points)
     with pytest.raises(SimulationError, match=r"the loop diverged; the motors were at their torque limit \(1 N m joint side\) "
                                               r"on 25 of the 25 samples before it"):
-        simulate(ref, make_controller("ct", weak), model=weak, plant=PlantParams(coulomb_friction=0.0, viscous_friction=0.0))
+        simulate(Plant.of(weak, PlantParams(coulomb_friction=0.0, viscous_friction=0.0)), ref, make_controller("ct", weak))
     pp = PlantParams()
     lam = float(np.linalg.eigvalsh(delta.dynamics().mass_matrix(h)).min())
     ratio = pp.control_period * (pp.viscous_friction + pp.coulomb_friction / pp.friction_velocity_scale) / lam
@@ -137,7 +136,7 @@ def test_a_failed_run_names_saturation_and_friction_too_stiff_for_the_robot():
     class _Rec:
         saturated = np.zeros((10, 3), dtype=bool)
 
-    text = _likely_causes(9, _Rec(), Plant(None, pp, delta.dynamics()), pp, h)
+    text = _likely_causes(9, _Rec(), Plant.of(delta, pp), pp, h)
     assert f"= {ratio:.3g} > {RK4_REAL_STABILITY}" in text and "saturat" not in text
-    t3kr_plant = Plant(T3KRParams(), pp)  # the T3KR: 0.4e-3 x 500.2 / 0.64 = 0.31, nothing to say
+    t3kr_plant = Plant.of(T3KRParams(), pp)  # the T3KR: 0.4e-3 x 500.2 / 0.64 = 0.31, nothing to say
     assert _likely_causes(9, _Rec(), t3kr_plant, pp, np.zeros(4) + 0.3) == ""

@@ -33,7 +33,7 @@ def controller(robot, name, model="codourey", err=0.25):
 
 @pytest.mark.parametrize("name", ["pd", "ffpd", "pd+", "ct", "rise", "erise+"])
 def test_each_controller_tracks_the_cycle_at_4g2_without_saturation(robot, ref42, name):
-    res = simulate(ref42, controller(robot, name))
+    res = simulate(Plant.of(T3KRParams()), ref42, controller(robot, name))
     m = res.metrics()
     assert m.saturations == 0
     assert m.torque_peak_motor < robot.params.motor_torque_limit
@@ -55,7 +55,7 @@ def test_model_based_tracking_converges_with_the_sampling_period(robot):
         for cls in (ComputedTorque, PDPlus):
             c = cls(robot.dynamics("exact", backend="closed_form"))
             # the controller knows the payload (perfect model), so only sampling remains
-            errs[cls.name, T] = simulate(ref, c, plant=pp, inform_payload=True).metrics().rmse_q_deg
+            errs[cls.name, T] = simulate(Plant.of(T3KRParams(), pp), ref, c, inform_payload=True).metrics().rmse_q_deg
     for name in ("ct", "pd+"):
         r1, r2 = errs[name, 8e-4] / errs[name, 4e-4], errs[name, 4e-4] / errs[name, 2e-4]
         assert 1.6 < r1 < 2.6 and 1.6 < r2 < 2.6, (name, errs)
@@ -66,8 +66,8 @@ def test_model_based_tracking_converges_with_the_sampling_period(robot):
 def test_plant_integration_is_converged(robot, ref42):
     # RMSE changes by far less than 1 % when the plant step is halved (the criterion)
     ref = ref42.head(0.6)
-    base = simulate(ref, controller(robot, "erise+")).metrics()
-    fine = simulate(ref, controller(robot, "erise+"), plant=dataclasses.replace(PlantParams(), substeps=2 * PlantParams().substeps)).metrics()
+    base = simulate(Plant.of(T3KRParams()), ref, controller(robot, "erise+")).metrics()
+    fine = simulate(Plant.of(T3KRParams(), dataclasses.replace(PlantParams(), substeps=2 * PlantParams().substeps)), ref, controller(robot, "erise+")).metrics()
     assert abs(fine.rmse_x_mm - base.rmse_x_mm) < 1e-3 * base.rmse_x_mm
     assert abs(fine.rmse_q_deg - base.rmse_q_deg) < 1e-3 * base.rmse_q_deg
 
@@ -75,8 +75,8 @@ def test_plant_integration_is_converged(robot, ref42):
 def test_compiled_plant_equals_pinocchio_plant(robot, ref42):
     ref = ref42.head(0.08)
     c = controller(robot, "ffpd")
-    fast = simulate(ref, c, plant=NOMINAL)
-    slow = simulate(ref, c, plant=NOMINAL, model=robot.dynamics("exact", backend="pinocchio"))
+    fast = simulate(Plant.of(T3KRParams(), NOMINAL), ref, c)
+    slow = simulate(Plant.of(robot.dynamics("exact", backend="pinocchio"), NOMINAL), ref, c)
     np.testing.assert_allclose(fast.q, slow.q, atol=1e-12)
     np.testing.assert_allclose(fast.tau, slow.tau, atol=1e-8)
 
@@ -84,20 +84,20 @@ def test_compiled_plant_equals_pinocchio_plant(robot, ref42):
 def test_noise_is_seeded_and_has_the_stated_sigma(robot, ref42):
     ref = ref42.head(0.4)
     pp = dataclasses.replace(NOMINAL, noise_std=1e-5)
-    a = simulate(ref, controller(robot, "pd+"), plant=pp, seed=7)
-    b = simulate(ref, controller(robot, "pd+"), plant=pp, seed=7)
-    c = simulate(ref, controller(robot, "pd+"), plant=pp, seed=8)
+    a = simulate(Plant.of(T3KRParams(), pp), ref, controller(robot, "pd+"), seed=7)
+    b = simulate(Plant.of(T3KRParams(), pp), ref, controller(robot, "pd+"), seed=7)
+    c = simulate(Plant.of(T3KRParams(), pp), ref, controller(robot, "pd+"), seed=8)
     np.testing.assert_array_equal(a.q, b.q)
     assert not np.array_equal(a.q, c.q)
     noise = (a.q_meas - a.q).ravel()
     # 4000 samples: the sample std is within 5 % of sigma with overwhelming probability
     assert abs(noise.std() / 1e-5 - 1) < 0.05
-    clean = simulate(ref, controller(robot, "pd+"), plant=NOMINAL)
+    clean = simulate(Plant.of(T3KRParams(), NOMINAL), ref, controller(robot, "pd+"))
     assert np.all(clean.q_meas == clean.q)
 
 
 def test_velocity_estimate_follows_the_true_rate(robot, ref42):
-    res = simulate(ref42.head(0.4), controller(robot, "pd+"), plant=NOMINAL)
+    res = simulate(Plant.of(T3KRParams(), NOMINAL), ref42.head(0.4), controller(robot, "pd+"))
     # noise-free three-point difference: error ≈ T²/3 · q⃛ (q⃛ ≲ 1e4 rad/s³ here) -> < 1e-3 rad/s
     assert np.abs(res.qd_est - res.qd)[2:].max() < 1e-3
     assert np.abs(res.qd).max() > 1.0
@@ -110,8 +110,8 @@ def test_friction_acts_as_stated(robot):
     dyn = robot.dynamics("exact", backend="closed_form")
     tau = dyn.gravity(q)
     X = robot.forward_kinematics(q)
-    with_f = Plant(p, PlantParams())
-    without = Plant(p, NOMINAL)
+    with_f = Plant.of(p, PlantParams())
+    without = Plant.of(p, NOMINAL)
     h = 1e-6
     _, v1, _, _ = with_f.step(q, qd, X, tau, 0.0, h, 1)
     _, v0, _, _ = without.step(q, qd, X, tau, 0.0, h, 1)
@@ -127,7 +127,7 @@ def test_payload_acts_on_the_plant(robot, plan42, ref42):
     q = robot.inverse_kinematics([0.0, 0.1, -0.75, 0.0])
     X = robot.forward_kinematics(q)
     bare = robot.dynamics("exact", backend="closed_form")
-    plant = Plant(p, NOMINAL)
+    plant = Plant.of(p, NOMINAL)
     J = robot.jacobian(q)
     hold = bare.gravity(q) + 0.15 * 9.81 * J[2]  # the payload's weight through J, closed form
     _, v, _, _ = plant.step(q, np.zeros(4), X, hold, 0.15, 1e-3, 4)
@@ -135,14 +135,14 @@ def test_payload_acts_on_the_plant(robot, plan42, ref42):
     _, v, _, _ = plant.step(q, np.zeros(4), X, bare.gravity(q), 0.15, 1e-3, 4)
     assert np.abs(v).max() > 1e-4  # without compensating it, the robot sags
     # and in a run the plant carries what the plan schedules, with a torque that shows it
-    res = simulate(ref42, controller(robot, "ffpd"), plant=NOMINAL)
+    res = simulate(Plant.of(T3KRParams(), NOMINAL), ref42, controller(robot, "ffpd"))
     np.testing.assert_array_equal(res.payload, ref42.payload)
     assert [round(r.mass, 3) for r in res.releases] == [0.05, 0.1, 0.15]
 
 
 def test_saturation_is_counted_and_applied_exactly_when_saturated(robot, ref42):
     weak = dataclasses.replace(T3KRParams(), motor_torque_limit=8.0)
-    res = simulate(ref42.head(0.3), controller(robot, "ffpd"), params=weak, plant=NOMINAL)
+    res = simulate(Plant.of(weak, NOMINAL), ref42.head(0.3), controller(robot, "ffpd"))
     m = res.metrics()
     assert m.saturations > 0 and m.saturations == res.saturated.sum()
     N = weak.gear_ratio
@@ -167,23 +167,23 @@ class _Broken:
 
 def test_divergence_stops_with_a_clear_error(robot, ref42):
     with pytest.raises(SimulationError, match=r"t = 0\.01\d+ s: the controller returned a non-finite torque") as err:
-        simulate(ref42.head(0.1), _Broken(np.nan))
+        simulate(Plant.of(T3KRParams()), ref42.head(0.1), _Broken(np.nan))
     assert 0.01 < err.value.time < 0.011
     with pytest.raises(SimulationError, match=r"joint tracking error .* exceeds max_error = 0.2 rad .* diverged"):
-        simulate(ref42.head(0.5), _Broken(290.0), plant=NOMINAL)
+        simulate(Plant.of(T3KRParams(), NOMINAL), ref42.head(0.5), _Broken(290.0))
 
 
 def test_reference_at_the_wrong_rate_is_refused(robot, plan42):
     ref = plan42.sample(1e-3)
     with pytest.raises(SimulationError, match="expected the control period 0.0004 s"):
-        simulate(ref, controller(robot, "pd"))
+        simulate(Plant.of(T3KRParams()), ref, controller(robot, "pd"))
 
 
 def test_simulate_is_pure_and_its_result_pickles(robot, ref42):
     c = controller(robot, "rise")
     ref = ref42.head(0.2)
-    a = simulate(ref, c)
-    b = simulate(ref, c)  # the caller's controller was not advanced by the first run
+    a = simulate(Plant.of(T3KRParams()), ref, c)
+    b = simulate(Plant.of(T3KRParams()), ref, c)  # the caller's controller was not advanced by the first run
     np.testing.assert_array_equal(a.tau, b.tau)
     clone = pickle.loads(pickle.dumps(a))
     assert clone.metrics() == a.metrics()
@@ -197,8 +197,8 @@ def test_compiled_loop_equals_the_python_loop(robot, ref42, name, inform):
     # Full perturbations (noise, friction, payload, I_arm error), across a pick and a release.
     ref = ref42.head(0.8)
     c = controller(robot, name)
-    a = simulate(ref, c, seed=3, inform_payload=inform, compiled=True)
-    b = simulate(ref, c, seed=3, inform_payload=inform, compiled=False)
+    a = simulate(Plant.of(T3KRParams()), ref, c, seed=3, inform_payload=inform, compiled=True)
+    b = simulate(Plant.of(T3KRParams()), ref, c, seed=3, inform_payload=inform, compiled=False)
     # same operations in another order of floating-point evaluation: agreement to ~1e-12 rad,
     # far below the µrad noise; torques to ~1e-7 N m relative to ~100 N m
     np.testing.assert_allclose(a.q, b.q, atol=1e-10)
@@ -212,7 +212,7 @@ def test_compiled_loop_reports_divergence_like_the_python_loop(robot, ref42):
     msgs = []
     for compiled in (True, False):
         with pytest.raises(SimulationError, match=r"joint tracking error .* exceeds max_error") as err:
-            simulate(ref42.head(1.0), controller(robot, "ffpd"), params=weak, plant=NOMINAL, compiled=compiled)
+            simulate(Plant.of(weak, NOMINAL), ref42.head(1.0), controller(robot, "ffpd"), compiled=compiled)
         msgs.append(err.value.time)
     assert msgs[0] == msgs[1]
 

@@ -37,10 +37,10 @@ def test_computed_torque_follows_the_consistent_reference_to_the_target(cycle):
     sc, plan, ref = cycle
     params = T3KRParams()
     nominal = sc.plant.nominal()
-    consistent = zoh_consistent(ref, Plant(params, nominal))
+    consistent = zoh_consistent(ref, Plant.of(params, nominal))
     w = 200.0
     ctrl = make_controller("ct", ClosedFormDynamics(params), kp=w * w, kd=2 * w)
-    runs = {name: simulate(r, ctrl, params=params, plant=nominal, inform_payload=True) for name, r in
+    runs = {name: simulate(Plant.of(params, nominal), r, ctrl, inform_payload=True) for name, r in
             (("sampled", ref), ("consistent", consistent))}
     assert len(runs["consistent"].releases) == len(plan.releases) == 3
     assert _landing_mm(sc, plan, runs["consistent"]).max() <= 0.01

@@ -14,8 +14,8 @@ from t3kr_pin import SimulationError
 from t3kr_pin.control import make_controller
 from t3kr_pin.experiments import load_scenario
 from t3kr_pin.experiments.run import plan_scenario
-from t3kr_pin.params import PlantParams
-from t3kr_pin.sim import simulate
+from t3kr_pin.params import PlantParams, T3KRParams
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import fly, time_optimal_cycle
 from t3kr_pin.trajectories.casadi_cycle import minimum_time_cycle
 
@@ -74,7 +74,7 @@ def test_unaligned_toppra_plan_misses_and_is_refused_by_the_simulator(robot, sce
     ref = fastest.sample(T)
     assert _landings(robot, ref, np.asarray(scenario.target)).max() > 1e-3  # > 1 mm
     with pytest.raises(SimulationError, match=r"(pick|release) of object \d at t = .* is not on a sample .* time_step = 0.0004"):
-        simulate(ref, make_controller("pd", dof=4), plant=NOMINAL)
+        simulate(Plant.of(T3KRParams(), NOMINAL), ref, make_controller("pd", dof=4))
     # what the alignment costs: < 2 control periods of dwell per throw, torque peak unchanged
     pad = aligned.duration - fastest.duration
     assert pad == pytest.approx(aligned.alignment_padding, abs=1e-12)
@@ -93,7 +93,7 @@ def test_closely_tracked_run_lands_on_the_target(robot, scenario, planned):
     ref = planned[0]["scurve"]
     wn = 400.0  # [rad/s]
     ct = make_controller("ct", robot.dynamics("exact", backend="closed_form"), kp=wn**2, kd=2 * wn)
-    res = simulate(ref, ct, plant=NOMINAL, inform_payload=True)
+    res = simulate(Plant.of(T3KRParams(), NOMINAL), ref, ct, inform_payload=True)
     assert res.metrics().saturations == 0
     assert len(res.releases) == 3
     target = np.asarray(scenario.target)
@@ -106,6 +106,6 @@ def test_closely_tracked_run_lands_on_the_target(robot, scenario, planned):
 def test_massless_objects_are_still_thrown(robot, scenario):
     # releases come from the reference's events, not from a drop of the payload (there is none here)
     _, ref = plan_scenario(scenario.replace(masses=(0.0, 0.0, 0.0)))
-    res = simulate(ref, make_controller("ct", robot.dynamics("exact", backend="closed_form")), plant=NOMINAL)
+    res = simulate(Plant.of(T3KRParams(), NOMINAL), ref, make_controller("ct", robot.dynamics("exact", backend="closed_form")))
     assert [r.time for r in res.releases] == pytest.approx([e.time for e in ref.events if e.kind == "release"], abs=1e-12)
     assert [r.mass for r in res.releases] == [0.0, 0.0, 0.0]

@@ -12,7 +12,7 @@ import pytest
 from t3kr_pin import PlantParams, load_robot
 from t3kr_pin.control import make_controller
 from t3kr_pin.errors import PlanningError
-from t3kr_pin.sim import simulate
+from t3kr_pin.sim import Plant, simulate
 from t3kr_pin.trajectories import ThrowTask, fly, plan_robot_cycle
 
 T = 4e-4
@@ -71,8 +71,7 @@ def test_computed_torque_on_the_exact_plant_throws_it(delta, plan):
     """Told the payload, no noise, no friction: CT follows to micrometres, and the objects land within 1 mm, the
     rest being the zero-order hold of a reference planned continuous (0.09 mm on the T3KR's own cycle)."""
     pp = PlantParams(coulomb_friction=0.0, viscous_friction=0.0, noise_std=0.0)
-    res = simulate(plan.sample(), make_controller("ct", delta, kp=4e4, kd=400.0), model=delta.dynamics(), plant=pp,
-                   inform_payload=True)
+    res = simulate(Plant.of(delta.dynamics(), pp), plan.sample(), make_controller("ct", delta, kp=4e4, kd=400.0), inform_payload=True)
     assert not res.failed and res.metrics().rmse_x_mm < 0.01
     misses = [fly(r.X[:3], r.Xd[:3], plan.task.target).miss for r in res.releases]
     assert len(misses) == 2 and max(misses) < 1e-3

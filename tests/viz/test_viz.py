@@ -90,7 +90,7 @@ def test_a_chain_throw_is_animated_with_rigid_rods_and_its_objects(viewer):
 
     from t3kr_pin import PlantParams, load_robot
     from t3kr_pin.control import make_controller
-    from t3kr_pin.sim import simulate
+    from t3kr_pin.sim import Plant, simulate
     from t3kr_pin.trajectories import ThrowTask, fly, plan_robot_cycle
     from t3kr_pin.viz import ChainScene, _object_positions, _segment_transform
 
@@ -102,7 +102,7 @@ def test_a_chain_throw_is_animated_with_rigid_rods_and_its_objects(viewer):
     task = ThrowTask(picks=(tuple(h + [0.05, 0.0, -0.03]),), releases=(tuple(h + [0.03, 0.03, 0.03]),), target=(0.6, 0.0, -0.8),
                      masses=(0.05,), flight_time=0.3)
     plan = plan_robot_cycle(delta, task)
-    res = simulate(plan.sample(), make_controller("ct", delta), model=dyn, plant=PlantParams(coulomb_friction=0.0, viscous_friction=0.0))
+    res = simulate(Plant.of(dyn, PlantParams(coulomb_friction=0.0, viscous_friction=0.0)), plan.sample(), make_controller("ct", delta))
     scene = ChainScene(dyn, viewer)
     picks = [e for e in plan.events if e.kind == "pick"]
     anim = scene.animate(res, picks, task.target, fps=10)
