@@ -560,7 +560,15 @@ def _cmd_export_mjcf(args: argparse.Namespace) -> int:
 
     if (args.urdf is None) != (args.yaml is None):
         raise ExportError("--urdf and --yaml go together (a closed chain needs both files)")
-    chain = T3KR.load().chain if args.urdf is None else load_closed_chain(args.urdf, args.yaml)
+    if args.scenario is not None and args.urdf is not None:
+        raise ExportError("--scenario and --urdf/--yaml both name a robot; give one")
+    if args.scenario is not None:  # the scenario's robot (the T3KR's generated files, or the chain it loads)
+        from t3kr_pin.experiments import load_scenario
+
+        sc = load_scenario(args.scenario)
+        chain = T3KR.load().chain if sc.is_t3kr else sc.load_robot().chain
+    else:
+        chain = T3KR.load().chain if args.urdf is None else load_closed_chain(args.urdf, args.yaml)
     ex = export_mjcf(
         chain, args.out, timestep=args.timestep, integrator=args.integrator, impedance=args.impedance, overwrite=args.force
     )
@@ -887,6 +895,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--workers", type=_workers, default=2)
     p = sub.add_parser("export-mjcf", help="write the robot (or any URDF + loop YAML) as MuJoCo MJCF")
     p.add_argument("out", help="the MJCF file to write (e.g. t3kr.xml)")
+    p.add_argument("--scenario", default=None, help="the robot of this scenario (e.g. delta; default: the T3KR)")
     p.add_argument("--urdf", default=None, help="URDF of another closed chain (default: the T3KR)")
     p.add_argument("--yaml", default=None, help="its loop-closure YAML (with --urdf)")
     p.add_argument("--timestep", type=_positive_float, default=4e-4, help="MuJoCo step [s] (default 0.0004)")

@@ -30,7 +30,10 @@ def start_viewer():
     import contextlib
     import io
 
-    import meshcat
+    with warnings.catch_warnings():  # meshcat's server imports zmq's deprecated eventloop: not the user's concern
+        warnings.filterwarnings("ignore", category=DeprecationWarning, message=r"zmq\.eventloop")
+        import meshcat
+        import meshcat.servers.zmqserver  # the import that warns: here rather than at the first use
 
     from t3kr_pin.output import sigint_deferred
 
