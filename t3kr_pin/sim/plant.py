@@ -254,9 +254,10 @@ class T3KRPlant(Plant):
 
 
 class ChainPlant(Plant):
-    """Any loaded closed chain as a plant, compiled (:class:`~t3kr_pin.chain.compiled.ChainDynamics`: its torque
-    limit and gear ratio apply). The recorded pose is its tool (payload) frame's position [m], base frame; a chain
-    without one records its base origin and has no Cartesian error (:attr:`tool` False)."""
+    """Any loaded closed chain as a plant, compiled: its ``dynamics`` (:class:`~t3kr_pin.chain.compiled.ChainDynamics`,
+    whose torque limit and gear ratio apply) under the ``perturbations`` (:class:`~t3kr_pin.params.PlantParams`).
+    The recorded pose is its tool (payload) frame's position [m], base frame; a chain without one records its base
+    origin and has no Cartesian error (:attr:`tool` False)."""
 
     HOOKS = "chain"
     pose_width = 3

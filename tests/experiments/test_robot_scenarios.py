@@ -79,11 +79,13 @@ def test_model_error_scales_the_controllers_bodies(delta):
     robot = delta.load_robot()
     q = robot.home + np.array([0.05, -0.03, 0.02])
     G = robot.dynamics().gravity(q)
-    heavy = controller_dynamics(delta.replace(model_error=0.25))
+    assert delta.model_error == 0.25  # the shipped scenario's, as the paper's +25 % on I_arm
+    heavy = controller_dynamics(delta)
     np.testing.assert_allclose(heavy.gravity(q), 1.25 * G, rtol=1e-12, atol=1e-12 * np.abs(G).max())
-    assert controller_dynamics(delta) is robot.dynamics()  # no error: the true model itself
+    exact = delta.replace(model_error=0.0)
+    assert controller_dynamics(exact) is robot.dynamics()  # no error: the true model itself
     # one link: only its body's weight changes, by the error times that body's own gravity torque
-    light = controller_dynamics(delta.replace(link_errors={"platform": -0.5}))
+    light = controller_dynamics(exact.replace(link_errors={"platform": -0.5}))
     assert not np.allclose(light.gravity(q), G)
     assert np.all(np.abs(light.gravity(q)) < np.abs(G))  # the platform hangs below every motor: lighter, less torque
 

@@ -79,7 +79,8 @@ def table2_gains(controller: str, scenario=None) -> dict[str, float]:
 
 
 def baseline_label(scenario=None) -> str:
-    """How the held-out table names the starting gains: ``"table2"`` on the T3KR, ``"scaled"`` on another robot."""
+    """How the held-out table names the starting gains of ``scenario``'s robot: ``"table2"`` on the T3KR (or no
+    scenario), ``"scaled"`` on another robot."""
     return "table2" if scenario is None or scenario.is_t3kr else "scaled"
 
 
