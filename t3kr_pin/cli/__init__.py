@@ -25,7 +25,8 @@ GROUPS = (paper, runs, studies, identify, export)
 
 def _parse(argv: list[str] | None) -> tuple[argparse.Namespace, dict]:
     """The command line's arguments and ``{command: function}`` (argparse exits on ``--help`` and on a usage error)."""
-    parser = argparse.ArgumentParser(prog="t3kr", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="t3kr", description="Model, simulate and control parallel robots in pick-and-throw: "
+                                     "the T3KR of the ERISE+ paper, and any closed chain a scenario names.")
     parser.add_argument("--version", action="version", version=f"t3kr (t3kr-pin) {version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     commands = {}
