@@ -11,7 +11,8 @@ from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
-from t3kr_pin.trajectories.robot_cycle import RobotCyclePlan, ThrowTask, plan_robot_cycle
+from t3kr_pin.trajectories.robot_cycle import PlannedThrow, RobotCyclePlan, ThrowTask, plan_robot_cycle
+from t3kr_pin.trajectories.robot_toppra import RobotTimeOptimalPlan, time_optimal_robot_cycle
 from t3kr_pin.trajectories.scurve import Segment, plan_segment
 from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan
 from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, time_optimal_cycle
@@ -40,6 +41,9 @@ __all__ = [
     "OptimalCyclePlan",
     "minimum_time_cycle",
     "ThrowTask",
+    "PlannedThrow",
+    "RobotTimeOptimalPlan",
+    "time_optimal_robot_cycle",
     "RobotCyclePlan",
     "plan_robot_cycle",
 ]

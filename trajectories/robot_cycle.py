@@ -28,7 +28,7 @@ from t3kr_pin.trajectories.cycle import Event
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference
 
-__all__ = ["ThrowTask", "RobotCyclePlan", "PlannedThrow", "plan_robot_cycle"]
+__all__ = ["ThrowTask", "SampledRobotPlan", "RobotCyclePlan", "PlannedThrow", "plan_robot_cycle"]
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
@@ -69,35 +69,19 @@ class PlannedThrow:
     velocity: np.ndarray
 
 
-@dataclass
-class RobotCyclePlan(Plan):
-    """A robot's pick-and-throw cycle: its joint reference on the control grid and the events on it.
-
-    Attributes:
-        robot_name: The robot it was planned for.
-        task: The :class:`ThrowTask`.
-        reference: The sampled joint reference (:class:`~t3kr_pin.trajectories.JointReference`; ``X`` the tool
-            frame's origin (n, 3) [m], base frame).
-        events: Picks and releases on the grid.
-        time_step: The grid [s].
-        release_velocities: The planned release velocity of each object (3,) [m/s].
-    """
+class SampledRobotPlan(Plan):
+    """A robot's plan held as its sampled reference (``robot_name``, ``reference``, ``events``, ``time_step``
+    attributes): its duration, its releases and its sampling, shared by the S-curve cycle and its re-timings."""
 
     robot_name: str
-    task: ThrowTask
     reference: JointReference
     events: list
     time_step: float
-    release_velocities: list = field(default_factory=list)
 
     @property
     def duration(self) -> float:
+        """Cycle time [s]."""
         return float(self.reference.t[-1])
-
-    @property
-    def limits(self) -> dict:
-        return {"tcp_velocity_per_axis_m_s": self.task.velocity, "tcp_acceleration_per_axis_m_s2": self.task.acceleration,
-                "tcp_jerk_per_axis_m_s3": self.task.jerk}
 
     @property
     def releases(self) -> list[PlannedThrow]:
@@ -113,6 +97,36 @@ class RobotCyclePlan(Plan):
         if dt is not None and abs(dt - self.time_step) > 1e-12 * self.time_step:
             raise TrajectoryError(f"{self.robot_name}: this plan is sampled every {self.time_step} s; dt = {dt} s was asked")
         return self.reference
+
+
+@dataclass
+class RobotCyclePlan(SampledRobotPlan):
+    """A robot's pick-and-throw cycle: its joint reference on the control grid and the events on it.
+
+    Attributes:
+        robot_name: The robot it was planned for.
+        task: The :class:`ThrowTask`.
+        reference: The sampled joint reference (:class:`~t3kr_pin.trajectories.JointReference`; ``X`` the tool
+            frame's origin (n, 3) [m], base frame).
+        events: Picks and releases on the grid.
+        time_step: The grid [s].
+        release_velocities: The planned release velocity of each object (3,) [m/s].
+        segments: ``(first, last)`` sample of each ruckig segment, in order (the moving pieces between the rests
+            and releases: what a re-timing keeps the path of).
+    """
+
+    robot_name: str
+    task: ThrowTask
+    reference: JointReference
+    events: list
+    time_step: float
+    release_velocities: list = field(default_factory=list)
+    segments: list = field(default_factory=list)
+
+    @property
+    def limits(self) -> dict:
+        return {"tcp_velocity_per_axis_m_s": self.task.velocity, "tcp_acceleration_per_axis_m_s2": self.task.acceleration,
+                "tcp_jerk_per_axis_m_s3": self.task.jerk}
 
 
 def _vec(value, what: str, robot: Robot) -> np.ndarray:
@@ -172,14 +186,14 @@ def plan_robot_cycle(robot: Robot, task: ThrowTask, time_step: float = CONTROL_P
     for k in range(n_obj):
         states += [(points[1 + 2 * k], np.zeros(3), ("pick", k)), (points[2 + 2 * k], v_rel[k], ("release", k))]
     states.append((home3, np.zeros(3), None))
-    P, V, A, events, payload = _sample_segments(robot, task, states, axes, time_step)
+    P, V, A, events, payload, segments = _sample_segments(robot, task, states, axes, time_step)
     t = time_step * np.arange(len(P))
     q, qd, qdd = _joint_path(robot, P, V, A, axes, t)
     X, Xd = dyn.points(q, qd)
     Xdd = np.zeros_like(X)
     Xdd[:, axes] = A
     ref = JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, events)
-    return RobotCyclePlan(robot.name, task, ref, events, time_step, [np.asarray(v) for v in v_rel])
+    return RobotCyclePlan(robot.name, task, ref, events, time_step, [np.asarray(v) for v in v_rel], segments)
 
 
 def _sample_segments(robot, task, states, axes, dt):
@@ -188,7 +202,7 @@ def _sample_segments(robot, task, states, axes, dt):
     otg, traj = Ruckig(k), Trajectory(k)
     hold = int(math.ceil(task.dwell / dt - 1e-9))
     P, V, A, pay = [states[0][0][axes]], [np.zeros(k)], [np.zeros(k)], [0.0]
-    events, carried = [], 0.0
+    events, carried, segments = [], 0.0, []
     for i in range(1, len(states)):
         (p0, v0, _), (p1, v1, what) = states[i - 1], states[i]
         inp = InputParameter(k)
@@ -202,12 +216,14 @@ def _sample_segments(robot, task, states, axes, dt):
         inp.minimum_duration = steps * dt  # the segment ends on a sample: picks and releases fall on the grid
         if otg.calculate(inp, traj) != Result.Working:
             raise PlanningError(f"{robot.name}: ruckig could not stretch segment {i} to {steps * dt:.6f} s")
+        first = len(P) - 1
         for s in range(1, steps + 1):
             p, v, a = traj.at_time(min(s * dt, traj.duration))
             P.append(np.array(p))
             V.append(np.array(v))
             A.append(np.array(a))
             pay.append(carried)
+        segments.append((first, len(P) - 1))
         if what is not None:
             kind, obj = what
             index = len(P) - 1
@@ -224,7 +240,7 @@ def _sample_segments(robot, task, states, axes, dt):
             else:
                 carried = 0.0
                 pay[index] = 0.0  # gone at the release sample (the plant drops it there)
-    return np.array(P), np.array(V), np.array(A), events, np.array(pay)
+    return np.array(P), np.array(V), np.array(A), events, np.array(pay), segments
 
 
 def _joint_path(robot, P, V, A, axes, t):

@@ -213,7 +213,7 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
         accel = scenario.acceleration_g * 9.81
         scenario = scenario.replace(jerk_ramp_time=max(scenario.jerk_ramp_time, accel / budget.jerk_cap))
     if not scenario.is_t3kr:
-        return _plan_chain(scenario, method, budget, reference, params)
+        return _plan_chain(scenario, method, limits, budget, reference, params)
     params = params or T3KRParams()
     plan, ref = plan_scenario(scenario, params)
     robot = T3KR.from_params(params)
@@ -236,17 +236,22 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
     return plan, ref
 
 
-def _plan_chain(scenario: Scenario, method: str, budget: FeedbackBudget, reference: str, params):
-    """:func:`plan_with` for a robot other than the T3KR: its S-curve cycle (ruckig per task axis), the torque on
-    the control grid by its exact model within the reserve."""
+def _plan_chain(scenario: Scenario, method: str, limits: str, budget: FeedbackBudget, reference: str, params):
+    """:func:`plan_with` for a robot other than the T3KR: its S-curve cycle (ruckig per task axis), or that cycle
+    re-timed by toppra under its torque (``limits="torque"``); the torque on the control grid by its exact model
+    within the reserve."""
     from t3kr_pin.errors import PlanningError
 
     robot = scenario.load_robot()
     if params is not None:
         raise ScenarioError(f"{scenario.name}: T3KRParams given for robot {robot.name!r}")
-    if method != "scurve":
-        raise PlanningError(f"{scenario.name}: the {method} planner runs on the T3KR's closed forms only; robot "
-                            f"{robot.name!r} plans with 'scurve' (ruckig's per-axis S-curves in its task coordinates)")
+    if method == "casadi":
+        raise PlanningError(f"{scenario.name}: the casadi planner runs on the T3KR's closed forms only; robot "
+                            f"{robot.name!r} plans with 'scurve' (ruckig's per-axis S-curves) or 'toppra' (limits 'torque')")
+    if method == "toppra" and limits != "torque":
+        raise PlanningError(f"{scenario.name}: toppra holds robot {robot.name!r}'s torque and joint speed ('torque' limits), "
+                            f"not the tool's per-axis caps of {limits!r} (they leave its throws no timing: see "
+                            "t3kr_pin.trajectories.robot_toppra); use --limits torque, or the S-curve")
     if reference != "sampled":
         raise PlanningError(f"{scenario.name}: reference {reference!r} is solved on the T3KR's plant only; robot "
                             f"{robot.name!r} takes 'sampled'")
@@ -254,6 +259,11 @@ def _plan_chain(scenario: Scenario, method: str, budget: FeedbackBudget, referen
         raise PlanningError(f"{scenario.name}: a release acceleration bound is for toppra and CasADi; robot {robot.name!r}'s "
                             "S-curve releases at zero tool acceleration already")
     plan, ref = plan_scenario(scenario)
+    if method == "toppra":
+        from t3kr_pin.trajectories.robot_toppra import time_optimal_robot_cycle
+
+        plan = time_optimal_robot_cycle(robot, plan, torque_reserve=budget.torque_reserve)
+        ref = plan.sample()
     tau = chain_torques(robot, ref)
     peak = float(np.abs(tau).max())
     limit = robot.limits.joint_torque
@@ -280,9 +290,11 @@ def chain_torques(robot, ref) -> np.ndarray:
 
 def method_of(plan) -> str:
     """The registry name of the planner that made ``plan`` (by its type)."""
-    from t3kr_pin.trajectories import OptimalCyclePlan, TimeOptimalPlan
+    from t3kr_pin.trajectories import OptimalCyclePlan, RobotTimeOptimalPlan, TimeOptimalPlan
 
-    return "casadi" if isinstance(plan, OptimalCyclePlan) else "toppra" if isinstance(plan, TimeOptimalPlan) else "scurve"
+    if isinstance(plan, OptimalCyclePlan):
+        return "casadi"
+    return "toppra" if isinstance(plan, (TimeOptimalPlan, RobotTimeOptimalPlan)) else "scurve"
 
 
 def plan_record(scenario: Scenario, method: str, limits: str, plan, ref, params: T3KRParams | None = None,
