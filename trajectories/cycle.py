@@ -8,6 +8,7 @@ goes to pick 2, and so on; after the last throw it returns to ``P0``. ψ stays 0
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
 from t3kr_pin.trajectories.scurve import plan_segment
 
-__all__ = ["CycleSpec", "Event", "Hold", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
+__all__ = ["EventKind", "CycleSpec", "Event", "Hold", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
 
 #: Most samples a plan may be sampled into: 400 s at the 0.4 ms control period, ~0.5 GB of
 #: reference and simulation records. A longer cycle is almost surely a typo (a 1e9 s dwell).
@@ -72,14 +73,32 @@ class CycleSpec:
             raise TrajectoryError(f"CycleSpec.path_margin = {self.path_margin!r} m; expected >= 0")
 
 
+class EventKind(StrEnum):
+    """What happens to an object at an event: it is picked (carried from then on) or released (thrown)."""
+
+    PICK = "pick"
+    RELEASE = "release"
+
+
 @dataclass(frozen=True)
 class Event:
-    """A payload event: ``kind`` 'pick' or 'release' of object ``index`` (mass [kg]) at ``time`` [s]."""
+    """A payload event: ``kind`` (:class:`EventKind`, ``"pick"`` or ``"release"``) of object ``index`` (mass [kg])
+    at ``time`` [s]. A kind given as a string is checked and stored as its :class:`EventKind` (equal to the string).
 
-    kind: str
+    Raises:
+        TrajectoryError: a kind that is neither (names the valid ones).
+    """
+
+    kind: EventKind
     index: int
     time: float
     mass: float
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "kind", EventKind(self.kind))
+        except ValueError:
+            raise TrajectoryError(f"Event kind {self.kind!r}; expected one of {[k.value for k in EventKind]}") from None
 
 
 @dataclass

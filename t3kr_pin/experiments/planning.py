@@ -23,10 +23,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -37,15 +35,11 @@ from t3kr_pin.output import replace_atomically
 from t3kr_pin.params import FeedbackBudget, T3KRParams
 from t3kr_pin.sim import Plant, zoh_consistent
 from t3kr_pin.t3kr.robot import T3KR
+from t3kr_pin.trajectories.plan import Plan
+from t3kr_pin.trajectories.planners import LIMIT_SETS, METHODS, PLANNERS, Planner
 
 __all__ = ["chain_torques", "reference_peak_torque", "plan_summary_rows", "load_plan_for", "REFERENCES", "method_of", "LIMIT_SETS", "METHODS", "PLANNERS", "Planner", "LoadedPlan", "PlannedRelease", "load_plan", "plan_record", "plan_with", "write_plan"]
 
-#: Planner names.
-METHODS = ("scurve", "toppra", "casadi")
-#: Limit sets, each with the torque and joint limits: ``same`` adds the S-curve's per-axis TCP
-#: velocity and acceleration caps (what toppra can hold), ``same-jerk`` its jerk cap too (the
-#: S-curve's full set: CasADi only), ``torque`` nothing more.
-LIMIT_SETS = ("same", "same-jerk", "torque")
 _FORMAT = "t3kr-plan/1"
 
 
@@ -59,21 +53,23 @@ class PlannedRelease:
 
 
 @dataclass
-class LoadedPlan:
-    """A plan read from ``plan.json``, in the shape :func:`~t3kr_pin.experiments.run` takes.
+class LoadedPlan(Plan):
+    """A plan read from ``plan.json``: a :class:`~t3kr_pin.trajectories.Plan` (its duration, limits and sampled
+    reference), in the shape :func:`~t3kr_pin.experiments.run` takes.
 
     Attributes:
-        method, limits: The planner and the limits it held (name -> value, units in the name).
-        duration: Cycle time [s]. events: Pick and release events. releases: :class:`PlannedRelease` each.
+        method: The planner. held: The limits it held (name -> value, units in the name; :attr:`limits`).
+        cycle_time: Cycle time [s] (:attr:`duration`). events: Pick and release events. releases: :class:`PlannedRelease` each.
         target: The landing target [m]. scenario: The scenario's name.
         info: The planner's statistics (solver status, iterations, times), as the file holds them.
         reference: What its accelerations are: ``"sampled"`` or ``"zoh"`` (:data:`REFERENCES`).
         robot: The :class:`~t3kr_pin.robots.RobotSpec` fields of the robot it was planned for (``None``: the T3KR).
+        sampled: The file's joint reference (:class:`~t3kr_pin.trajectories.JointReference`); time_step: its period [s].
     """
 
     method: str
-    limits: dict
-    duration: float
+    held: dict
+    cycle_time: float
     events: list
     releases: list
     target: np.ndarray
@@ -81,6 +77,24 @@ class LoadedPlan:
     info: dict = field(default_factory=dict)
     reference: str = "sampled"
     robot: dict | None = None
+    sampled: object = field(default=None, repr=False)
+    time_step: float | None = None
+
+    @property
+    def duration(self) -> float:
+        """Cycle time [s]."""
+        return float(self.cycle_time)
+
+    @property
+    def limits(self) -> dict:
+        """The limits the planner held, by name with units (as the file holds them)."""
+        return dict(self.held)
+
+    def sample(self, dt: float | None = None):
+        """The file's reference (``dt`` must be its period or ``None``: a plan file is sampled once)."""
+        if dt is not None and self.time_step is not None and abs(dt - self.time_step) > 1e-12 * self.time_step:
+            raise ScenarioError(f"plan of {self.scenario or 'a scenario'}: sampled every {self.time_step} s; dt = {dt} s was asked")
+        return self.sampled
 
 
 def _limits_used(scenario: Scenario, plan, params: T3KRParams, budget: FeedbackBudget) -> dict:
@@ -96,57 +110,6 @@ def _limits_used(scenario: Scenario, plan, params: T3KRParams, budget: FeedbackB
     return out
 
 
-class Planner(NamedTuple):
-    """A registry entry: what the planner does, the limit sets it can hold, and the function that plans with it.
-
-    ``plan(scurve_plan, robot, dynamics, tcp_caps, limits, control_period, budget)`` returns a
-    :class:`~t3kr_pin.trajectories.Plan` whose events lie on the control grid; ``budget`` is a
-    :class:`~t3kr_pin.params.FeedbackBudget`.
-    """
-
-    description: str
-    limit_sets: tuple
-    plan: Callable
-
-
-def _scurve(plan, robot, dyn, caps, limits, T, budget):
-    return plan
-
-
-def _toppra(plan, robot, dyn, caps, limits, T, budget):
-    from t3kr_pin.trajectories import time_optimal_cycle
-
-    return time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, time_step=T,
-                              torque_reserve=budget.torque_reserve, release_acceleration=budget.release_acceleration,
-                              release_window=budget.release_window)
-
-
-def _casadi(plan, robot, dyn, caps, limits, T, budget):
-    from t3kr_pin.trajectories import minimum_time_cycle, time_optimal_cycle
-
-    jerk = limits == "same-jerk"
-    # the S-curve warm-starts a jerk-capped problem (toppra breaks any jerk cap), toppra the others
-    scurve_start = jerk or budget.jerk_cap is not None or budget.release_acceleration is not None
-    warm = plan if scurve_start else time_optimal_cycle(robot.kinematics, plan, dyn, robot.params, tcp_limits=caps,
-                                                        torque_reserve=budget.torque_reserve, time_step=None)
-    return minimum_time_cycle(
-        robot.kinematics, plan, dyn, robot.params, tcp_limits=caps, hold_jerk=jerk, warm_start=warm,
-        intervals=budget.intervals, torque_reserve=budget.torque_reserve, jerk_cap=budget.jerk_cap,
-        release_acceleration=budget.release_acceleration, time_step=T,
-    )
-
-
-#: The planners by name (the CLI's ``t3kr plan --method``, the studies and the plan files read it).
-PLANNERS = {
-    "scurve": Planner("the paper's jerk-limited S-curves (per-axis TCP caps), the release optimised per object",
-                      ("same", "same-jerk", "torque"), _scurve),
-    "toppra": Planner("the S-curve's path re-timed by TOPP-RA under the torque and joint limits (and the TCP caps "
-                      "with 'same')", ("same", "torque"), _toppra),
-    "casadi": Planner("the minimum-time cycle over a free path (CasADi + IPOPT), warm-started from toppra or the "
-                      "S-curve", ("same", "same-jerk", "torque"), _casadi),
-}
-#: Planner names, in the registry's order.
-METHODS = tuple(PLANNERS)
 
 
 def reference_peak_torque(plan, dynamics, step: float = 2e-5) -> float:
@@ -221,7 +184,7 @@ def plan_with(scenario: Scenario, method: str = "scurve", limits: str = "same", 
     if method != "scurve":
         caps = plan.spec.limits if limits != "torque" else None
         T = scenario.plant.control_period
-        plan = planner.plan(plan, robot, dyn, caps, limits, T, budget)
+        plan = planner.plan_t3kr(plan, robot, dyn, caps, limits, T, budget)
         ref = plan.sample(T)
     peak = reference_peak_torque(plan, dyn)
     reserved = params.joint_torque_limit * (1.0 - budget.torque_reserve)
@@ -245,32 +208,25 @@ def _plan_chain(scenario: Scenario, method: str, limits: str, budget: FeedbackBu
     robot = scenario.load_robot()
     if params is not None:
         raise ScenarioError(f"{scenario.name}: T3KRParams given for robot {robot.name!r}")
-    if method == "casadi":
-        raise PlanningError(f"{scenario.name}: the casadi planner runs on the T3KR's closed forms only; robot "
-                            f"{robot.name!r} plans with 'scurve' (ruckig's per-axis S-curves) or 'toppra' (limits 'torque')")
-    if method == "toppra" and limits != "torque":
-        raise PlanningError(f"{scenario.name}: toppra holds robot {robot.name!r}'s torque and joint speed ('torque' limits), "
-                            f"not the tool's per-axis caps of {limits!r} (they leave its throws no timing: see "
-                            "t3kr_pin.trajectories.robot_toppra); use --limits torque, or the S-curve")
     if reference != "sampled":
         raise PlanningError(f"{scenario.name}: reference {reference!r} is solved on the T3KR's plant only; robot "
                             f"{robot.name!r} takes 'sampled'")
-    if budget.release_acceleration is not None:
+    if method == "scurve" and budget.release_acceleration is not None:
         raise PlanningError(f"{scenario.name}: a release acceleration bound is for toppra and CasADi; robot {robot.name!r}'s "
                             "S-curve releases at zero tool acceleration already")
-    plan, ref = plan_scenario(scenario)
-    if method == "toppra":
-        from t3kr_pin.trajectories.robot_toppra import time_optimal_robot_cycle
-
-        plan = time_optimal_robot_cycle(robot, plan, torque_reserve=budget.torque_reserve)
-        ref = plan.sample()
+    cycle, _ = plan_scenario(scenario)
+    try:
+        plan = PLANNERS[method].plan_robot(cycle, robot, limits, budget)
+    except PlanningError as err:
+        raise PlanningError(f"{scenario.name}: {err}") from None
+    ref = plan.sample()
     tau = chain_torques(robot, ref)
     peak = float(np.abs(tau).max())
     limit = robot.limits.joint_torque
     reserved = limit * (1.0 - budget.torque_reserve)
     if peak > reserved * (1.0 + 1e-3):
         raise PlanningError(
-            f"{scenario.name}: the scurve plan needs {peak:.4g} N m at a joint of {robot.name}, over the {reserved:.4g} N m "
+            f"{scenario.name}: the {method} plan needs {peak:.4g} N m at a joint of {robot.name}, over the {reserved:.4g} N m "
             f"left by a torque reserve of {budget.torque_reserve:g} (limit {limit:.4g} N m); lower the acceleration cap or "
             "the reserve"
         )
@@ -426,12 +382,14 @@ def load_plan(path, kinematics=None):
         ]
     except (KeyError, TypeError, ValueError) as err:
         raise ScenarioError(f"{path}: bad 'events' or 'releases' entry ({err})") from None
+    sampled = JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, list(events))
     plan = LoadedPlan(
         str(data.get("method", "")), dict(data.get("limits", {})), float(_field(data, "cycle_time_s", path)), events,
         releases, _field(data, "target", path, (3,)), str(data.get("scenario", "")), dict(data.get("planner", {})),
-        str(data.get("reference", "sampled")), dict(robot) if isinstance(robot, dict) else None,
+        str(data.get("reference", "sampled")), dict(robot) if isinstance(robot, dict) else None, sampled,
+        float(t[1] - t[0]) if len(t) > 1 else None,
     )
-    return plan, JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, list(events))
+    return plan, sampled
 
 
 def load_plan_for(sc: Scenario, path):

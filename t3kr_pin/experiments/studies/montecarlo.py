@@ -94,15 +94,18 @@ def _identified_key(model: str, t3kr: bool = True) -> dict:
 
 
 def _with_masses(planned, masses):
-    """The planned cycle with other object masses (the path does not depend on them): an S-curve plan
-    or a plan file's (:class:`~t3kr_pin.experiments.planning.LoadedPlan`)."""
+    """The planned cycle with other object masses (the path does not depend on them): an S-curve plan, a plan
+    file's (:class:`~t3kr_pin.experiments.planning.LoadedPlan`) or another robot's."""
     plan, ref = planned
     events = [dataclasses.replace(e, mass=float(masses[e.index])) for e in plan.events]
-    if hasattr(plan, "spec"):
-        plan = dataclasses.replace(plan, events=events, spec=dataclasses.replace(plan.spec, masses=tuple(masses)))
-    else:
-        plan = dataclasses.replace(plan, events=events)
-    return plan, dataclasses.replace(ref, payload=_payload(events, ref.t), events=list(events))
+    new_ref = dataclasses.replace(ref, payload=_payload(events, ref.t), events=list(events))
+    changes = {"events": events}
+    if hasattr(plan, "spec"):  # the T3KR's S-curve plan
+        changes["spec"] = dataclasses.replace(plan.spec, masses=tuple(masses))
+    for name in ("sampled", "reference"):  # a plan that holds its sampled reference (a plan file's, another robot's)
+        if isinstance(getattr(plan, name, None), type(ref)):
+            changes[name] = new_ref
+    return dataclasses.replace(plan, **changes), new_ref
 
 
 def _payload(events, t) -> np.ndarray:
