@@ -86,3 +86,14 @@ def test_identify_and_export_the_delta(tmp_path, capsys):
     assert facts["dof"] == 3 and facts["robot"] == "delta" and facts["controller_model"] == f"identified:{model.resolve()}"
     assert main(["export-mjcf", str(tmp_path / "delta.xml"), "--scenario", "delta"]) == 0
     assert "<mujoco" in (tmp_path / "delta.xml").read_text()
+
+
+def test_a_robot_that_cannot_throw_is_refused_in_one_line_with_the_reason(tmp_path, capsys):
+    """The five-bar moves its tool in a horizontal plane: a throw under gravity is refused, saying why."""
+    path = tmp_path / "five_bar.toml"
+    path.write_text('robot = "five_bar"\n[motion]\npicks = [[0.0, 0.5, 0.0]]\nreleases = [[0.05, 0.55, 0.0]]\n'
+                    "masses = [0.05]\ntarget = [0.5, 0.5, 0.0]\n")
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len([ln for ln in err if ln.startswith("t3kr: error:")]) == 1
+    assert "moves its tool along ['x', 'y'] only: without the vertical axis it cannot throw under gravity" in err[-1]
