@@ -405,7 +405,11 @@ def minimum_time_cycle(
         opti.set_initial(Tf, plan.releases[k].flight_time)
     cycle = sum(durations)
     opti.minimize(cycle + jerk_weight * cost_jerk)
-    opti.solver("ipopt", {"print_time": False}, {"max_iter": max_iter, "print_level": 0, "sb": "yes", "tol": 1e-8})
+    # expand: the MX graph (the mapped loop form) becomes one SX expression graph before IPOPT runs. Measured on
+    # scenario 2's same-jerk cycle (reserve 0.2, 24 intervals): the function and derivative evaluations 12.4 -> 0.64 s,
+    # the solve 16.3 -> 8.0 s, the same 55 iterations and the same cycle (1.000200 s)
+    opti.solver("ipopt", {"print_time": False, "expand": True},
+                {"max_iter": max_iter, "print_level": 0, "sb": "yes", "tol": 1e-8})
     build_s = _time.perf_counter() - t_build
     t_solve = _time.perf_counter()
     fell_back, status, iterations, rounds, margin = "", "", 0, 0, torque_margin
