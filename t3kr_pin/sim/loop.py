@@ -84,8 +84,8 @@ def simulate(
         extra = list(legacy_keywords) or [f"{len(legacy)} more positional arguments"]
         raise ArgumentError(f"simulate(plant, reference, controller, *, seed, ...): unexpected {extra}; the plant holds the "
                             "robot, its model and the perturbations (Plant.of(robot, perturbations, model))")
-    params, plant_p = None, plant.perturbations
-    _check_inputs(reference, controller, params, plant_p, criteria)
+    plant_p = plant.perturbations
+    _check_inputs(reference, controller, criteria)
     criteria = criteria or FailureCriteria()
     if max_error is None:
         max_error = criteria.max_joint_error
@@ -168,8 +168,8 @@ def simulate(
 
 
 def _legacy_call(reference, controller, params, legacy, kw):
-    # (called with simulate's first three positions: here the reference, the controller and a positional params)
-    """``(plant, reference, controller)`` of the 0.1 form ``simulate(reference, controller, params, plant, model, backend)``."""
+    """``(plant, reference, controller)`` of the 0.1 form ``simulate(reference, controller, params, plant, model, backend)``,
+    called with simulate's first three positions (there: the reference, the controller and a positional params)."""
     import warnings
 
     names = ("params", "plant", "model", "backend")
@@ -200,7 +200,7 @@ def _legacy_call(reference, controller, params, legacy, kw):
     return Plant.of(source, pp, model if not isinstance(model, ChainDynamics) else Model.EXACT, backend), ref, ctrl
 
 
-def _check_inputs(reference, controller, params, plant, criteria) -> None:
+def _check_inputs(reference, controller, criteria) -> None:
     """Duck types and shapes of :func:`simulate`'s arguments, as one clear error each."""
     missing = [a for a in ("t", "q", "qd", "qdd", "X", "payload") if not hasattr(reference, a)]
     if missing:
