@@ -45,14 +45,14 @@ from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.closed_form import ClosedFormDynamics
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
 from t3kr_pin.t3kr.symbolic import loop_form
-from t3kr_pin.trajectories.cycle import Hold, PickAndThrowPlan
+from t3kr_pin.trajectories.cycle import FreeFlight, Hold, PickAndThrowPlan, window_steps
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD
 from t3kr_pin.trajectories.release import Release
-from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
+from t3kr_pin.trajectories.timed_cycle import SegmentTrajectory, TcpTrajectory, TimedCyclePlan, TimedPiece, assemble, peak_torque
 from t3kr_pin.trajectories.toppra_cycle import TimeOptimalPlan, check_release_bound, check_reserve, time_optimal_cycle
 
-__all__ = ["CubicTcpTrajectory", "OptimalCyclePlan", "SegmentTrajectory", "minimum_time_cycle"]
+__all__ = ["CubicTcpTrajectory", "OptimalCyclePlan", "minimum_time_cycle"]
 
 # variable scales (IPOPT sees O(1) numbers): acceleration [m/s²] and jerk [m/s³] per unit
 _A_SCALE, _J_SCALE = 10.0, 1000.0
@@ -63,7 +63,7 @@ _QDD_SCALE, _LAM_SCALE = 100.0, 100.0
 _SERIAL_MIN = float(np.sqrt(1.0 - (1.0 - 1e-3) ** 2))
 
 
-class CubicTcpTrajectory:
+class CubicTcpTrajectory(TcpTrajectory):
     """A phase's TCP motion, piecewise cubic in time (constant jerk per interval), seen as a joint trajectory.
 
     Called like toppra's trajectories: ``traj(t)`` the angles ``q`` [rad], ``traj(t, 1)`` the
@@ -98,23 +98,6 @@ class CubicTcpTrajectory:
         Xdd[:, :3] = a + j * s
         return X, Xd, Xdd
 
-    def __call__(self, t, order: int = 0):
-        scalar = np.ndim(t) == 0
-        X, Xd, Xdd = self.tcp(t)
-        kin = self.kinematics
-        q = kin.inverse_kinematics(X)
-        if order > 0:
-            J = kin.jacobian(q, X)
-            qd = np.linalg.solve(J, Xd[..., None])[..., 0]
-            if order > 1:
-                out = np.linalg.solve(J, (Xdd - kin.acceleration_bias(q, qd, X))[..., None])[..., 0]
-            else:
-                out = qd
-        else:
-            out = q
-        return out[0] if scalar else out
-
-
 @dataclass
 class OptimalCyclePlan(TimedCyclePlan):
     """A minimum-time cycle over a free path (a :class:`~.timed_cycle.TimedCyclePlan`, as toppra's is).
@@ -141,27 +124,6 @@ class OptimalCyclePlan(TimedCyclePlan):
     solver: dict = field(default_factory=dict)
 
 
-class SegmentTrajectory:
-    """An S-curve segment (:class:`~.scurve.Segment`) seen as a joint trajectory (called like toppra's)."""
-
-    def __init__(self, kinematics: T3KRKinematics, segment):
-        self.kinematics, self.segment = kinematics, segment
-
-    @property
-    def duration(self) -> float:
-        """Length of the segment [s]."""
-        return float(self.segment.duration)
-
-    def tcp(self, t):
-        """``(X, Ẋ, Ẍ)`` (n, 4) [m, m/s, m/s²; ψ = 0] at times ``t`` [s] from the segment's start."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        X, Xd, Xdd = (np.zeros((len(t), 4)) for _ in range(3))
-        X[:, :3], Xd[:, :3], Xdd[:, :3] = self.segment.sample(np.clip(t, 0.0, self.duration))
-        return X, Xd, Xdd
-
-    __call__ = CubicTcpTrajectory.__call__
-
-
 def _tcp_of(kinematics, piece: TimedPiece, t):
     """``(X, Ẋ, Ẍ)`` (n, 4) of any timed piece at times ``t`` [s] from its start."""
     tr = piece.trajectory
@@ -174,11 +136,14 @@ def _tcp_of(kinematics, piece: TimedPiece, t):
 
 
 def _scurve_pieces(kinematics, plan: PickAndThrowPlan) -> list[TimedPiece]:
-    """The S-curve plan's moving segments as timed pieces (move, then throw and brake per pick), in order."""
-    kinds = ["move"] + ["throw", "brake"] * len(plan.spec.picks)
+    """The S-curve plan's moving segments as timed pieces (move, then throw, its free-flight arc if any, and brake per
+    pick), in order."""
     segments = [p for p in plan.pieces if not isinstance(p, Hold)]
+    per_pick = ["throw", "flight", "brake"] if any(isinstance(p, FreeFlight) for p in segments) else ["throw", "brake"]
+    kinds = ["move"] + per_pick * len(plan.spec.picks)
     return [
-        TimedPiece(kind, float(seg.duration), 0.0, SegmentTrajectory(kinematics, seg), None, seg.duration)
+        TimedPiece(kind, float(seg.duration), 0.0, SegmentTrajectory(kinematics, seg), None, seg.duration,
+                   release_at=seg.release_time if isinstance(seg, FreeFlight) else None)
         for kind, seg in zip(kinds, segments)
     ]
 
@@ -196,12 +161,15 @@ def _phases(pieces, plan: PickAndThrowPlan):
             phases.append(("move", 0.0, rests[0], rests[1], piece))
         elif piece.kind == "throw":
             phases.append(("throw", float(spec.masses[k]), rests[k + 1], None, piece))
+        elif piece.kind == "flight":
+            phases.append(("flight", float(spec.masses[k]), None, None, piece))
         else:
             phases.append(("brake", 0.0, None, rests[k + 2], piece))
             k += 1
     kinds = [p[0] for p in phases]
-    if kinds != ["move"] + ["throw", "brake"] * len(spec.picks):
-        raise PlanningError(f"warm start pieces {kinds}; expected move, then throw and brake per pick")
+    per_pick = ["throw", "flight", "brake"] if spec.ballistic_window > 0 else ["throw", "brake"]
+    if kinds != ["move"] + per_pick * len(spec.picks):
+        raise PlanningError(f"warm start pieces {kinds}; expected move, then {', '.join(per_pick)} per pick")
     return phases
 
 
@@ -268,6 +236,13 @@ def minimum_time_cycle(
     params = params or T3KRParams()
     check_reserve(torque_reserve)
     check_release_bound(release_acceleration, 1.0)
+    arcs = plan.spec.ballistic_window > 0
+    if arcs and release_acceleration is not None:
+        raise TrajectoryError("release_acceleration: this plan's TCP follows a free-flight arc at each release "
+                              "(CycleSpec.ballistic_window), whose acceleration is gravity; bound one or the other, not both")
+    if arcs and isinstance(intervals, int) and intervals % 2:
+        raise TrajectoryError(f"intervals = {intervals}: with a free-flight arc at each release the release is the arc's middle "
+                              "node; expected an even number")
     if jerk_cap is not None and not (isinstance(jerk_cap, (int, float)) and np.isfinite(jerk_cap) and jerk_cap > 0):
         raise TrajectoryError(f"jerk_cap = {jerk_cap!r} m/s^3; expected a per-axis bound > 0 (or None)")
     held = {
@@ -320,7 +295,7 @@ def minimum_time_cycle(
     tau_max = opti.parameter()  # the bound at the nodes [N·m], lowered by the torque check
     opti.set_value(tau_max, reserved * torque_margin)
     durations, states, jerks, flights, cost_jerk = [], [], [], [], 0
-    for _kind, payload, start, end, piece in phases:
+    for kind, payload, start, end, piece in phases:
         T = opti.variable()
         P, V, A = opti.variable(3, n + 1), opti.variable(3, n + 1), opti.variable(3, n + 1)
         Js = opti.variable(3, n)
@@ -356,6 +331,10 @@ def minimum_time_cycle(
             opti.subject_to(opti.bounded(-jerk_bound / _J_SCALE, Js, jerk_bound / _J_SCALE))
         for k in range(3):
             opti.subject_to(opti.bounded(plo[k], Pp[k, :], phi[k]))
+        if kind == "flight":  # the object's own arc: its timing, gravity for acceleration, no jerk
+            opti.subject_to(T == piece.duration)
+            opti.subject_to(ca.vec(Js) == 0)
+            opti.subject_to(A[:, 0] == np.array([0.0, 0.0, -g]) / _A_SCALE)
         for node, point in ((0, start), (n, end)):
             if point is not None:  # a pick or home: at rest
                 opti.subject_to(P[:, node] == point)
@@ -384,12 +363,21 @@ def minimum_time_cycle(
         opti.set_initial(Qdd_s, qdd0.T / _QDD_SCALE)
         opti.set_initial(Lam_s, lam0 / _LAM_SCALE)
     # releases: continuity between each throw and its brake, the landing, the direction
+    stride = 3 if arcs else 2
     for k in range(len(spec.picks)):
-        (Pt, Vt, At), (Pb, Vb, Ab) = states[1 + 2 * k], states[2 + 2 * k]
-        pr, vr = Pt[:, n], Vt[:, n]
-        opti.subject_to(Pb[:, 0] == pr)
-        opti.subject_to(Vb[:, 0] == vr)
-        opti.subject_to(Ab[:, 0] == At[:, n])
+        (Pt, Vt, At), (Pb, Vb, Ab) = states[1 + stride * k], states[stride * (k + 1)]
+        if arcs:  # throw -> arc -> brake, continuous; the release is the arc's middle node
+            Pf_, Vf_, Af_ = states[2 + stride * k]
+            for (P0, V0, A0), (P1, V1, A1) in (((Pt, Vt, At), (Pf_, Vf_, Af_)), ((Pf_, Vf_, Af_), (Pb, Vb, Ab))):
+                opti.subject_to(P1[:, 0] == P0[:, n])
+                opti.subject_to(V1[:, 0] == V0[:, n])
+                opti.subject_to(A1[:, 0] == A0[:, n])
+            pr, vr = Pf_[:, n // 2], Vf_[:, n // 2]
+        else:
+            pr, vr = Pt[:, n], Vt[:, n]
+            opti.subject_to(Pb[:, 0] == pr)
+            opti.subject_to(Vb[:, 0] == vr)
+            opti.subject_to(Ab[:, 0] == At[:, n])
         if release_acceleration is not None:
             opti.subject_to(opti.bounded(-release_acceleration / _A_SCALE, At[:, n], release_acceleration / _A_SCALE))
         Tf = opti.variable()
@@ -479,10 +467,12 @@ def _solution(kinematics, phases, durations, states, jerks, flights, value, n, o
             kinematics, Tv / n, np.array(value(P)).T, np.array(value(V)).T, _A_SCALE * np.array(value(A)).T,
             _J_SCALE * np.array(value(Js)).T.reshape(n, 3),
         )
-        pieces.append(TimedPiece(kind, Tv, payload, traj, None, 0.0))
+        pieces.append(TimedPiece(kind, Tv, payload, traj, None, 0.0, release_at=Tv / 2 if kind == "flight" else None))
+    stride = 3 if pieces[2].kind == "flight" else 2
     for k in range(objects):
-        throw, brake = pieces[1 + 2 * k], pieces[2 + 2 * k]
-        X, Xd, _ = throw.trajectory.tcp(throw.duration)
+        throw, brake = pieces[1 + stride * k], pieces[stride * (k + 1)]
+        carrier = pieces[2 + stride * k] if stride == 3 else throw  # the piece whose release_at (or end) is the release
+        X, Xd, _ = carrier.trajectory.tcp(carrier.release_at if carrier.release_at is not None else carrier.duration)
         releases.append(Release(X[0, :3], Xd[0, :3], float(value(flights[k])), throw.duration, brake.duration))
     return pieces, releases
 
@@ -491,7 +481,7 @@ def _result(items, plan, kinematics, time_step, held, torque_margin, releases, w
             fell_back, solver) -> OptimalCyclePlan:
     """The moving pieces (``items`` of :func:`_items`) assembled into the plan, events on the ``time_step`` grid."""
     out = assemble(items, plan.duration, time_step, kinematics, held,
-                   OptimalCyclePlan, warm_start_duration=warm_duration, fell_back=fell_back, solver=solver)
+                   OptimalCyclePlan, lead=window_steps(plan.spec, time_step)[1], warm_start_duration=warm_duration, fell_back=fell_back, solver=solver)
     out.torque_margin, out.releases = torque_margin, releases
     return out
 
@@ -503,14 +493,19 @@ def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_ste
     rels = [e for e in plan.events if e.kind == "release"]
     holds = [p for p in plan.pieces if isinstance(p, Hold)]
     items, worst = [(moving[0], None, None)], 0.0
+    stride = 3 if len(moving) > 2 and moving[2].kind == "flight" else 2
     for k in range(len(picks)):
-        throw, brake = moving[1 + 2 * k], moving[2 + 2 * k]
+        throw, brake = moving[1 + stride * k], moving[stride * (k + 1)]
+        arc = moving[2 + stride * k] if stride == 3 else None
+        throw_release = rels[k] if arc is None else None
         if holds:
             q_hold = kinematics.inverse_kinematics(np.append(holds[k].p, 0.0))
             items.append((TimedPiece("hold", holds[k].duration, picks[k].mass, None, q_hold, holds[k].duration), picks[k], None))
-            items.append((throw, None, rels[k]))
+            items.append((throw, None, throw_release))
         else:
-            items.append((throw, picks[k], rels[k]))
+            items.append((throw, picks[k], throw_release))
+        if arc is not None:
+            items.append((arc, None, rels[k]))
         items.append((brake, None, None))
     for piece, *_ in items:
         worst = max(worst, peak_torque(piece, dynamics, check_step))

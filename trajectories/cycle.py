@@ -3,6 +3,15 @@
 From the central position ``P0`` the TCP goes to pick 1 (at rest, dwell while the gripper
 closes), accelerates to release point 1 and lets go with the planned velocity, brakes and
 goes to pick 2, and so on; after the last throw it returns to ``P0``. ψ stays 0.
+
+**Throws insensitive to the gripper's timing** (``CycleSpec.ballistic_window`` > 0): around each
+release the TCP follows the object's own free-flight arc for ± the window (a
+:class:`FreeFlight` piece: acceleration exactly gravity, the jerk-limited segments before and
+after it end and start with that acceleration), so an object that leaves early or late inside
+the window leaves on the same parabola, and lands where it would have. An object on that arc is
+in free fall in the gripper: it pushes on nothing, so holding it longer changes no torque either.
+``CycleSpec.release_lead`` moves the commanded release earlier by the gripper's mean opening
+delay, so that the object leaves at the planned instant on average.
 """
 
 from __future__ import annotations
@@ -20,7 +29,7 @@ from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
 from t3kr_pin.trajectories.scurve import plan_segment
 
-__all__ = ["EventKind", "CycleSpec", "Event", "Hold", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count"]
+__all__ = ["EventKind", "CycleSpec", "Event", "Hold", "FreeFlight", "window_steps", "PickAndThrowPlan", "plan_cycle", "release_boxes", "CartesianSamples", "MAX_SAMPLES", "sample_count", "arc_ends"]
 
 #: Most samples a plan may be sampled into: 400 s at the 0.4 ms control period, ~0.5 GB of
 #: reference and simulation records. A longer cycle is almost surely a typo (a 1e9 s dwell).
@@ -52,6 +61,10 @@ class CycleSpec:
         limits: TCP limits.
         dwell: Time at rest on each pick while the gripper closes [s] (assumed 50 ms).
         path_margin: How far beyond the workspace box [m] the braking after a throw may go.
+        ballistic_window: Half-width [s] of the free-flight arc the TCP follows around each release
+            (rounded up to whole control periods); 0: the paper's release at zero acceleration.
+        release_lead: How long [s] before the planned release the gripper is commanded to open (its
+            mean opening delay; rounded to whole control periods); 0: on the instant.
     """
 
     home: tuple = (0.0, 0.0, -0.74)
@@ -61,6 +74,8 @@ class CycleSpec:
     limits: Limits = field(default_factory=Limits)
     dwell: float = 0.05
     path_margin: float = 0.10
+    ballistic_window: float = 0.0
+    release_lead: float = 0.0
 
     def __post_init__(self) -> None:
         if len(self.picks) != len(self.masses) or not self.picks:
@@ -71,6 +86,10 @@ class CycleSpec:
             raise TrajectoryError(f"CycleSpec.dwell = {self.dwell!r} s; expected >= 0")
         if not (np.isfinite(self.path_margin) and self.path_margin >= 0):
             raise TrajectoryError(f"CycleSpec.path_margin = {self.path_margin!r} m; expected >= 0")
+        for name in ("ballistic_window", "release_lead"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and 0 <= v <= 0.05):
+                raise TrajectoryError(f"CycleSpec.{name} = {v!r} s; expected a time in [0, 0.05] s")
 
 
 class EventKind(StrEnum):
@@ -122,6 +141,41 @@ class Hold:
         """``(p, v, a)`` (n, 3) [m, m/s, m/s²] at times ``t`` [s]: the point, at rest."""
         n = np.atleast_1d(t).size
         return np.tile(self.p, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3))
+
+
+class FreeFlight:
+    """The TCP on a free-flight arc: from ``p`` [m] with velocity ``v`` [m/s] under ``gravity`` (3,) [m/s²]
+    (base frame) for ``duration`` [s], sampled like a segment; the planned release is at its middle."""
+
+    def __init__(self, p, v, gravity, duration):
+        self.p, self.v, self.g = (np.asarray(x, float).reshape(3) for x in (p, v, gravity))
+        self.duration = float(duration)
+
+    @property
+    def release_time(self) -> float:
+        """The planned leaving instant [s] from the arc's start (its middle)."""
+        return self.duration / 2
+
+    def sample(self, t):
+        """``(p, v, a)`` (n, 3) [m, m/s, m/s²] at times ``t`` [s] from the arc's start."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)[:, None]
+        return self.p + self.v * t + 0.5 * self.g * t**2, self.v + self.g * t, np.tile(self.g, (t.shape[0], 1))
+
+
+def window_steps(spec: CycleSpec, time_step: float | None) -> tuple[float, float]:
+    """``(window, lead)`` [s] of ``spec`` on the ``time_step`` grid: the half-window rounded up to whole periods,
+    the lead rounded to the nearest (both as given without a grid)."""
+    if not time_step:
+        return float(spec.ballistic_window), float(spec.release_lead)
+    return (float(np.ceil(spec.ballistic_window / time_step - 1e-9)) * time_step,
+            float(np.round(spec.release_lead / time_step)) * time_step)
+
+
+def arc_ends(point, velocity, gravity, window: float):
+    """The free-flight arc through the release ``(point, velocity)`` [m, m/s] under ``gravity`` (3,) [m/s²]: its state
+    ``(p, v)`` ``window`` [s] before and after the release, each (3,)."""
+    p, v, g = (np.asarray(x, float) for x in (point, velocity, gravity))
+    return (p - v * window + 0.5 * g * window**2, v - g * window), (p + v * window + 0.5 * g * window**2, v + g * window)
 
 
 @dataclass
@@ -231,6 +285,11 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
                 f"{np.array2string(lo, precision=3)} .. {np.array2string(hi, precision=3)} m"
             )
     zero = np.zeros(3)
+    gravity = np.array([0.0, 0.0, -9.81])
+    window, lead = window_steps(spec, time_step)
+    if window > 0 and spec.limits.acceleration < 9.81:
+        raise TrajectoryError(f"CycleSpec.ballistic_window = {spec.ballistic_window} s: the TCP's acceleration cap "
+                              f"{spec.limits.acceleration:.3g} m/s^2 per axis is below gravity, so it cannot follow a free-flight arc")
     pieces, events, releases = [], [], []
     t = 0.0
 
@@ -251,8 +310,19 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
         N = picks[k + 1] if k + 1 < len(picks) else home
         rel = plan_release(P, N, spec.target, spec.limits, release_box, path_box, gravity=9.81)
         releases.append(rel)
-        add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits, ts))
-        events.append(Event("release", k, t, float(spec.masses[k])))
-        add(plan_segment(rel.point, rel.velocity, N, zero, spec.limits, ts))
+        if window > 0:  # the throw ends on the arc, which carries the release at its middle; the brake leaves from it
+            (pa, va), (pb, vb) = arc_ends(rel.point, rel.velocity, gravity, window)
+            add(plan_segment(P, zero, pa, va, spec.limits, ts, end_acceleration=gravity))
+            t_release = add(FreeFlight(pa, va, gravity, 2 * window)) + window
+            add_brake = plan_segment(pb, vb, N, zero, spec.limits, ts, start_acceleration=gravity)
+        else:
+            add(plan_segment(P, zero, rel.point, rel.velocity, spec.limits, ts))
+            t_release = t
+            add_brake = plan_segment(rel.point, rel.velocity, N, zero, spec.limits, ts)
+        if t_release - lead <= events[-1].time + dwell:
+            raise TrajectoryError(f"CycleSpec.release_lead = {spec.release_lead} s: object {k}'s gripper would be told to "
+                                  f"open before its throw starts (the throw lasts {t_release - events[-1].time - dwell:.4f} s)")
+        events.append(Event("release", k, t_release - lead, float(spec.masses[k])))
+        add(add_brake)
     starts = np.cumsum([0.0] + [p.duration for p in pieces[:-1]])
     return PickAndThrowPlan(spec, pieces, starts, events, releases, time_step, kinematics)

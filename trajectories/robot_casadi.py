@@ -268,6 +268,10 @@ def minimum_time_robot_cycle(
     if not isinstance(plan, RobotCyclePlan) or not plan.segments:
         raise PlanningError(f"{robot.name}: minimum_time_robot_cycle starts from a plan_robot_cycle plan (with its segments); "
                             f"got {type(plan).__name__}")
+    if plan.task.ballistic_window > 0 or plan.release_lead > 0:
+        raise PlanningError(f"{robot.name}: minimum_time_robot_cycle re-times segments that end at a release; this plan's releases lie on "
+                            "free-flight arcs or are commanded early (ballistic_window, release_lead), which it does not "
+                            "re-time yet: plan it with the S-curve, or without them")
     if not (isinstance(intervals, int) and not isinstance(intervals, bool) and intervals >= 4):
         raise TrajectoryError(f"intervals = {intervals!r}; expected an integer >= 4 per phase")
     if not (0.5 <= torque_margin <= 1.0):

@@ -9,6 +9,11 @@ control periods, so that each pick and release falls on a sample where the simul
 The joint reference follows by the robot's own inverse kinematics, ``q̇ = J⁺ Ẋ`` and
 ``q̈ = J⁺ (Ẍ − J̇ q̇)``.
 
+With ``ThrowTask.ballistic_window`` > 0 the tool follows each object's free-flight arc for ± the window around its
+release (acceleration gravity, the segments around it ending and starting with it), so that the gripper's timing
+does not move the landing; ``release_lead`` commands each release that long before its planned instant (the
+gripper's mean delay). See :mod:`t3kr_pin.trajectories.cycle`.
+
 The throw lies in the directions the tool can move: a robot whose task has no vertical axis cannot throw
 under gravity (refused), and the pick, release and target points must lie in its task's span.
 """
@@ -48,6 +53,9 @@ class ThrowTask:
         gravity: [m/s²], along −z.
         drags: Each object's quadratic drag per unit mass [1/m] (:func:`~t3kr_pin.trajectories.ballistic.drag_per_mass`);
             ``()``: flights in vacuum. The release velocity is solved against it.
+        ballistic_window: Half-width [s] of the free-flight arc the tool follows around each release (whole periods,
+            rounded up); 0: a release at zero tool acceleration.
+        release_lead: How long [s] before the planned release the gripper is told to open (whole periods, rounded).
     """
 
     picks: tuple
@@ -61,6 +69,8 @@ class ThrowTask:
     dwell: float = 0.05
     gravity: float = 9.81
     drags: tuple = ()
+    ballistic_window: float = 0.0
+    release_lead: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +90,7 @@ class SampledRobotPlan(Plan):
     reference: JointReference
     events: list
     time_step: float
+    release_lead: float = 0.0  # the commanded release precedes the planned one by this [s]
 
     @property
     def duration(self) -> float:
@@ -91,8 +102,8 @@ class SampledRobotPlan(Plan):
         """Each object's planned release (in object order): the reference's tool state at its release sample."""
         out = []
         for e in sorted((e for e in self.events if e.kind == "release"), key=lambda e: e.index):
-            k = int(round(e.time / self.time_step))
-            out.append(PlannedThrow(e.time, self.reference.X[k].copy(), self.reference.Xd[k].copy()))
+            k = int(round((e.time + self.release_lead) / self.time_step))
+            out.append(PlannedThrow(k * self.time_step, self.reference.X[k].copy(), self.reference.Xd[k].copy()))
         return out
 
     def sample(self, dt: float | None = None) -> JointReference:
@@ -116,6 +127,7 @@ class RobotCyclePlan(SampledRobotPlan):
         release_velocities: The planned release velocity of each object (3,) [m/s].
         segments: ``(first, last)`` sample of each ruckig segment, in order (the moving pieces between the rests
             and releases: what a re-timing keeps the path of).
+        release_lead: The commanded release precedes the planned one by this [s] (the task's, on the grid).
     """
 
     robot_name: str
@@ -125,6 +137,7 @@ class RobotCyclePlan(SampledRobotPlan):
     time_step: float
     release_velocities: list = field(default_factory=list)
     segments: list = field(default_factory=list)
+    release_lead: float = 0.0
 
     @property
     def limits(self) -> dict:
@@ -165,6 +178,13 @@ def plan_robot_cycle(robot: Robot, task: ThrowTask, time_step: float = CONTROL_P
         v = getattr(task, name)
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise PlanningError(f"{robot.name}: ThrowTask.{name} = {v!r}; expected a finite number > 0")
+    for name in ("ballistic_window", "release_lead"):
+        v = getattr(task, name)
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 0.05):
+            raise PlanningError(f"{robot.name}: ThrowTask.{name} = {v!r} s; expected a time in [0, 0.05] s")
+    if task.ballistic_window > 0 and task.acceleration < task.gravity:
+        raise PlanningError(f"{robot.name}: ThrowTask.ballistic_window = {task.ballistic_window} s: the tool's acceleration cap "
+                            f"{task.acceleration:g} m/s^2 per axis is below gravity, so it cannot follow a free-flight arc")
     if not (time_step > 0 and math.isfinite(time_step)):
         raise PlanningError(f"{robot.name}: time_step = {time_step!r} s; expected a period > 0")
     dyn = robot.dynamics("exact")
@@ -192,28 +212,41 @@ def plan_robot_cycle(robot: Robot, task: ThrowTask, time_step: float = CONTROL_P
     for k in range(n_obj):
         states += [(points[1 + 2 * k], np.zeros(3), ("pick", k)), (points[2 + 2 * k], v_rel[k], ("release", k))]
     states.append((home3, np.zeros(3), None))
-    P, V, A, events, payload, segments = _sample_segments(robot, task, states, axes, time_step)
+    window = math.ceil(task.ballistic_window / time_step - 1e-9)  # half-window, in periods
+    lead = int(round(task.release_lead / time_step))
+    P, V, A, events, payload, segments = _sample_segments(robot, task, states, axes, time_step, window, lead)
     t = time_step * np.arange(len(P))
     q, qd, qdd = _joint_path(robot, P, V, A, axes, t)
     X, Xd = dyn.points(q, qd)
     Xdd = np.zeros_like(X)
     Xdd[:, axes] = A
     ref = JointReference(t, q, qd, qdd, X, Xd, Xdd, payload, events)
-    return RobotCyclePlan(robot.name, task, ref, events, time_step, [np.asarray(v) for v in v_rel], segments)
+    return RobotCyclePlan(robot.name, task, ref, events, time_step, [np.asarray(v) for v in v_rel], segments,
+                          lead * time_step)
 
 
-def _sample_segments(robot, task, states, axes, dt):
-    """Positions, velocities, accelerations (m, k) in task coordinates, the events and the payload per sample."""
+def _sample_segments(robot, task, states, axes, dt, window=0, lead=0):
+    """Positions, velocities, accelerations (m, k) in task coordinates, the events and the payload per sample; with
+    ``window`` > 0 periods, each release on a free-flight arc of ± that many samples, its event ``lead`` samples early."""
     k = len(axes)
     otg, traj = Ruckig(k), Trajectory(k)
     hold = int(math.ceil(task.dwell / dt - 1e-9))
     P, V, A, pay = [states[0][0][axes]], [np.zeros(k)], [np.zeros(k)], [0.0]
     events, carried, segments = [], 0.0, []
+    g3 = np.array([0.0, 0.0, -task.gravity])
+    w = window * dt
+    a_start = np.zeros(3)  # the acceleration the next segment starts with (gravity after an arc)
+    p_start, v_start = states[0][0], states[0][1]
     for i in range(1, len(states)):
-        (p0, v0, _), (p1, v1, what) = states[i - 1], states[i]
+        p0, v0 = p_start, v_start
+        p1, v1, what = states[i]
+        a1 = np.zeros(3)
+        if what is not None and what[0] == "release" and window:
+            p1, v1 = p1 - v1 * w + 0.5 * g3 * w**2, v1 - g3 * w  # the segment ends where the arc starts
+            a1 = g3
         inp = InputParameter(k)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = list(p0[axes]), list(v0[axes]), [0.0] * k
-        inp.target_position, inp.target_velocity, inp.target_acceleration = list(p1[axes]), list(v1[axes]), [0.0] * k
+        inp.current_position, inp.current_velocity, inp.current_acceleration = list(p0[axes]), list(v0[axes]), list(a_start[axes])
+        inp.target_position, inp.target_velocity, inp.target_acceleration = list(p1[axes]), list(v1[axes]), list(a1[axes])
         inp.max_velocity, inp.max_acceleration, inp.max_jerk = [task.velocity] * k, [task.acceleration] * k, [task.jerk] * k
         result = otg.calculate(inp, traj)
         if result != Result.Working:
@@ -230,9 +263,22 @@ def _sample_segments(robot, task, states, axes, dt):
             A.append(np.array(a))
             pay.append(carried)
         segments.append((first, len(P) - 1))
+        p_start, v_start, a_start = p1, v1, np.zeros(3)
+        if what is not None and what[0] == "release" and window:
+            for s in range(1, 2 * window + 1):  # the free-flight arc, sampled exactly
+                P.append((p1 + v1 * s * dt + 0.5 * g3 * (s * dt) ** 2)[axes])
+                V.append((v1 + g3 * s * dt)[axes])
+                A.append(g3[axes])
+                pay.append(carried)
+            p_start, v_start, a_start = p1 + v1 * 2 * w + 0.5 * g3 * (2 * w) ** 2, v1 + g3 * 2 * w, g3
         if what is not None:
             kind, obj = what
             index = len(P) - 1
+            if kind == "release":
+                index -= window + lead  # the arc's middle, commanded lead samples early
+                if index <= segments[-1][0]:
+                    raise PlanningError(f"{robot.name}: ThrowTask.release_lead = {task.release_lead} s: object {obj}'s gripper "
+                                        "would be told to open before its throw starts")
             mass = float(task.masses[obj])
             events.append(Event(kind, obj, index * dt, mass))
             if kind == "pick":
@@ -245,7 +291,8 @@ def _sample_segments(robot, task, states, axes, dt):
                     pay.append(carried)
             else:
                 carried = 0.0
-                pay[index] = 0.0  # gone at the release sample (the plant drops it there)
+                for j in range(index, len(pay)):
+                    pay[j] = 0.0  # gone from the release sample on (the plant drops it there)
     return np.array(P), np.array(V), np.array(A), events, np.array(pay), segments
 
 

@@ -143,6 +143,10 @@ def time_optimal_robot_cycle(
     if not isinstance(plan, RobotCyclePlan) or not plan.segments:
         raise PlanningError(f"{robot.name}: time_optimal_robot_cycle re-times a plan_robot_cycle plan (with its segments); got "
                             f"{type(plan).__name__}")
+    if plan.task.ballistic_window > 0 or plan.release_lead > 0:
+        raise PlanningError(f"{robot.name}: time_optimal_robot_cycle re-times segments that end at a release; this plan's releases lie on "
+                            "free-flight arcs or are commanded early (ballistic_window, release_lead), which it does not "
+                            "re-time yet: plan it with the S-curve, or without them")
     ref, dt = plan.reference, plan.time_step
     axes = [{"x": 0, "y": 1, "z": 2}[a] for a in robot.task_axes]
     limit = robot.limits.joint_torque * (1.0 - torque_reserve)

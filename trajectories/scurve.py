@@ -1,8 +1,9 @@
 """Jerk-limited (third-order, "S-curve") Cartesian segments between states, with ruckig.
 
-A segment goes from a position/velocity (acceleration zero) to another position/velocity
-in minimum time under per-axis velocity, acceleration and jerk limits; the three axes are
-time-synchronised by ruckig. Non-zero boundary velocities are what a throw needs.
+A segment goes from a position/velocity (acceleration zero unless given) to another
+position/velocity in minimum time under per-axis velocity, acceleration and jerk limits; the
+three axes are time-synchronised by ruckig. Non-zero boundary velocities are what a throw needs;
+a boundary acceleration of gravity joins a segment to a free-flight arc (:class:`~.cycle.FreeFlight`).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ class Segment:
         start, end: Positions (3,) [m]; start_velocity, end_velocity: (3,) [m/s].
         duration: [s]. limits: the limits it was planned with.
         time_step: The period [s] the duration was rounded up to, or ``None``.
+        start_acceleration, end_acceleration: (3,) [m/s²] (zero but where a segment joins a free-flight arc).
         _traj: The underlying ruckig trajectory (rebuilt when unpickled).
     """
 
@@ -37,6 +39,8 @@ class Segment:
     duration: float
     _traj: Trajectory = field(repr=False, default=None)
     time_step: float | None = None
+    start_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    end_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [m], velocity [m/s], acceleration [m/s²] at times ``t`` [s] (from the segment's start), each ``(n, 3)``.
@@ -67,9 +71,12 @@ class Segment:
         return s
 
     def __setstate__(self, s):
+        s.setdefault("start_acceleration", np.zeros(3))
+        s.setdefault("end_acceleration", np.zeros(3))
         self.__dict__.update(s)
         self._traj = plan_segment(
-            self.start, self.start_velocity, self.end, self.end_velocity, self.limits, self.time_step
+            self.start, self.start_velocity, self.end, self.end_velocity, self.limits, self.time_step,
+            self.start_acceleration, self.end_acceleration,
         )._traj
 
 
@@ -104,8 +111,9 @@ class SegmentOracle:
         self.traj = Trajectory(3)
 
 
-def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_step: float | None = None) -> Segment:
-    """Minimum-time jerk-limited segment between two states (zero boundary accelerations).
+def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_step: float | None = None,
+                 start_acceleration=None, end_acceleration=None) -> Segment:
+    """Minimum-time jerk-limited segment between two states (zero boundary accelerations unless given).
 
     Args:
         start, end: Positions (3,) [m] in the base frame.
@@ -113,20 +121,26 @@ def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_
         limits: Per-axis limits.
         time_step: If given [s], the duration is rounded up to a multiple of it (ruckig's
             minimum duration), so that the segment ends on a sampling instant.
+        start_acceleration, end_acceleration: (3,) [m/s²] in the base frame; ``None``: zero.
 
     Raises:
-        TrajectoryError: a boundary velocity exceeds the velocity limit.
+        TrajectoryError: a boundary velocity or acceleration exceeds its limit.
         PlanningError: ruckig finds no profile (the message gives the states and limits).
     """
     arrays = [np.asarray(x, dtype=float).reshape(3) for x in (start, start_velocity, end, end_velocity)]
+    a0, a1 = (np.zeros(3) if a is None else np.asarray(a, dtype=float).reshape(3) for a in (start_acceleration, end_acceleration))
     for name, v in (("start_velocity", arrays[1]), ("end_velocity", arrays[3])):
         if np.abs(v).max() > limits.velocity * (1 + 1e-12):
             raise TrajectoryError(
                 f"{name} {np.array2string(v, precision=3)} m/s exceeds the velocity limit {limits.velocity} m/s per axis"
             )
+    for name, a in (("start_acceleration", a0), ("end_acceleration", a1)):
+        if np.abs(a).max() > limits.acceleration * (1 + 1e-12):
+            raise TrajectoryError(f"{name} {np.array2string(a, precision=3)} m/s^2 exceeds the acceleration limit "
+                                  f"{limits.acceleration:g} m/s^2 per axis (a free-flight arc needs gravity within it)")
     inp = InputParameter(3)
-    inp.current_position, inp.current_velocity, inp.current_acceleration = arrays[0], arrays[1], [0.0] * 3
-    inp.target_position, inp.target_velocity, inp.target_acceleration = arrays[2], arrays[3], [0.0] * 3
+    inp.current_position, inp.current_velocity, inp.current_acceleration = arrays[0], arrays[1], a0
+    inp.target_position, inp.target_velocity, inp.target_acceleration = arrays[2], arrays[3], a1
     inp.max_velocity = [limits.velocity] * 3
     inp.max_acceleration = [limits.acceleration] * 3
     inp.max_jerk = [limits.jerk] * 3
@@ -142,6 +156,5 @@ def plan_segment(start, start_velocity, end, end_velocity, limits: Limits, time_
             f"({arrays[3]} m/s) under {limits.velocity:g} m/s, {limits.acceleration:g} m/s^2, {limits.jerk:g} m/s^3 "
             f"per axis: {result}"
         )
-    seg = Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj)
-    seg.time_step = time_step
+    seg = Segment(arrays[0], arrays[1], arrays[2], arrays[3], limits, float(traj.duration), traj, time_step, a0, a1)
     return seg

@@ -20,12 +20,14 @@ from t3kr_pin.trajectories.cycle import Event, sample_count
 from t3kr_pin.trajectories.plan import Plan
 from t3kr_pin.trajectories.reference import JointReference
 
-__all__ = ["TimedPiece", "TimedCyclePlan", "assemble", "peak_torque", "on_grid"]
+__all__ = ["TimedPiece", "TimedCyclePlan", "TcpTrajectory", "SegmentTrajectory", "assemble", "peak_torque", "on_grid"]
 
 
 @dataclass
 class TimedPiece:
-    """One re-timed piece: ``kind`` ('move' / 'throw' / 'brake' / 'hold'), duration [s], payload [kg]."""
+    """One re-timed piece: ``kind`` ('move' / 'throw' / 'flight' / 'brake' / 'hold'), duration [s], payload [kg];
+    ``release_at``: the planned release's instant [s] from the piece's start when it is not the piece's end (a
+    free-flight arc: its middle), else ``None``."""
 
     kind: str
     duration: float
@@ -33,6 +35,55 @@ class TimedPiece:
     trajectory: object = None  # toppra joint trajectory (None for a hold)
     q_hold: np.ndarray | None = None
     scurve_duration: float = 0.0
+    release_at: float | None = None
+
+
+class TcpTrajectory:
+    """A TCP motion seen as a joint trajectory, called like toppra's: ``traj(t)`` the angles ``q`` [rad],
+    ``traj(t, 1)`` the rates [rad/s], ``traj(t, 2)`` the accelerations [rad/s²] (through the closed-form inverse
+    kinematics and Jacobian); ``t`` [s] from the start, a scalar or an array. Subclasses give ``tcp(t)`` (the
+    pose and its rates (n, 4), base frame) and ``duration`` [s]; ``kinematics`` is the robot's."""
+
+    kinematics: T3KRKinematics
+
+    def tcp(self, t):  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def __call__(self, t, order: int = 0):
+        scalar = np.ndim(t) == 0
+        X, Xd, Xdd = self.tcp(t)
+        kin = self.kinematics
+        q = kin.inverse_kinematics(X)
+        if order > 0:
+            J = kin.jacobian(q, X)
+            qd = np.linalg.solve(J, Xd[..., None])[..., 0]
+            if order > 1:
+                out = np.linalg.solve(J, (Xdd - kin.acceleration_bias(q, qd, X))[..., None])[..., 0]
+            else:
+                out = qd
+        else:
+            out = q
+        return out[0] if scalar else out
+
+
+class SegmentTrajectory(TcpTrajectory):
+    """An S-curve piece (a :class:`~.scurve.Segment` or a :class:`~.cycle.FreeFlight` arc: anything with
+    ``sample(t)`` and ``duration``) seen as a joint trajectory; ψ = 0."""
+
+    def __init__(self, kinematics: T3KRKinematics, segment):
+        self.kinematics, self.segment = kinematics, segment
+
+    @property
+    def duration(self) -> float:
+        """Length of the segment [s]."""
+        return float(self.segment.duration)
+
+    def tcp(self, t):
+        """``(X, Ẋ, Ẍ)`` (n, 4) [m, m/s, m/s²; ψ = 0] at times ``t`` [s] from the segment's start."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        X, Xd, Xdd = (np.zeros((len(t), 4)) for _ in range(3))
+        X[:, :3], Xd[:, :3], Xdd[:, :3] = self.segment.sample(np.clip(t, 0.0, self.duration))
+        return X, Xd, Xdd
 
 
 @dataclass
@@ -92,6 +143,12 @@ class TimedCyclePlan(Plan):
                 q[sel], qd[sel], qdd[sel] = p.trajectory(tl), p.trajectory(tl, 1), p.trajectory(tl, 2)
             pay[sel] = p.payload
             start += p.duration
+        # an object is gone from its release event to the next pick (a free-flight arc carries its release inside it)
+        picks = sorted(e.time for e in self.events if e.kind == "pick")
+        for e in self.events:
+            if e.kind == "release":
+                nxt = next((tp for tp in picks if tp > e.time + 1e-9), np.inf)
+                pay[(t >= e.time - 1e-9) & (t < nxt - 1e-9)] = 0.0
         X = kinematics.forward_kinematics_batch(q)
         J = kinematics.jacobian(q, X)
         Xd = np.einsum("nij,nj->ni", J, qd)
@@ -115,9 +172,10 @@ def on_grid(t: float, time_step: float) -> float:
 
 
 def assemble(timed, scurve_duration: float, time_step: float | None, kinematics: T3KRKinematics, held: dict,
-             cls=TimedCyclePlan, **fields) -> TimedCyclePlan:
+             cls=TimedCyclePlan, lead: float = 0.0, **fields) -> TimedCyclePlan:
     """Chain the re-timed pieces ``timed = (items, peak torque, margin)`` into a ``cls`` plan; with ``time_step``
-    [s], pad each pick's dwell so that picks and releases fall on the grid. ``held``: the limits held; ``fields``:
+    [s], pad each pick's dwell so that picks and releases fall on the grid. Each release event is commanded
+    ``lead`` [s] before its planned instant (a whole number of periods). ``held``: the limits held; ``fields``:
     further fields of ``cls``."""
     items, worst, margin = timed
     pieces, events, t, padding = [], [], 0.0, 0.0
@@ -146,5 +204,8 @@ def assemble(timed, scurve_duration: float, time_step: float | None, kinematics:
         if release is not None:
             if time_step is not None:
                 t = on_grid(t, time_step)  # equal to t to rounding: the dwell was padded for this
-            events.append(Event("release", release.index, t, release.mass))
+            t_rel = t if piece.release_at is None else t - piece.duration + piece.release_at
+            if time_step is not None:
+                t_rel = float(np.round(t_rel / time_step)) * time_step
+            events.append(Event("release", release.index, t_rel - lead, release.mass))
     return cls(pieces, events, scurve_duration, worst, margin, time_step, padding, kinematics=kinematics, held=held, **fields)

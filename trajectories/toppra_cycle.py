@@ -34,10 +34,10 @@ from t3kr_pin.errors import PlanningError, TrajectoryError
 from t3kr_pin.interfaces import Dynamics
 from t3kr_pin.params import T3KRParams
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.trajectories.cycle import Hold, PickAndThrowPlan
+from t3kr_pin.trajectories.cycle import FreeFlight, Hold, PickAndThrowPlan, window_steps
 from t3kr_pin.trajectories.limits import Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD
-from t3kr_pin.trajectories.timed_cycle import TimedCyclePlan, TimedPiece, assemble, peak_torque
+from t3kr_pin.trajectories.timed_cycle import SegmentTrajectory, TimedCyclePlan, TimedPiece, assemble, peak_torque
 
 __all__ = ["TimedPiece", "TimeOptimalPlan", "time_optimal_cycle", "check_reserve", "check_release_bound"]
 
@@ -145,6 +145,11 @@ def time_optimal_cycle(
         release_window: Half-width [s] of that window, measured at the release speed (the path
             length ``|v_r| × release_window`` either side of the release point).
 
+    A plan with a free-flight arc at each release (``CycleSpec.ballistic_window``) keeps each arc as it is (the
+    object's own flight cannot be re-timed); toppra re-times the segments before and after it, joining the arc
+    with its velocity (the acceleration jumps to gravity there, as it jumps at any toppra boundary), and the
+    commanded release keeps the S-curve's lead.
+
     Raises:
         PlanningError: a segment cannot be re-timed (e.g. the release velocity itself
             is not reachable under the torque limit), or the torque check still fails
@@ -156,6 +161,9 @@ def time_optimal_cycle(
         raise TrajectoryError(f"time_step = {time_step!r} s; expected a control period > 0 (or None)")
     check_reserve(torque_reserve)
     check_release_bound(release_acceleration, release_window)
+    if release_acceleration is not None and any(isinstance(p, FreeFlight) for p in plan.pieces):
+        raise TrajectoryError("release_acceleration: this plan's TCP follows a free-flight arc at each release "
+                              "(CycleSpec.ballistic_window), whose acceleration is gravity; bound one or the other, not both")
     timed = _retime(
         kinematics, plan, dynamics, params, gridpoints_per_second, torque_margin, path_points, check_step, max_rounds, tcp_limits,
         torque_reserve, release_acceleration, release_window,
@@ -169,7 +177,7 @@ def time_optimal_cycle(
         held.update(tcp_velocity_per_axis_m_s=tcp_limits.velocity, tcp_acceleration_per_axis_m_s2=tcp_limits.acceleration)
     if release_acceleration is not None:
         held.update(release_acceleration_per_axis_m_s2=float(release_acceleration), release_window_s=float(release_window))
-    out = assemble(timed, plan.duration, time_step, kinematics, held, TimeOptimalPlan)
+    out = assemble(timed, plan.duration, time_step, kinematics, held, TimeOptimalPlan, lead=window_steps(plan.spec, time_step)[1])
     # same release states as the S-curve's (same path, same end speed), toppra's durations
     moving = [p for p in out.pieces if p.kind in ("throw", "brake")]
     out.releases = [
@@ -240,7 +248,7 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         v2_cap = tcp_limits.velocity**2 if tcp_limits is not None else _UNBOUNDED
     limit = params.joint_torque_limit * (1.0 - torque_reserve)
     worst, margins = 0.0, []
-    releases = {round(e.time, 9) for e in plan.events if e.kind == "release"}
+    releases = iter(sorted((e for e in plan.events if e.kind == "release"), key=lambda e: e.time))
     picks = {round(e.time, 9): e for e in plan.events if e.kind == "pick"}
     items, carried = [], 0.0
     for k, piece in enumerate(plan.pieces):
@@ -252,7 +260,16 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
             q_hold = kinematics.inverse_kinematics(np.append(piece.p, 0.0))
             items.append((TimedPiece("hold", piece.duration, carried, None, q_hold, piece.duration), pick, None))
             continue
-        end_is_release = round(t_old + piece.duration, 9) in releases
+        if isinstance(piece, FreeFlight):  # the arc around a release keeps its timing: it is the object's own flight
+            timed = TimedPiece("flight", piece.duration, carried, SegmentTrajectory(kinematics, piece), None, piece.duration,
+                               release_at=piece.release_time)
+            worst = max(worst, peak_torque(timed, dynamics, check_step))
+            items.append((timed, None, next(releases)))
+            carried = 0.0
+            continue
+        # a segment that ends moving ends at its release, or on the free-flight arc that carries it
+        end_is_release = bool(np.linalg.norm(piece.end_velocity) > 0)
+        onto_arc = k + 1 < len(plan.pieces) and isinstance(plan.pieces[k + 1], FreeFlight)
         start_moving = np.linalg.norm(piece.start_velocity) > 0
         kind = "throw" if end_is_release else ("brake" if start_moving else "move")
         path, length = _joint_path(kinematics, piece, path_points)
@@ -319,8 +336,8 @@ def _retime(kinematics, plan, dynamics, params, gridpoints_per_second, torque_ma
         worst = max(worst, peak)
         margins.append(margin)
         release = None
-        if end_is_release:
-            release = next(e for e in plan.events if e.kind == "release" and abs(e.time - (t_old + piece.duration)) < 1e-9)
+        if end_is_release and not onto_arc:
+            release = next(releases)
             carried = 0.0
         items.append((timed, pick, release))
     return items, worst, min(margins)

@@ -188,7 +188,7 @@ class T3KRKind(RobotKind):
         robot = T3KR.from_params(params or T3KRParams())
         spec = CycleSpec(home=scenario.home, picks=scenario.picks, masses=scenario.masses, target=scenario.target,
                          limits=Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time),
-                         dwell=scenario.dwell)
+                         dwell=scenario.dwell, ballistic_window=scenario.ballistic_window, release_lead=scenario.release_lead)
         T = scenario.plant.control_period
         plan = plan_cycle(robot.kinematics, spec, time_step=T)
         return plan, plan.sample(T)
@@ -319,7 +319,7 @@ class ChainKind(RobotKind):
         a = scenario.acceleration_g * STANDARD_GRAVITY
         return ThrowTask(scenario.picks, scenario.releases, scenario.target, scenario.masses, scenario.flight_time,
                          scenario.velocity, a, a / scenario.jerk_ramp_time, scenario.dwell, scenario.load_robot().gravity,
-                         scenario.drags())
+                         scenario.drags(), scenario.ballistic_window, scenario.release_lead)
 
     def plan_cycle(self, scenario, params):
         if params is not None:

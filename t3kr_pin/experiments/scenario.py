@@ -80,6 +80,10 @@ class Scenario:
         drag_areas: Each object's drag area ``c_d A`` [m²] (``()``: flights in vacuum); :meth:`drags`.
         drag_error: The true drag's relative error on the known one (``0.2``: 20 % more drag than planned for): the
             simulated flights carry it, the plans do not (a Monte-Carlo perturbation).
+        ballistic_window: Half-width [s] of the free-flight arc the tool follows around each release (a throw that
+            the gripper's timing does not move; :class:`~t3kr_pin.trajectories.CycleSpec`); 0: the paper's release.
+        release_lead: How long [s] before the planned release the gripper is commanded to open; by default the
+            plant's mean ``release_delay`` (printed by ``t3kr check`` as derived).
     """
 
     name: str = "scenario"
@@ -111,6 +115,8 @@ class Scenario:
     derived: tuple = field(default=(), compare=False)
     drag_areas: tuple = ()
     drag_error: float = 0.0
+    ballistic_window: float = 0.0
+    release_lead: float = 0.0
 
     @property
     def kind(self) -> RobotKind:
@@ -221,6 +227,9 @@ def load_scenario(source: str | Path) -> Scenario:
     _check_identification_controller(ip.controller, where)
     _check_gains(f.gains, where, robot_value)
     controller_model = _controller_model(kind.default_controller_model(f), source, where, kind, robot_value)
+    if m.release_lead is None and plant_params.release_delay > 0:
+        derived = (*derived, ("motion.release_lead", plant_params.release_delay, "the gripper's mean delay, plant.release_delay: "
+                              "the object leaves at the planned instant on average"))
     out = Scenario(
         name=f.name if f.name is not None else Path(str(source)).stem,
         description=f.description,
@@ -247,6 +256,8 @@ def load_scenario(source: str | Path) -> Scenario:
         releases=() if m.releases is None else tuple(tuple(p) for p in m.releases),
         flight_time=m.flight_time,
         drag_areas=() if m.drag_areas is None else tuple(m.drag_areas),
+        ballistic_window=m.ballistic_window,
+        release_lead=m.release_lead if m.release_lead is not None else plant_params.release_delay,
         model_error=f.robot.model_error or 0.0,
         link_errors=dict(f.robot.link_errors or {}),
         derived=derived,

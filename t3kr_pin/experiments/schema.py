@@ -55,6 +55,10 @@ class Motion(BaseModel):
     flight_time: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] = 0.3  # [s] release to landing
     # each object's drag area c_d A [m^2] (a 20 cm^2 face with c_d = 1: 0.002); none: a flight in vacuum
     drag_areas: Annotated[list[Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]], Field(min_length=1, max_length=20)] | None = None
+    # the TCP follows each object's free-flight arc for +- this around its release [s]; 0: the paper's release
+    ballistic_window: Annotated[float, Field(ge=0, le=0.05, allow_inf_nan=False)] = 0.0
+    # the gripper is told to open this long before the planned release [s]; none: the plant's release_delay
+    release_lead: Annotated[float, Field(ge=0, le=0.05, allow_inf_nan=False)] | None = None
 
     @model_validator(mode="after")
     def _one_mass_per_pick(self) -> Motion:

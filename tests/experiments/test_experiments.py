@@ -74,7 +74,7 @@ def test_run_records_landing_of_every_throw():
     [
         ("[motion]\nacceleration_g = -1\n", r"motion.acceleration_g = -1; expected a number > 0"),
         ("[motion]\npicks = [[0, 0]]\n", r"motion.picks\[0\] = \[0, 0\]; expected a list of at least 3 entries"),
-        ("[motion]\nspeed = 2\n", r"motion.speed is not a key of \[motion\]; expected one of \['acceleration_g', 'drag_areas', 'dwell'"),
+        ("[motion]\nspeed = 2\n", r"motion.speed is not a key of \[motion\]; expected one of \['acceleration_g', 'ballistic_window', 'drag_areas', 'dwell'"),
         ("[plant]\nmodel = 'mujoco'\n", r"plant.model = 'mujoco'; expected 'exact' or 'codourey'"),
         ("[plant]\nnoise = 1e-6\n", r"plant.noise is not a key of \[plant\]; expected one of \['arm_inertia_error'"),
         ("[plant]\nnoise_std = -1.0\n", r"\[plant\]: PlantParams.noise_std = -1.0"),

@@ -78,8 +78,10 @@ def test_a_frontier_point_reruns_to_the_same_heldout_figures(tiny, tmp_path, cap
                  "--workers", "1", "--out", str(tmp_path / "mc"), "--no-progress"]) == 0
     with open(tmp_path / "mc" / "summary.csv") as fh:
         summary = next(csv.DictReader(fh))
+    # the same runs in another process: measured equal to 2.5e-12 relative (the frontier's Dask workers against this
+    # process; rounding noise grown by a high-gain closed loop over the cycle), far below the 1e-6 the figures print
     for key in ("landing_mm_p50", "landing_mm_p95", "landing_mm_p99", "rmse_x_mm_p95", "failure_rate"):
-        assert float(summary[key]) == pytest.approx(row[key], rel=1e-12), key
+        assert float(summary[key]) == pytest.approx(row[key], rel=1e-9), key
 
 
 def test_frontier_resumes_without_rerunning(tiny):
