@@ -100,6 +100,8 @@ def _cmd_budget(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments.reproduce import error_budget
     from t3kr_pin.output import check_directory, staged_directory
 
+    if args.landing:
+        return _landing_budget(args)
     if args.out:
         check_directory(args.out, args.force)
     rows = error_budget(workers=args.workers, progress=not args.no_progress)
@@ -108,6 +110,39 @@ def _cmd_budget(args: argparse.Namespace) -> int:
         with staged_directory(args.out, args.force) as stage:
             (stage / "error_budget.json").write_text(json.dumps(rows, indent=1))
     return 1 if any(r["failed"] for r in rows) else 0
+
+
+def _landing_budget(args: argparse.Namespace) -> int:
+    from t3kr_pin.cli.common import plan_path, study_dir, write_csv
+    from t3kr_pin.errors import ArgumentError
+    from t3kr_pin.experiments import load_scenario
+    from t3kr_pin.experiments.run import warm_up
+    from t3kr_pin.experiments.studies import dask_client
+    from t3kr_pin.experiments.studies.landing_budget import landing_budget
+
+    if not args.out:
+        raise ArgumentError("budget --landing: --out DIR is needed (one Monte-Carlo study per effect is written there)")
+    sc = with_gains(load_scenario(args.landing), args.gains)
+    out = study_dir(args.out, False, args.force)
+    args.on_interrupt = f"the studies finished so far are kept in {out}"
+    warm_up(sc, (args.controller,))
+    t0 = time.perf_counter()
+    with dask_client(args.workers) as client:
+        rows = landing_budget(sc, args.controller, args.runs, args.seed, out, plan_file=plan_path(args.plan), client=client,
+                              progress=not args.no_progress)
+    write_csv(out / "landing_budget.csv", rows)
+    print(f"{sc.name}: landing budget of {args.controller}, {args.runs} cases per row (seed {args.seed}), "
+          f"{time.perf_counter() - t0:.0f} s ({out})")
+    print(f"{'':28s} {'failed':>6s} {'landing p50 / p95 [mm]':>23s} {'worst-object p95':>16s} {'share of p95':>12s}")
+    for r in rows:
+        if not r["present"]:
+            print(f"{r['effect']:28s} {'not in this scenario':>61s}")
+            continue
+        land = "-" if r["landing_mm_p95"] is None else f"{r['landing_mm_p50']:.3f} / {r['landing_mm_p95']:.3f}"
+        worst = "-" if r["max_landing_mm_p95"] is None else f"{r['max_landing_mm_p95']:.3f}"
+        share = "" if r["share_p95"] is None or r["effect"] == "all effects" else f"{100 * r['share_p95']:.0f} %"
+        print(f"{r['effect']:28s} {r['failures']:6d} {land:>23s} {worst:>16s} {share:>12s}")
+    return 0
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -157,8 +192,17 @@ def register(sub) -> dict:
     force_option(p)
     p.add_argument("--gains", default=None, help="a TOML file of [gains.NAME] tables over Table 2's (e.g. a tuning's gains.toml)")
     progress_option(p)
-    p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn")
-    out_option(p, "also write error_budget.json into this directory", required=False)
+    p = sub.add_parser("budget", help="error budget: each modelled effect switched off in turn (tracking; --landing: landings)")
+    out_option(p, "also write error_budget.json into this directory (with --landing: the studies, landing_budget.csv)",
+               required=False)
+    p.add_argument("--landing", metavar="SCENARIO", default=None,
+                   help="the landing budget of SCENARIO's task instead: noise, model error, friction, the gripper's delay and "
+                        "jitter, the drag and its uncertainty switched off in turn, each row a Monte-Carlo study")
+    p.add_argument("--controller", default="erise+b", help="with --landing: the controller (default erise+b)")
+    p.add_argument("--plan", default=None, help="with --landing: a plan file (or operating-point) every case tracks")
+    p.add_argument("--runs", type=count("perturbed case"), default=200, help="with --landing: cases per row (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="with --landing: the studies' seed (default 0)")
+    p.add_argument("--gains", default=None, help="with --landing: a gains TOML file (or operating-point, erise+-robust)")
     p.add_argument("--workers", type=count("worker process"), default=None, help="processes (default: all cores)")
     force_option(p)
     progress_option(p)

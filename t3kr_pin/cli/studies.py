@@ -146,6 +146,12 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
         raise ArgumentError(f"--planners {args.planners!r}; expected some of {list(PLANNERS)}")
     if not references or any(r not in REFERENCES for r in references):
         raise ArgumentError(f"--references {args.references!r}; expected some of {list(REFERENCES)}")
+    try:
+        windows = tuple(float(w) for w in (args.windows or "0").split(",") if w.strip())
+    except ValueError:
+        raise ArgumentError(f"--windows {args.windows!r}; expected comma-separated half-widths [s], e.g. 0,0.002,0.004") from None
+    if not windows or not all(0.0 <= w <= 0.05 for w in windows):
+        raise ArgumentError(f"--windows {args.windows!r}; expected half-widths in [0, 0.05] s")
     out = study_dir(args.out, args.resume, args.force)
     args.on_interrupt = f"the trials finished so far are kept in {out}; rerun with --resume to continue"
     warm_up(sc, controllers)
@@ -154,20 +160,22 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
     with dask_client(args.workers, args.scheduler, args.verbose) as client:
         for c in controllers:
             points += frontier(sc, c, args.trials, args.train, args.heldout, args.seed, out, client, planners, args.batch,
-                               args.sampler, progress=not args.no_progress, references=references)
+                               args.sampler, progress=not args.no_progress, references=references, windows=windows)
     rows = frontier_rows(points)
     write_csv(out / "frontier.csv", rows)
     plots.frontier(rows, f"{sc.name}'s task: {args.trials} trials x {args.train} training cases, {args.heldout} held-out cases",
                    goal=(180.0, 1.0)).savefig(out / "frontier.png", dpi=110)
     print(f"{sc.name}: frontier of {', '.join(controllers)} in {time.perf_counter() - t0:.0f} s ({out})")
+    arcs = windows != (0.0,)
     print(f"{'controller':>10s} {'point':>14s} {'planner':>7s} {'ref':>7s} {'G':>5s} {'ramp':>6s} {'reserve':>7s} {'a_rel':>5s} "
-          f"{'throws/min':>10s} "
+          + (f"{'arc ms':>6s} " if arcs else "") + f"{'throws/min':>10s} "
           f"{'failed':>7s} {'landing p50 / p95 / p99 [mm]':>29s} {'RMSE_x p95':>10s}")
     for r in rows:
         ex = "-" if r["rmse_x_mm_p95"] is None else f"{r['rmse_x_mm_p95']:.4f}"
         print(f"{r['controller']:>10s} {r['point']:>14s} {r['planner']:>7s} {r['reference']:>7s} {r['acceleration_g']:5.1f} "
               f"{r['jerk_ramp_time_s']:6.3f} {r['torque_reserve']:7.2f} {r['release_acceleration_m_s2']:5.0f} "
-              f"{r['throws_per_minute']:10.1f} {100 * r['failure_rate']:6.1f}% {landing_text(r):>29s} {ex:>10s}"
+              + (f"{1e3 * r['ballistic_window_s']:6.1f} " if arcs else "")
+              + f"{r['throws_per_minute']:10.1f} {100 * r['failure_rate']:6.1f}% {landing_text(r):>29s} {ex:>10s}"
               + ("  *" if r["on_frontier"] else ""))
     print(f"* on the held-out frontier; re-run a point: t3kr montecarlo {args.scenario} --plan {out}/points/POINT/plan.json "
           f"--gains {out}/points/POINT/gains.toml --controllers CONTROLLER --runs {args.heldout} --seed {2 * args.seed + 1}")
@@ -220,6 +228,9 @@ def register(sub) -> dict:
     p.add_argument("--references", default=None,
                    help="reference kinds searched: sampled (the plan's accelerations), zoh (consistent with the torque hold; "
                         "the T3KR's); default both on the T3KR, sampled on another robot")
+    p.add_argument("--windows", default=None,
+                   help="free-flight arcs searched: comma-separated half-widths [s] around each release (0: none), e.g. "
+                        "0,0.002,0.004; default none (motion.ballistic_window)")
     p.add_argument("--batch", type=count("trial"), default=8, help="trials asked and told together (default 8; results do not depend on --workers)")
     p.add_argument("--sampler", choices=["tpe", "nsga2"], default="tpe", help="Optuna's multi-objective sampler (default tpe)")
     seed_option(p, "seed of the cases and the sampler")

@@ -151,6 +151,15 @@ class RobotKind(ABC):
         """What a Monte-Carlo study's identity adds for this robot (a resume must match it)."""
 
     @abstractmethod
+    def without_model_error(self, scenario):
+        """``scenario`` with no error on its controllers' model parameters (the landing budget's "model error off"; an
+        identified model becomes the exact one; a true robot that differs from the nominal in ``[robot]`` still does)."""
+
+    @abstractmethod
+    def without_model_structure(self, scenario):
+        """``scenario`` with its controllers on the exact model's structure, or ``None`` if they are already."""
+
+    @abstractmethod
     def frontier_space(self, scenario, space: dict, releases: tuple) -> tuple[dict, tuple]:
         """``(plan space, release bounds)`` the frontier searches, from the T3KR's ``space`` and ``releases``."""
 
@@ -274,6 +283,15 @@ class T3KRKind(RobotKind):
         path = identified_path(scenario.controller_model)
         key = {"drag_areas": list(scenario.drag_areas)} if scenario.drag_areas else {}
         return key if path is None else {**key, "controller_constants": cached_identified_model(path).constants}
+
+    def without_model_error(self, scenario):
+        mc = {**scenario.montecarlo, "arm_inertia_error": {"fixed": 0.0}}
+        model = "exact" if identified_path(scenario.controller_model) is not None else scenario.controller_model
+        return scenario.replace(controller_model=model, plant={"arm_inertia_error": 0.0}, montecarlo=mc)
+
+    def without_model_structure(self, scenario):
+        # the paper's Codourey model lumps the forearms and the nacelle; the exact one is the closed chain's
+        return scenario.replace(controller_model="exact") if scenario.controller_model == "codourey" else None
 
     def frontier_space(self, scenario, space, releases):
         return space, releases
@@ -402,6 +420,13 @@ class ChainKind(RobotKind):
             key.update(controller_bodies={k: list(v) for k, v in m.bodies.items()},
                        controller_motors={k: list(v) for k, v in m.motors.items()})
         return key
+
+    def without_model_error(self, scenario):
+        mc = {**scenario.montecarlo, "model_error": {"fixed": 0.0}}
+        return scenario.replace(controller_model="exact", model_error=0.0, link_errors={}, montecarlo=mc)
+
+    def without_model_structure(self, scenario):
+        return None  # its controllers' model is the chain's own
 
     def frontier_space(self, scenario, space, releases):
         # nothing of the T3KR's 6-14 G applies: half to twice the scenario's cap, in eighths of it; no release bound

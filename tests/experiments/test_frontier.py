@@ -13,6 +13,7 @@ import pytest
 
 from t3kr_pin import ScenarioError
 from t3kr_pin.cli import main
+from t3kr_pin.errors import ArgumentError
 from t3kr_pin.experiments import load_scenario, plan_scenario
 from t3kr_pin.experiments.scenario import SHIPPED_GAINS, load_gains
 from t3kr_pin.experiments.studies import dask_client
@@ -194,3 +195,27 @@ def test_frontier_misuse_is_one_clear_error(tmp_path, capsys, argv, pattern):
     assert main(["frontier", "scenario2", "--out", str(tmp_path / "f"), *argv]) == 2
     assert re.search(pattern, capsys.readouterr().err)
     assert not (tmp_path / "f").exists()  # refused before any work
+
+
+def test_the_frontier_searches_free_flight_arcs_when_asked(tmp_path):
+    """``windows``: each trial's plan has the arcs it names (its plan file's tool follows gravity around each release,
+    and a release one millisecond off it lands as the planned one), the rows say which; a bad window is refused."""
+    from t3kr_pin.experiments.planning import load_plan
+    from t3kr_pin.trajectories.ballistic import fly
+
+    sc = load_scenario("scenario2")
+    points = frontier(sc, "erise+b", out=tmp_path, windows=(0.0, 0.003), **{**TINY, "trials": 6})
+    rows = frontier_rows(points)
+    assert rows and {r["ballistic_window_s"] for r in rows} <= {0.0, 0.003}
+    plans = sorted((tmp_path / "plans").glob("*.json"))
+    arcs = [p for p in plans if "-arc3.0ms-" in p.name]
+    assert arcs and len(arcs) < len(plans)  # both values were tried
+    sampled = [p for p in arcs if p.name.endswith("-sampled.json")]  # a zoh reference's accelerations are the hold's
+    plan, ref = load_plan(sampled[0])
+    for e in (e for e in plan.events if e.kind == "release"):
+        k = int(round(e.time / ref.t[1]))  # no lead: the commanded release is the planned one
+        np.testing.assert_allclose(ref.Xdd[k - 7:k + 8, 2], -9.81, atol=1e-6)
+        for j in (k - 2, k, k + 3):
+            assert fly(ref.X[j, :3], ref.Xd[j, :3], sc.target).miss < 1e-6
+    with pytest.raises(ArgumentError, match="windows"):
+        frontier(sc, "erise+b", out=tmp_path / "bad", windows=(0.2,), **TINY)

@@ -89,7 +89,8 @@ FRONTIER_SAMPLERS = ("tpe", "nsga2")
 class PlanChoice:
     """A point of the plan space: ``planner``, the :data:`PLAN_SPACE` values ``acceleration_g`` [G],
     ``jerk_ramp_time`` [s] and ``torque_reserve`` (fraction of the limit), the ``reference`` kind
-    (``"sampled"`` or ``"zoh"``) and the ``release_acceleration`` bound [m/s², per axis; 0: none]."""
+    (``"sampled"`` or ``"zoh"``), the ``release_acceleration`` bound [m/s², per axis; 0: none; not with arcs] and the
+    ``ballistic_window``: half-width [s] of the free-flight arc at each release (0: none)."""
 
     planner: str
     acceleration_g: float
@@ -97,23 +98,31 @@ class PlanChoice:
     torque_reserve: float
     reference: str = "sampled"
     release_acceleration: float = 0.0
+    ballistic_window: float = 0.0
 
     @property
     def key(self) -> str:
         """The plan's file name in ``DIR/plans`` (the values rounded to their steps)."""
-        rel = f"-rel{self.release_acceleration:.0f}" if self.release_acceleration > 0 and self.planner != "scurve" else ""
+        rel = f"-rel{self.release_acceleration:.0f}" if self._release_bound() is not None else ""
+        arc = f"-arc{1e3 * self.ballistic_window:.1f}ms" if self.ballistic_window > 0 else ""
         return (f"{self.planner}-a{self.acceleration_g:.1f}-j{1e3 * self.jerk_ramp_time:.0f}ms-r{self.torque_reserve:.2f}"
-                f"{rel}-{self.reference}")
+                f"{rel}{arc}-{self.reference}")
+
+    def _release_bound(self) -> float | None:
+        # the S-curve releases at zero acceleration and a free-flight arc at gravity: the bound is the planners' with a
+        # free release acceleration
+        free = self.release_acceleration > 0 and self.planner != "scurve" and self.ballistic_window == 0
+        return self.release_acceleration if free else None
 
     def scenario(self, base):
-        """``base`` with this choice's motion caps."""
-        return base.replace(acceleration_g=self.acceleration_g, jerk_ramp_time=self.jerk_ramp_time)
+        """``base`` with this choice's motion caps and free-flight arcs."""
+        return base.replace(acceleration_g=self.acceleration_g, jerk_ramp_time=self.jerk_ramp_time,
+                            ballistic_window=self.ballistic_window)
 
     def make(self, base, intervals: int = 24):
         """``(plan, reference, record)`` of ``base``'s task under this choice (:func:`~t3kr_pin.experiments.planning.plan_with`)."""
         sc = self.scenario(base)
-        # the S-curve releases at zero acceleration: the bound is the planners' with a free release acceleration
-        release = self.release_acceleration if self.release_acceleration > 0 and self.planner != "scurve" else None
+        release = self._release_bound()
         budget = FeedbackBudget(self.torque_reserve, release_acceleration=release, intervals=intervals)
         limits = plan_limits(self.planner, base)
         plan, ref = plan_with(sc, self.planner, limits, budget=budget, reference=self.reference)
@@ -129,7 +138,7 @@ def _choice(params: dict, scenario) -> PlanChoice:
         accel, ramp = float(scenario.acceleration_g), float(scenario.jerk_ramp_time)
     # Optuna's stepped floats carry their rounding (0.15000000000000002): back to the step's digits
     return PlanChoice(planner, accel, ramp, round(float(params["torque_reserve"]), 6), str(params.get("reference", "sampled")),
-                      float(params.get("release_acceleration", 0.0)))
+                      float(params.get("release_acceleration", 0.0)), float(params.get("ballistic_window", 0.0)))
 
 
 def _plan_file(base, choice: PlanChoice, plans: Path, intervals: int) -> Path:
@@ -226,7 +235,7 @@ def _gains_toml(controller: str, gains: dict) -> str:
 def frontier(
     scenario, controller: str, trials: int, train: int, heldout: int, seed: int, out, client=None,
     planners=("scurve", "toppra", "casadi"), batch: int = 8, sampler: str = "tpe", intervals: int = 16,
-    progress: bool = False, references=("sampled", "zoh"),
+    progress: bool = False, references=("sampled", "zoh"), windows=(0.0,),
 ) -> list[FrontierPoint]:
     """Search ``controller``'s frontier on ``scenario``'s task; returns its held-out points (see the module docstring).
 
@@ -247,11 +256,17 @@ def frontier(
         progress: Progress bars (trials, then held-out points).
         references: The reference kinds searched (:data:`~t3kr_pin.experiments.planning.REFERENCES`): the plan's
             sampled accelerations, or the zero-order-hold-consistent ones; the first is the baseline trial's.
+        windows: The free-flight arcs' half-widths searched [s] (``CycleSpec.ballistic_window``, each in [0, 0.05]);
+            the default ``(0.0,)`` searches none (the paper's releases, and the same trials as before the option).
 
     Raises:
-        ArgumentError: an unknown planner or sampler, or a batch < 1.
+        ArgumentError: an unknown planner or sampler, a batch < 1, or a window outside [0, 0.05] s.
     """
     import optuna
+
+    windows = tuple(windows)
+    if not windows or not all(isinstance(w, (int, float)) and 0.0 <= w <= 0.05 for w in windows):
+        raise ArgumentError(f"frontier: windows = {windows!r}; expected half-widths in [0, 0.05] s")
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
     from optuna.trial import TrialState
@@ -286,6 +301,8 @@ def frontier(
     space = {"planner": optuna.distributions.CategoricalDistribution(list(planners)),
              "reference": optuna.distributions.CategoricalDistribution(list(references)),
              "release_acceleration": optuna.distributions.CategoricalDistribution(list(releases))}
+    if tuple(windows) != (0.0,):  # searched only when asked: a default frontier samples what it sampled before
+        space["ballistic_window"] = optuna.distributions.CategoricalDistribution([float(w) for w in windows])
     space.update({k: optuna.distributions.FloatDistribution(lo, hi, step=st) for k, (lo, hi, st) in plan_params.items()})
     gains = gain_space(controller, scenario)
     space.update({k: optuna.distributions.FloatDistribution(lo, hi, log=True) for k, (lo, hi) in gains.items()})
@@ -373,7 +390,8 @@ def frontier_rows(points: list[FrontierPoint]) -> list[dict]:
             "controller": p.controller, "trial": p.trial, "planner": p.choice.planner,
             "acceleration_g": p.choice.acceleration_g, "jerk_ramp_time_s": p.choice.jerk_ramp_time,
             "torque_reserve": p.choice.torque_reserve, "reference": p.choice.reference,
-            "release_acceleration_m_s2": p.choice.release_acceleration, "cycle_time_s": p.cycle_time_s, "throws_per_minute": p.throws_per_minute,
+            "release_acceleration_m_s2": p.choice.release_acceleration, "ballistic_window_s": p.choice.ballistic_window,
+            "cycle_time_s": p.cycle_time_s, "throws_per_minute": p.throws_per_minute,
             "train_landing_p95_mm": p.train_landing_p95_mm, "heldout_cases": h["runs"], "failure_rate": h["failure_rate"],
             "landing_mm_p50": h["landing_mm_p50"], "landing_mm_p95": h["landing_mm_p95"], "landing_mm_p99": h["landing_mm_p99"],
             "rmse_x_mm_p95": h["rmse_x_mm_p95"], "rmse_x_mm_median": h["rmse_x_mm_median"],
