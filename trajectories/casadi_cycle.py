@@ -383,9 +383,13 @@ def minimum_time_cycle(
         Tf = opti.variable()
         flights.append(Tf)
         opti.subject_to(opti.bounded(0.05, Tf, 3.0))
-        opti.subject_to(pr[0] + vr[0] * Tf == F[0])
-        opti.subject_to(pr[1] + vr[1] * Tf == F[1])
-        opti.subject_to(pr[2] + vr[2] * Tf - 0.5 * g * Tf**2 == F[2])
+        drag = float(spec.drags[k]) if spec.drags else 0.0
+        if drag > 0:  # the flight against the air: RK4 of p'' = g - k |v| v, to 1e-9 m of fly()'s
+            opti.subject_to(_drag_flight(pr, vr, Tf, g, drag) == ca.DM(F))
+        else:
+            opti.subject_to(pr[0] + vr[0] * Tf == F[0])
+            opti.subject_to(pr[1] + vr[1] * Tf == F[1])
+            opti.subject_to(pr[2] + vr[2] * Tf - 0.5 * g * Tf**2 == F[2])
         P_pick = np.asarray(spec.picks[k], float)
         opti.subject_to(ca.dot(vr, pr - P_pick) >= 1e-3)
         for a_ in range(3):
@@ -456,6 +460,31 @@ def minimum_time_cycle(
         return _result(warm_items, plan, kinematics, time_step, held, torque_margin, list(releases), warm_duration, fell_back,
                        solver)
     return _result(items, plan, kinematics, time_step, held, margin, releases, warm_duration, "", solver)
+
+
+#: RK4 steps of a drag flight in the NLP (a 0.3 s flight: 7.5 ms steps; measured 2e-12 m from fly() at 0.024 1/m)
+DRAG_STEPS = 40
+
+
+def _drag_flight(p, v, T, g: float, k: float):
+    """Where a point mass launched from ``p`` [m] with ``v`` [m/s] is after ``T`` [s] under gravity ``g`` [m/s², −z]
+    and quadratic drag ``k`` [1/m] (``a = g⃗ − k |v| v``): :data:`DRAG_STEPS` RK4 steps, as a CasADi expression."""
+    gv = ca.DM([0.0, 0.0, -g])
+    h = T / DRAG_STEPS
+
+    def acc(u):
+        return gv - k * ca.sqrt(ca.sumsqr(u)) * u
+
+    for _ in range(DRAG_STEPS):  # the acceleration does not depend on the position: the stages need velocities only
+        a1 = acc(v)
+        v2 = v + h / 2 * a1
+        a2 = acc(v2)
+        v3 = v + h / 2 * a2
+        a3 = acc(v3)
+        v4 = v + h * a3
+        a4 = acc(v4)
+        p, v = p + h / 6 * (v + 2 * v2 + 2 * v3 + v4), v + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    return p
 
 
 def _solution(kinematics, phases, durations, states, jerks, flights, value, n, objects):

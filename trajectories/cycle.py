@@ -65,6 +65,9 @@ class CycleSpec:
             (rounded up to whole control periods); 0: the paper's release at zero acceleration.
         release_lead: How long [s] before the planned release the gripper is commanded to open (its
             mean opening delay; rounded to whole control periods); 0: on the instant.
+        drags: Each object's quadratic drag per unit mass [1/m] (``a = g − k |v| v``;
+            :func:`~.ballistic.drag_per_mass`), ``()`` for flights in vacuum. The CasADi free-path cycle lands
+            each object against it; the release search (S-curve, toppra) still plans in vacuum.
     """
 
     home: tuple = (0.0, 0.0, -0.74)
@@ -76,6 +79,7 @@ class CycleSpec:
     path_margin: float = 0.10
     ballistic_window: float = 0.0
     release_lead: float = 0.0
+    drags: tuple = ()
 
     def __post_init__(self) -> None:
         if len(self.picks) != len(self.masses) or not self.picks:
@@ -86,6 +90,9 @@ class CycleSpec:
             raise TrajectoryError(f"CycleSpec.dwell = {self.dwell!r} s; expected >= 0")
         if not (np.isfinite(self.path_margin) and self.path_margin >= 0):
             raise TrajectoryError(f"CycleSpec.path_margin = {self.path_margin!r} m; expected >= 0")
+        if self.drags and (len(self.drags) != len(self.picks)
+                           or not all(isinstance(k, (int, float)) and np.isfinite(k) and k >= 0 for k in self.drags)):
+            raise TrajectoryError(f"CycleSpec.drags = {self.drags!r}; expected one drag per unit mass >= 0 [1/m] per pick (or none)")
         for name in ("ballistic_window", "release_lead"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and 0 <= v <= 0.05):

@@ -135,12 +135,12 @@ def _landing_budget(args: argparse.Namespace) -> int:
           f"{time.perf_counter() - t0:.0f} s ({out})")
     print(f"{'':28s} {'failed':>6s} {'landing p50 / p95 [mm]':>23s} {'worst-object p95':>16s} {'share of p95':>12s}")
     for r in rows:
-        if not r["present"]:
-            print(f"{r['effect']:28s} {'not in this scenario':>61s}")
+        if r["landing_mm_p95"] is None and r["note"]:
+            print(f"{r['effect']:28s}        {r['note']}")
             continue
         land = "-" if r["landing_mm_p95"] is None else f"{r['landing_mm_p50']:.3f} / {r['landing_mm_p95']:.3f}"
         worst = "-" if r["max_landing_mm_p95"] is None else f"{r['max_landing_mm_p95']:.3f}"
-        share = "" if r["share_p95"] is None or r["effect"] == "all effects" else f"{100 * r['share_p95']:.0f} %"
+        share = "" if r["share_p95"] is None or not r["effect"].startswith("without") else f"{100 * r['share_p95']:.0f} %"
         print(f"{r['effect']:28s} {r['failures']:6d} {land:>23s} {worst:>16s} {share:>12s}")
     return 0
 

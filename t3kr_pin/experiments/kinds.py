@@ -197,7 +197,8 @@ class T3KRKind(RobotKind):
         robot = T3KR.from_params(params or T3KRParams())
         spec = CycleSpec(home=scenario.home, picks=scenario.picks, masses=scenario.masses, target=scenario.target,
                          limits=Limits.at(scenario.acceleration_g, scenario.velocity, scenario.jerk_ramp_time),
-                         dwell=scenario.dwell, ballistic_window=scenario.ballistic_window, release_lead=scenario.release_lead)
+                         dwell=scenario.dwell, ballistic_window=scenario.ballistic_window, release_lead=scenario.release_lead,
+                         drags=tuple(scenario.drags()) if any(scenario.drags()) else ())
         T = scenario.plant.control_period
         plan = plan_cycle(robot.kinematics, spec, time_step=T)
         return plan, plan.sample(T)

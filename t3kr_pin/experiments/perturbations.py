@@ -26,7 +26,8 @@ PERTURBATIONS = {
     "coulomb_friction": ("N m", (0.0, 50.0), "joint-side Coulomb friction"),
     "viscous_friction": ("N m s/rad", (0.0, 20.0), "joint-side viscous friction"),
     "arm_inertia_error": ("-", (-0.99, 10.0), "relative error on I_arm in the controllers' model"),
-    "masses": ("kg", (0.0, 10.0), "mass of each object, drawn independently"),
+    "masses": ("kg", (0.0, 10.0), "mass of each object, drawn independently (or {jitter = r}: the scenario's mass times "
+               "1 + U(-r, r), r < 1)"),
     "gear_ratio": ("-", (1.0, 100.0), "drive ratio (motor limit and rotor inertia scale with it)"),
     "picks": ("m", (0.0, 0.3), "jitter: each pick moved uniformly by up to this in x and y (kept in the workspace box)"),
     "target": ("m", (0.0, 0.5), "jitter: the target moved uniformly by up to this in x and y"),
@@ -79,10 +80,12 @@ def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
         raise ScenarioError(
             f"{where}: montecarlo.{name} = {spec!r}; expected one distribution as a table, e.g. "
             f"{{uniform = [low, high]}}, {{loguniform = [low, high]}}, {{fixed = value}}"
-            + (" or {jitter = max}" if name in ("picks", "target") else "")
+            + (" or {jitter = max}" if name in ("picks", "target", "masses") else "")
         )
     kind, value = next(iter(spec.items()))
     valid = ["jitter", "fixed"] if name in ("picks", "target") else ["uniform", "loguniform", "fixed"]
+    if name == "masses":
+        valid = valid + ["jitter"]
     if kind not in valid:
         raise ScenarioError(f"{where}: montecarlo.{name} uses {kind!r}; expected one of {valid}")
     vals = value if isinstance(value, list) else [value]
@@ -92,6 +95,11 @@ def _parse(name: str, spec, where: str) -> tuple[str, tuple]:
         raise ScenarioError(f"{where}: montecarlo.{name}.{kind} = {value!r}; expected [low, high] with low <= high [{unit}]")
     if kind in ("fixed", "jitter") and len(vals) != 1:
         raise ScenarioError(f"{where}: montecarlo.{name}.{kind} = {value!r}; expected one number [{unit}]")
+    if name == "masses" and kind == "jitter":  # relative to each object's own mass
+        if not 0.0 <= vals[0] < 1.0:
+            raise ScenarioError(f"{where}: montecarlo.masses.jitter = {value!r}; expected a relative spread in [0, 1) "
+                                "(each object's mass times 1 + U(-r, r))")
+        return kind, (float(vals[0]),)
     if kind == "loguniform" and vals[0] <= 0:
         raise ScenarioError(f"{where}: montecarlo.{name}.loguniform = {value!r}; expected low > 0 [{unit}]")
     if not all(amin <= v <= amax for v in vals):
@@ -179,7 +187,10 @@ def draw_case(base, perturbations: Perturbations, seed: int, index: int, box=Non
         sampled["model_error"] = model_error = _sample(rng, *d["model_error"])
     else:
         sampled["arm_inertia_error"] = plant["arm_inertia_error"] = _sample(rng, *d["arm_inertia_error"])
-    masses = tuple(_sample(rng, *d["masses"]) for _ in base.masses)
+    if d["masses"][0] == "jitter":  # each object's own mass, spread relatively (one draw per object, as a uniform's)
+        masses = tuple(float(m * (1.0 + rng.uniform(-d["masses"][1][0], d["masses"][1][0]))) for m in base.masses)
+    else:
+        masses = tuple(_sample(rng, *d["masses"]) for _ in base.masses)
     for k, m in enumerate(masses):
         sampled[f"mass_{k + 1}"] = m
     gear = None

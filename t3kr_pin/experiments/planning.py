@@ -317,16 +317,19 @@ def plan_summary_rows(scenario: Scenario, entries) -> list[dict]:
     """One summary row per plan of ``entries`` (``((method, limits), (plan, reference), record)``, the
     record from :func:`plan_record`): cycle time [s], peak TCP speed [m/s] and acceleration [m/s²], peak
     motor torque [N·m], the largest landing miss of the sampled reference's throws [mm] onto
-    ``scenario``'s target, and a planner's note (why it fell back to its warm start)."""
+    ``scenario``'s target (each flown from the planned instant, the commanded release plus the lead, with the
+    known drag), and a planner's note (why it fell back to its warm start)."""
     from t3kr_pin.trajectories import fly
 
     rows = []
+    drags, gravity = scenario.drags(), scenario.kind.gravity(scenario, None)
     for (method, limits), (plan, ref), record in entries:
         T = scenario.plant.control_period
+        lead = int(round(scenario.release_lead / T))
         misses = []
         for e in (e for e in ref.events if e.kind == "release"):
-            k = int(round(e.time / T))
-            misses.append(fly(ref.X[k, :3], ref.Xd[k, :3], np.asarray(scenario.target)).miss)
+            k = int(round(e.time / T)) + lead
+            misses.append(fly(ref.X[k, :3], ref.Xd[k, :3], np.asarray(scenario.target), gravity=gravity, drag=drags[e.index]).miss)
         rows.append({
             "method": method, "limits": limits, "cycle_time_s": plan.duration,
             "peak_tcp_speed_m_s": float(np.linalg.norm(ref.Xd[:, :3], axis=1).max()),

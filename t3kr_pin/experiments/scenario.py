@@ -265,9 +265,9 @@ def load_scenario(source: str | Path) -> Scenario:
     out.perturbations(where)  # refuses a bad distribution or range now, not in a study
     kind.check(out, robot_value, where)
     if any(out.drags()) and not kind.plans_drag:
-        warnings.warn(f"{where}: motion.drag_areas: the {kind.name} release search plans drag-free throws; the landings fly "
-                      "with the drag, so each lands short by what the drag costs (not yet planned for)", ScenarioWarning,
-                      stacklevel=2)
+        warnings.warn(f"{where}: motion.drag_areas: the {kind.name} release search plans drag-free throws (the S-curve's and "
+                      "toppra's); the landings fly with the drag, so each lands short by what the drag costs. CasADi's "
+                      "free-path cycle (t3kr plan --method casadi) lands them against it", ScenarioWarning, stacklevel=2)
     return out
 
 

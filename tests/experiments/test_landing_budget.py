@@ -9,8 +9,8 @@ import warnings
 
 import pytest
 
-from t3kr_pin.errors import ScenarioError
 from t3kr_pin.experiments import load_scenario
+from t3kr_pin.experiments.planning import plan_with
 from t3kr_pin.experiments.studies import MonteCarloStudy, montecarlo, summarize
 from t3kr_pin.experiments.studies.landing_budget import LANDING_EFFECTS, landing_budget
 
@@ -35,8 +35,17 @@ def budgets(tmp_path_factory):
 
 def test_a_row_is_the_study_of_the_scenario_with_that_effect_off(budgets, tmp_path):
     rows, _ = budgets[0.0]
-    assert [r["effect"] for r in rows] == ["all effects"] + [f"without {e}" for e in LANDING_EFFECTS] + ["none"]
+    present = [e for e in LANDING_EFFECTS if e not in ("release delay", "air drag", "drag uncertainty")]
+    assert [r["effect"] for r in rows] == (["all effects"] + [f"without {e}" for e in LANDING_EFFECTS] + ["none"]
+                                           + [f"only {e}" for e in present])
     by = {r["effect"]: r for r in rows}
+    # an effect alone on the floor: the jitter alone is the scenario with every other effect switched off by hand
+    floor = _scenario().replace(controller_model="exact", inform_payload=True, plant={
+        "noise_std": 0.0, "coulomb_friction": 0.0, "viscous_friction": 0.0, "arm_inertia_error": 0.0}, montecarlo={
+        "noise_std": {"fixed": 0.0}, "coulomb_friction": {"fixed": 0.0}, "viscous_friction": {"fixed": 0.0},
+        "arm_inertia_error": {"fixed": 0.0}})
+    only = summarize(montecarlo(MonteCarloStudy(floor, RUNS, ("erise+b",), 5), tmp_path / "only"), ("erise+b",))[0]
+    assert by["only release jitter"]["landing_mm_p95"] == only["landing_mm_p95"]
     hand = _scenario().replace(plant={"release_jitter": 0.0})
     s = summarize(montecarlo(MonteCarloStudy(hand, RUNS, ("erise+b",), 5), tmp_path / "hand"), ("erise+b",))[0]
     assert by["without release jitter"]["landing_mm_p95"] == s["landing_mm_p95"]
@@ -58,11 +67,19 @@ def test_the_jitter_dominates_a_zero_acceleration_release_and_not_an_arc(budgets
 
 
 def test_a_plan_that_aims_for_the_drag_cannot_be_budgeted_without_it(tmp_path):
+    """The Delta's S-curve planned against a 20 cm² drag: its releases land millimetres off in vacuum, so switching
+    the drag off would be a plan's error, not the drag's share: that row says so and has no figures."""
+    from t3kr_pin.experiments.planning import plan_record, write_plan
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sc = load_scenario("delta").replace(drag_areas=(0.002, 0.002))
-    with pytest.raises(ScenarioError, match="aim for the drag"):
-        landing_budget(sc, "erise+b", 2, 0, tmp_path, plan_file=str(tmp_path / "plan.json"))
+    plan, ref = plan_with(sc, "scurve", "same")
+    write_plan(tmp_path / "plan.json", plan_record(sc, "scurve", "same", plan, ref))
+    rows = {r["effect"]: r for r in landing_budget(sc, "erise+b", 2, 0, tmp_path / "b", plan_file=str(tmp_path / "plan.json"))}
+    drag = rows["without air drag"]
+    assert drag["present"] and drag["landing_mm_p95"] is None and "aims for the drag" in drag["note"]
+    assert "none" not in rows and rows["all effects"]["landing_mm_p95"] is not None
 
 
 def test_t3kr_budget_landing_writes_the_table(tmp_path, capsys):
@@ -74,7 +91,7 @@ def test_t3kr_budget_landing_writes_the_table(tmp_path, capsys):
                  "--no-progress"]) == 0
     with open(tmp_path / "b" / "landing_budget.csv") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == len(LANDING_EFFECTS) + 2 and rows[0]["effect"] == "all effects"
+    assert len(rows) == len(LANDING_EFFECTS) + 2 + 5 and rows[0]["effect"] == "all effects"  # scenario 2: 5 effects
     text = capsys.readouterr().out
     assert "without release jitter" in text and "not in this scenario" in text
     assert main(["budget", "--landing", "scenario2", "--runs", "2"]) == 2

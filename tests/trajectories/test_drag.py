@@ -68,7 +68,7 @@ def test_a_known_drag_planned_for_costs_the_delta_no_accuracy(delta):
 def test_the_t3kr_is_warned_that_its_release_search_plans_in_vacuum(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text("[motion]\ndrag_areas = [0.002, 0.002, 0.002]\n")
-    with pytest.warns(ScenarioWarning, match="the t3kr release search plans drag-free throws"):
+    with pytest.warns(ScenarioWarning, match="the t3kr release search plans drag-free throws .*CasADi"):
         sc = load_scenario(str(path))
     assert sc.drags()[0] == pytest.approx(drag_per_mass(0.002, 0.05))
 
@@ -91,3 +91,37 @@ def test_the_monte_carlo_draws_the_drags_error_and_the_flights_carry_it(delta):
     assert -0.2 <= e <= 0.2 and case.scenario.drag_error == e
     known, true = case.scenario.drags(), case.scenario.drags(true=True)
     np.testing.assert_allclose(true, np.array(known) * (1 + e), rtol=1e-15)
+
+
+def test_the_t3kr_casadi_cycle_lands_each_object_against_the_drag():
+    """The NLP's RK4 flight against ``fly``'s: the plan's releases land on the target through the air (measured
+    1.8e-7 mm), where the same releases in vacuum land millimetres long (measured 22.6, 8.2, 4.0 mm)."""
+    from t3kr_pin.experiments.planning import plan_with
+    from t3kr_pin.params import FeedbackBudget
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc = load_scenario("scenario2").replace(drag_areas=(0.002, 0.002, 0.002))
+    plan, _ = plan_with(sc, "casadi", "torque", budget=FeedbackBudget(torque_reserve=0.2, intervals=8))
+    assert not plan.fell_back
+    k = sc.drags()
+    for i, r in enumerate(plan.releases):
+        assert fly(r.point, r.velocity, sc.target, drag=k[i]).miss < 1e-8
+        assert fly(r.point, r.velocity, sc.target).miss > 2e-3
+
+
+def test_a_relative_mass_jitter_keeps_each_object_near_its_own_mass():
+    """``masses = {jitter = r}``: each object's mass times 1 + U(-r, r) (a drag planned for the known masses stays
+    nearly known), drawn from the case's stream as the uniform draws are."""
+    sc = load_scenario("scenario2")
+    p = Perturbations.parse({"masses": {"jitter": 0.1}}, "t")
+    for k in range(20):
+        masses = draw_case(sc, p, 3, k).scenario.masses
+        assert all(0.9 * m0 <= m <= 1.1 * m0 for m, m0 in zip(masses, sc.masses))
+    exact = draw_case(sc, Perturbations.parse({"masses": {"jitter": 0.0}}, "t"), 3, 0)
+    assert exact.scenario.masses == sc.masses
+    # the other draws of the case are those of a uniform mass draw (one number per object)
+    uni = draw_case(sc, Perturbations.parse({"masses": {"uniform": [0.0, 0.3]}}, "t"), 3, 0)
+    assert exact.scenario.plant == uni.scenario.plant and exact.params == uni.params
+    with pytest.raises(ScenarioError, match="relative spread"):
+        Perturbations.parse({"masses": {"jitter": 1.5}}, "t")

@@ -7,7 +7,9 @@ so the differences are the effect's, not the sampling's. An effect the scenario 
 opens on the sample, flights in vacuum) is reported as absent, never as a share of zero.
 
 The share of an effect is ``1 − p95(without it) / p95(all on)``: what the landing p95 loses when that effect is gone.
-The effects interact (the landing miss is a norm of their sum), so the shares do not add up to 1.
+The effects interact (the landing miss is a norm of their sum: a drag that shortens a throw and a late release that
+lengthens it partly cancel), so the shares do not add up to 1, and one can be negative. Each effect is therefore also
+run alone on the floor where every effect is off (``only …`` rows): its own size.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from t3kr_pin.errors import ScenarioError
+from t3kr_pin.experiments.planning import load_plan_for
 from t3kr_pin.experiments.studies.montecarlo import MonteCarloStudy, montecarlo, summarize
+from t3kr_pin.trajectories.ballistic import fly
 
 __all__ = ["LANDING_EFFECTS", "landing_budget"]
 
@@ -61,9 +65,10 @@ def _without(sc, effect: str):
     raise ScenarioError(f"landing budget: effect {effect!r}; expected one of {list(LANDING_EFFECTS)}")
 
 
-def _all_off(sc):
+def _all_off(sc, keep: str | None = None):
+    """``sc`` with every effect off but ``keep``."""
     for effect in LANDING_EFFECTS:
-        off = _without(sc, effect)
+        off = None if effect == keep else _without(sc, effect)
         sc = sc if off is None else off
     return sc
 
@@ -83,25 +88,38 @@ def landing_budget(scenario, controller: str, runs: int, seed: int, out, plan_fi
         progress: Progress bars.
 
     Returns:
-        Rows ``{effect, present, runs, failures, landing_mm_p50, landing_mm_p95, max_landing_mm_p95, share_p95}``:
+        Rows ``{effect, present, runs, failures, landing_mm_p50, landing_mm_p95, max_landing_mm_p95, share_p95, note}``:
         ``"all effects"`` first, then each effect off in turn (``present`` False and figures ``None`` for one the
-        scenario does not have), then ``"none"`` (every effect off). ``share_p95`` is ``1 − p95 / p95(all)``.
+        scenario does not have), then ``"none"`` (every effect off), then ``"only …"`` per effect present (it alone on
+        that floor). ``share_p95`` is ``1 − p95 / p95(all)``. A plan
+        file whose releases aim for the drag cannot fly without it: its drag row has no figures and says so in
+        ``note``, and there are no ``"none"`` and ``"only …"`` rows.
 
     Raises:
-        ScenarioError: a plan file on a robot whose plans account for the drag (switching the drag off would need
-            another plan), or a study's own refusals.
+        ScenarioError: a study's own refusals (a plan file of another task, a bad scenario).
     """
-    if plan_file is not None and any(scenario.drags()) and scenario.kind.plans_drag:
-        raise ScenarioError(f"{scenario.name}: --plan with motion.drag_areas on robot {scenario.robot_spec.name!r}, whose plans "
-                            "aim for the drag: without the drag the plan would miss by what it aimed for; budget the "
-                            "scenario's own plan (no --plan)")
+    aimed = ""
+    if plan_file is not None and any(scenario.drags()):
+        plan, _ = load_plan_for(scenario, plan_file)
+        off = max(fly(r.point, r.velocity, scenario.target, gravity=scenario.kind.gravity(scenario, None)).miss
+                  for r in plan.releases)
+        if off > 1e-6:  # its releases land in the air, not in vacuum: without the air they would miss by what they aim for
+            aimed = (f"the plan aims for the drag (its releases land {1e3 * off:.1f} mm off in vacuum): switching the air off "
+                     "needs another plan")
     out = Path(out)
-    variants = [("all effects", scenario)] + [(e, _without(scenario, e)) for e in LANDING_EFFECTS] + [("none", _all_off(scenario))]
+    variants = [("all effects", scenario)] + [(e, _without(scenario, e)) for e in LANDING_EFFECTS]
+    if not aimed:  # the floor, and each effect alone on it (its own size, without the others to add to or cancel)
+        variants.append(("none", _all_off(scenario)))
+        variants += [(f"only {e}", _all_off(scenario, keep=e)) for e in LANDING_EFFECTS if _without(scenario, e) is not None]
     rows, base = [], None
     for i, (effect, sc) in enumerate(variants):
+        blank = {"runs": 0, "failures": None, "landing_mm_p50": None, "landing_mm_p95": None, "max_landing_mm_p95": None,
+                 "share_p95": None}
         if sc is None:
-            rows.append({"effect": f"without {effect}", "present": False, "runs": 0, "failures": None, "landing_mm_p50": None,
-                         "landing_mm_p95": None, "max_landing_mm_p95": None, "share_p95": None})
+            rows.append({"effect": f"without {effect}", "present": False, **blank, "note": "not in this scenario"})
+            continue
+        if aimed and effect == "air drag":
+            rows.append({"effect": f"without {effect}", "present": True, **blank, "note": aimed})
             continue
         study = MonteCarloStudy(sc, runs, (controller,), seed, plan_file=plan_file)
         got = montecarlo(study, out / f"{i:02d}-{effect.replace(' ', '-')}", client=client, progress=progress)
@@ -109,9 +127,9 @@ def landing_budget(scenario, controller: str, runs: int, seed: int, out, plan_fi
         p95 = s["landing_mm_p95"]
         if base is None:
             base = p95
-        label = effect if effect in ("all effects", "none") else f"without {effect}"
+        label = effect if effect in ("all effects", "none") or effect.startswith("only ") else f"without {effect}"
         share = None if p95 is None or not base else 1.0 - p95 / base
         rows.append({"effect": label, "present": True, "runs": s["runs"], "failures": s["failures"],
                      "landing_mm_p50": s["landing_mm_p50"], "landing_mm_p95": p95,
-                     "max_landing_mm_p95": s["max_landing_mm_p95"], "share_p95": share})
+                     "max_landing_mm_p95": s["max_landing_mm_p95"], "share_p95": share, "note": ""})
     return rows
