@@ -32,9 +32,10 @@ nav:
 plugins:
   - search
   # the notebooks are executed at every build (their outputs are never stale) and shown with them;
-  # an error in a cell fails the build
+  # an error in a cell fails the build. CI sets T3KR_DOCS_EXECUTE=false right after the test run has
+  # executed them in place on the same commit (pytest --nbmake --overwrite), so they do not run twice
   - mkdocs-jupyter:
-      execute: true
+      execute: !ENV [T3KR_DOCS_EXECUTE, true]
       allow_errors: false
       include_source: true
       cache: false  # its cache keys on the notebook alone: a code change would show stale outputs

@@ -13,6 +13,7 @@ import pytest
 
 from t3kr_pin.cli import main
 from t3kr_pin.experiments import load_scenario, run
+from t3kr_pin.experiments.studies import dask_client
 
 
 @pytest.fixture(scope="module")
@@ -55,22 +56,27 @@ def test_view_writes_the_delta_s_animation(tmp_path, capsys):
 
 
 def test_montecarlo_tune_and_frontier_on_the_delta(tmp_path, capsys):
-    assert main(["montecarlo", "delta", "--runs", "6", "--controllers", "ffpd,erise+", "--workers", "2",
+    with dask_client(2) as client:  # one cluster for the four studies (--scheduler): its workers load the Delta once
+        _delta_studies(tmp_path, capsys, ["--scheduler", client.scheduler_info()["address"]])
+
+
+def _delta_studies(tmp_path, capsys, cluster):
+    assert main(["montecarlo", "delta", "--runs", "6", "--controllers", "ffpd,erise+", *cluster,
                  "--out", str(tmp_path / "mc"), "--no-progress"]) == 0
     rows = list(csv.DictReader(open(tmp_path / "mc" / "runs.csv")))
     assert len(rows) == 12 and "model_error" in rows[0] and "arm_inertia_error" not in rows[0] and "gear_ratio" not in rows[0]
     assert all(r["failed"] == "false" for r in rows)
-    assert main(["tune", "delta", "--controller", "ffpd", "--trials", "3", "--train", "2", "--heldout", "2", "--workers", "2",
+    assert main(["tune", "delta", "--controller", "ffpd", "--trials", "3", "--train", "2", "--heldout", "2", *cluster,
                  "--out", str(tmp_path / "tune"), "--no-progress"]) == 0
     held = list(csv.DictReader(open(tmp_path / "tune" / "heldout.csv")))
     assert [h["gains"] for h in held] == ["scaled", "tuned"]
     assert main(["frontier", "delta", "--controllers", "ffpd", "--planners", "scurve", "--trials", "4", "--train", "2",
-                 "--heldout", "2", "--batch", "2", "--workers", "2", "--out", str(tmp_path / "fr"), "--no-progress"]) == 0
+                 "--heldout", "2", "--batch", "2", *cluster, "--out", str(tmp_path / "fr"), "--no-progress"]) == 0
     points = list(csv.DictReader(open(tmp_path / "fr" / "frontier.csv")))
     assert points and all(p["planner"] == "scurve" for p in points)
     # CasADi's free path on the Delta's torque: its plan files hold the torque limit set, the tool caps left out
     assert main(["frontier", "delta", "--controllers", "ffpd", "--planners", "casadi", "--trials", "1", "--train", "1",
-                 "--heldout", "1", "--batch", "1", "--workers", "2", "--out", str(tmp_path / "fr3"), "--no-progress"]) == 0
+                 "--heldout", "1", "--batch", "1", *cluster, "--out", str(tmp_path / "fr3"), "--no-progress"]) == 0
     plans = [json.loads(p.read_text()) for p in (tmp_path / "fr3" / "plans").glob("*.json")]
     assert plans and all(p["method"] == "casadi" and p["limits"]["set"] == "torque" for p in plans)
     capsys.readouterr()

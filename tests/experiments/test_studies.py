@@ -257,7 +257,7 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
     import time
 
     out = tmp_path / "mc"
-    argv = [sys.executable, "-m", "t3kr_pin.cli", "montecarlo", "scenario1", "--runs", "300", "--workers", "2",
+    argv = [sys.executable, "-m", "t3kr_pin.cli", "montecarlo", "scenario1", "--runs", "100", "--workers", "2",
             "--controllers", "rise,ffpd,erise+", "--out", str(out), "--no-progress"]
     p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                          preexec_fn=_sigint_default)  # Ctrl-C delivered even when this run was started with SIGINT ignored
@@ -269,10 +269,10 @@ def test_ctrl_c_keeps_the_finished_cases_and_resume_completes_them(tmp_path):
     assert p.returncode == 130 and "Traceback" not in err, err
     assert "the cases finished so far are kept in" in err.strip().splitlines()[-1]
     kept = len((out / "runs.csv").read_text().splitlines()) - 1
-    assert 0 < kept < 900
+    assert 0 < kept < 300
     done = subprocess.run(argv + ["--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 900
+    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 300
 
 
 def test_the_failure_plot_starts_at_zero_and_names_the_unit():
