@@ -65,6 +65,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from t3kr_pin.params import FeedbackBudget
 
     sc = load_scenario(args.scenario)
+    if args.model:
+        sc = sc.with_plan_model(args.model)
     reserve = FeedbackBudget().torque_reserve if args.torque_reserve is None else args.torque_reserve
     budget = FeedbackBudget(reserve, args.jerk_cap, args.release_acceleration, args.release_window, args.intervals)
     # CasADi when it holds the limit set asked for (the T3KR's closed forms hold the S-curve's caps), else the S-curve
@@ -236,6 +238,9 @@ def register(sub) -> dict:
     p.add_argument("--reference", choices=["sampled", "zoh"], default="sampled",
                    help="the accelerations the file hands the controllers: the plan's samples (default), or those a "
                         "torque held over each period follows exactly on the nominal plant")
+    p.add_argument("--model", default=None,
+                   help="the model the torque limits are held on: exact (default, the nominal robot) or identified:PATH "
+                        "(a `t3kr identify` model.toml of the T3KR: plan on the robot you identified)")
     p.add_argument("--release-window", type=positive_float, default=0.01,
                    help="toppra: half-width of the release window [s] (default 0.01)")
     out_option(p, "output directory")

@@ -136,6 +136,8 @@ def _cmd_frontier(args: argparse.Namespace) -> int:
     from t3kr_pin.experiments.studies.frontier import frontier, frontier_rows
 
     sc = load_scenario(args.scenario)
+    if args.plan_model:
+        sc = sc.with_plan_model(args.plan_model)
     controllers = controller_list(args.controllers, "--controllers")
     from t3kr_pin.experiments.planning import PLANNERS, REFERENCES
 
@@ -228,6 +230,9 @@ def register(sub) -> dict:
     p.add_argument("--references", default=None,
                    help="reference kinds searched: sampled (the plan's accelerations), zoh (consistent with the torque hold; "
                         "the T3KR's); default both on the T3KR, sampled on another robot")
+    p.add_argument("--plan-model", default=None,
+                   help="the model every trial's plan holds the torque limits on: exact (default) or identified:PATH (the "
+                        "T3KR's `t3kr identify` model.toml)")
     p.add_argument("--windows", default=None,
                    help="free-flight arcs searched: comma-separated half-widths [s] around each release (0: none), e.g. "
                         "0,0.002,0.004; default none (motion.ballistic_window)")

@@ -60,6 +60,8 @@ class RobotKind(ABC):
     references: tuple[str, ...] = ("sampled",)
     #: Whether the family's cycle plans each throw against its object's known drag (``motion.drag_areas``).
     plans_drag: bool = False
+    #: Whether its planners can hold the torque limits on an identified model (``Scenario.with_plan_model``).
+    plans_identified: bool = False
 
     # ---- the scenario file ----------------------------------------------------------------------
     @abstractmethod
@@ -170,6 +172,7 @@ class T3KRKind(RobotKind):
 
     name = "t3kr"
     references = ("sampled", "zoh")
+    plans_identified = True
 
     def read_tables(self, f, spec, where):
         from t3kr_pin.experiments.schema import ROBOT_KEYS
@@ -234,7 +237,7 @@ class T3KRKind(RobotKind):
         params = params or T3KRParams()
         plan, ref = self.cycle(scenario, params)
         robot = T3KR.from_params(params)
-        dyn = robot.dynamics("exact", backend="closed_form")
+        dyn = self.plan_dynamics(scenario, params)
         if method != "scurve":
             caps = plan.spec.limits if limits != "torque" else None
             T = scenario.plant.control_period
@@ -252,10 +255,19 @@ class T3KRKind(RobotKind):
             ref = zoh_consistent(ref, Plant.of(params, scenario.plant.nominal()))
         return plan, ref
 
+    def plan_dynamics(self, scenario, params):
+        """The model the planners hold the torque limits on: the nominal robot's closed form, or the identified one
+        (``scenario.plan_model``) on the nominal geometry."""
+        path = identified_path(scenario.plan_model)
+        params = params or T3KRParams()
+        if path is not None:
+            return cached_identified_model(path).dynamics(params)
+        return T3KR.from_params(params).dynamics("exact", backend="closed_form")
+
     def plan_torques(self, scenario, plan, ref, params, budget):
         params = params or T3KRParams()
         robot = T3KR.from_params(params)
-        dyn = robot.dynamics("exact", backend="closed_form")
+        dyn = self.plan_dynamics(scenario, params)
         tau = np.empty_like(ref.q)
         for m in np.unique(ref.payload):
             sel = ref.payload == m
@@ -267,6 +279,8 @@ class T3KRKind(RobotKind):
             used["release_window_s"] = budget.release_window
         lo, hi = robot.kinematics.workspace_box()
         used.update(release_box_lower_m=lo[:3].tolist(), release_box_upper_m=hi[:3].tolist(), dwell_s=scenario.dwell)
+        if scenario.plan_model != "exact":  # the torques above and the limits held are the identified robot's
+            used["plan_model"] = scenario.plan_model
         return tau, params.gear_ratio, used
 
     def plan_file_robot(self, scenario):

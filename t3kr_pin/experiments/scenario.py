@@ -84,6 +84,9 @@ class Scenario:
             the gripper's timing does not move; :class:`~t3kr_pin.trajectories.CycleSpec`); 0: the paper's release.
         release_lead: How long [s] before the planned release the gripper is commanded to open; by default the
             plant's mean ``release_delay`` (printed by ``t3kr check`` as derived).
+        plan_model: The model the planners hold the torque limits on: ``"exact"`` (the nominal robot) or
+            ``"identified:PATH"`` (the T3KR's ``t3kr identify`` model: plan on the robot you identified);
+            :meth:`with_plan_model`.
     """
 
     name: str = "scenario"
@@ -117,6 +120,7 @@ class Scenario:
     drag_error: float = 0.0
     ballistic_window: float = 0.0
     release_lead: float = 0.0
+    plan_model: str = "exact"
 
     @property
     def kind(self) -> RobotKind:
@@ -136,12 +140,34 @@ class Scenario:
             raise ScenarioError(f"{self.name}: controller model {name!r}; expected {', '.join(valid)} or identified:PATH (a "
                                 "`t3kr identify` model.toml)")
         if identified_path(name) is not None:
-            base = Path.cwd() if base is None else Path(base)
-            try:
-                name = self.kind.resolve_model(name, base, self.load_robot())
-            except T3KRError as err:
-                raise ScenarioError(f"{self.name}: controller model {name!r}: {err}") from None
+            name = self._identified(name, base, "controller model")
         return self.replace(controller_model=name)
+
+    def _identified(self, name: str, base, what: str) -> str:
+        """``"identified:PATH"`` resolved against ``base`` (default the current folder) and checked to be this robot's."""
+        base = Path.cwd() if base is None else Path(base)
+        try:
+            return self.kind.resolve_model(name, base, self.load_robot())
+        except T3KRError as err:
+            raise ScenarioError(f"{self.name}: {what} {name!r}: {err}") from None
+
+    def with_plan_model(self, name: str, base: str | Path | None = None) -> Scenario:
+        """A copy whose planners hold the torque limits on model ``name``: ``"exact"`` or ``"identified:PATH"`` (a relative
+        ``PATH`` against ``base``, default the current folder; the file read and checked now).
+
+        Raises:
+            ScenarioError: another name, a missing or bad model file, or a robot whose planners take no identified
+                model yet (any but the T3KR).
+        """
+        if name == "exact":
+            return self.replace(plan_model=name)
+        if identified_path(name) is None:
+            raise ScenarioError(f"{self.name}: plan model {name!r}; expected exact or identified:PATH (a `t3kr identify` "
+                                "model.toml)")
+        if not self.kind.plans_identified:
+            raise ScenarioError(f"{self.name}: plan model {name!r}: robot {self.robot_spec.name!r}'s planners hold its "
+                                "exact model only (not yet an identified one)")
+        return self.replace(plan_model=self._identified(name, base, "plan model"))
 
     def perturbations(self, where: str | None = None) -> Perturbations:
         """The ``[montecarlo]`` table's distributions (:mod:`~t3kr_pin.experiments.perturbations`): the T3KR's defaults, or

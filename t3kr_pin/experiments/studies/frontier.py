@@ -141,6 +141,14 @@ def _choice(params: dict, scenario) -> PlanChoice:
                       float(params.get("release_acceleration", 0.0)), float(params.get("ballistic_window", 0.0)))
 
 
+def _plans_dir(out: Path, scenario) -> Path:
+    """Where the frontier in ``out`` keeps its plan files: ``plans/``, or for plans held on an identified model
+    ``plans-<its digest>/`` (a plan of one robot is never reused for another)."""
+    if scenario.plan_model == "exact":
+        return out / "plans"
+    return out / f"plans-{hashlib.sha256(scenario.plan_model.encode()).hexdigest()[:10]}"
+
+
 def _plan_file(base, choice: PlanChoice, plans: Path, intervals: int) -> Path:
     """The plan file of ``choice`` (made and written on first use), or :class:`T3KRError` with the planner's reason."""
     path, error = plans / f"{choice.key}.json", plans / f"{choice.key}.error"
@@ -289,10 +297,12 @@ def frontier(
         raise ArgumentError(f"frontier: batch = {batch!r}; expected an integer >= 1")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     out = Path(out)
-    (out / "plans").mkdir(parents=True, exist_ok=True)
+    _plans_dir(out, scenario).mkdir(parents=True, exist_ok=True)
     (out / "points").mkdir(exist_ok=True)
     storage = JournalStorage(JournalFileBackend(str(out / "optuna.journal")))
     name = f"{scenario.name}-{controller}-frontier-{'+'.join(planners)}-train{train}-seed{seed}-{sampler}"
+    if scenario.plan_model != "exact":  # another robot's plans: another study
+        name += f"-{_plans_dir(out, scenario).name}"
     study = optuna.create_study(study_name=name, storage=storage, load_if_exists=True,
                                 directions=["maximize", "minimize"], sampler=_sampler(sampler, seed, batch))
     for t in study.trials:  # an interrupted batch: its trials never come back
@@ -320,7 +330,7 @@ def frontier(
     while done < trials:
         asked = [study.ask(space) for _ in range(min(batch, trials - done))]
         tasks = [(scenario, controller, {k: v for k, v in t.params.items() if k in gains}, t.params, cases,
-                  str(out / "plans"), intervals) for t in asked]
+                  str(_plans_dir(out, scenario)), intervals) for t in asked]
         results = [_trial_task(a) for a in tasks] if client is None else client.gather(client.map(_trial_task, tasks, pure=False))
         for trial, result in zip(asked, results):  # in trial order: the same history on any cluster
             if "error" in result:
@@ -363,7 +373,7 @@ def _judge(study, scenario, controller: str, heldout: int, seed: int, out: Path,
         where.mkdir(exist_ok=True)
         plan_file = where / "plan.json"
         if not plan_file.exists():
-            plan_file.write_bytes((out / "plans" / f"{choice.key}.json").read_bytes())
+            plan_file.write_bytes((_plans_dir(out, scenario) / f"{choice.key}.json").read_bytes())
         (where / "gains.toml").write_text(_gains_toml(controller, gains))
         sc = scenario.replace(gains={**scenario.gains, controller: dict(gains)})
         study_mc = MonteCarloStudy(sc, heldout, (controller,), 2 * seed + 1, plan_file=str(plan_file))

@@ -58,6 +58,7 @@ class MonteCarloStudy:
             "controller_setting": [sc.controller_model, sc.gain_side, sc.inform_payload], "gains": sc.gains,
             **({"robot": sc.robot} if sc.robot else {}),  # absent when empty: earlier studies still resume
             **({"release_arc": [sc.ballistic_window, sc.release_lead]} if sc.ballistic_window or sc.release_lead else {}),
+            **({"plan_model": sc.plan_model} if sc.plan_model != "exact" else {}),
             **sc.kind.study_key(sc),  # the T3KR's adds nothing but an identified model's: earlier studies still resume
             **plan,  # absent without --plan: earlier studies still resume
         }
