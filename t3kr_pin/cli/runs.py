@@ -46,7 +46,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(f"{source}: ok - robot {robot!r}, {len(sc.picks)} objects, cycle {plan.duration:.3f} s, {len(ref)} samples of "
               f"{sc.plant.control_period * 1e3:g} ms, controllers on the {sc.controller_model} model", flush=True)
         for key, value, why in sc.derived:  # what the robot's files did not give, and how it was derived
-            print(f"  derived plant.{key} = {value:.4g}: {why}", flush=True)
+            print(f"  derived {key if '.' in key else 'plant.' + key} = {value:.4g}: {why}", flush=True)  # plant fields bare
         if not robot.paper_gains:
             from t3kr_pin.control import CONTROLLERS, DEFAULT_BANDWIDTH
 

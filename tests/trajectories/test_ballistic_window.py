@@ -187,3 +187,17 @@ def test_another_robots_s_curve_throws_on_the_arc_too():
         assert ref.payload[int(round(e.time / TC)) - 1] > 0 and ref.payload[int(round(e.time / TC))] == 0
     with pytest.raises(PlanningError, match="free-flight arcs"):
         plan_with(sc, "toppra", "torque")
+
+
+def test_the_lead_derives_from_the_gripper_delay_and_check_says_so(tmp_path, capsys):
+    from t3kr_pin.cli import main
+    from t3kr_pin.experiments import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text("[motion]\nballistic_window = 0.003\n[plant]\nrelease_delay = 0.002\n")
+    sc = load_scenario(str(path))
+    assert sc.release_lead == 0.002 and sc.ballistic_window == 0.003
+    assert main(["check", str(path)]) == 0
+    assert "derived motion.release_lead = 0.002: the gripper's mean delay" in capsys.readouterr().out
+    path.write_text("[motion]\nrelease_lead = 0.0\n[plant]\nrelease_delay = 0.002\n")  # asked for: not derived
+    assert load_scenario(str(path)).release_lead == 0.0
