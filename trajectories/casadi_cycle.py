@@ -487,6 +487,11 @@ def _drag_flight(p, v, T, g: float, k: float):
     return p
 
 
+def _per_pick(moving: list[TimedPiece]) -> int:
+    """Moving pieces per object after the first move: throw and brake (2), with a free-flight arc between (3)."""
+    return 3 if len(moving) > 2 and moving[2].kind == "flight" else 2
+
+
 def _solution(kinematics, phases, durations, states, jerks, flights, value, n, objects):
     """``(pieces, releases)`` of IPOPT's solution ``value``: one :class:`CubicTcpTrajectory` piece per phase."""
     pieces, releases = [], []
@@ -497,7 +502,7 @@ def _solution(kinematics, phases, durations, states, jerks, flights, value, n, o
             _J_SCALE * np.array(value(Js)).T.reshape(n, 3),
         )
         pieces.append(TimedPiece(kind, Tv, payload, traj, None, 0.0, release_at=Tv / 2 if kind == "flight" else None))
-    stride = 3 if pieces[2].kind == "flight" else 2
+    stride = _per_pick(pieces)
     for k in range(objects):
         throw, brake = pieces[1 + stride * k], pieces[stride * (k + 1)]
         carrier = pieces[2 + stride * k] if stride == 3 else throw  # the piece whose release_at (or end) is the release
@@ -522,7 +527,7 @@ def _items(moving: list[TimedPiece], plan: PickAndThrowPlan, dynamics, check_ste
     rels = [e for e in plan.events if e.kind == "release"]
     holds = [p for p in plan.pieces if isinstance(p, Hold)]
     items, worst = [(moving[0], None, None)], 0.0
-    stride = 3 if len(moving) > 2 and moving[2].kind == "flight" else 2
+    stride = _per_pick(moving)
     for k in range(len(picks)):
         throw, brake = moving[1 + stride * k], moving[stride * (k + 1)]
         arc = moving[2 + stride * k] if stride == 3 else None

@@ -23,7 +23,7 @@ import numpy as np
 
 from t3kr_pin.errors import TrajectoryError, WorkspaceError
 from t3kr_pin.t3kr.kinematics import T3KRKinematics
-from t3kr_pin.trajectories.limits import Limits
+from t3kr_pin.trajectories.limits import G, Limits
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference, joint_reference
 from t3kr_pin.trajectories.release import Release, plan_release
@@ -292,9 +292,9 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
                 f"{np.array2string(lo, precision=3)} .. {np.array2string(hi, precision=3)} m"
             )
     zero = np.zeros(3)
-    gravity = np.array([0.0, 0.0, -9.81])
+    gravity = np.array([0.0, 0.0, -G])  # the release search's (plan_release's gravity below)
     window, lead = window_steps(spec, time_step)
-    if window > 0 and spec.limits.acceleration < 9.81:
+    if window > 0 and spec.limits.acceleration < G:
         raise TrajectoryError(f"CycleSpec.ballistic_window = {spec.ballistic_window} s: the TCP's acceleration cap "
                               f"{spec.limits.acceleration:.3g} m/s^2 per axis is below gravity, so it cannot follow a free-flight arc")
     pieces, events, releases = [], [], []
@@ -315,7 +315,7 @@ def plan_cycle(kinematics: T3KRKinematics, spec: CycleSpec | None = None, time_s
         if dwell > 0:
             add(Hold(P, dwell))
         N = picks[k + 1] if k + 1 < len(picks) else home
-        rel = plan_release(P, N, spec.target, spec.limits, release_box, path_box, gravity=9.81)
+        rel = plan_release(P, N, spec.target, spec.limits, release_box, path_box, gravity=G)
         releases.append(rel)
         if window > 0:  # the throw ends on the arc, which carries the release at its middle; the brake leaves from it
             (pa, va), (pb, vb) = arc_ends(rel.point, rel.velocity, gravity, window)

@@ -29,7 +29,7 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from t3kr_pin.errors import PlanningError, TrajectoryError, WorkspaceError
 from t3kr_pin.interfaces import Robot
 from t3kr_pin.trajectories.ballistic import release_velocity
-from t3kr_pin.trajectories.cycle import Event
+from t3kr_pin.trajectories.cycle import Event, FreeFlight, arc_ends
 from t3kr_pin.trajectories.plan import CONTROL_PERIOD, Plan
 from t3kr_pin.trajectories.reference import JointReference
 
@@ -242,7 +242,7 @@ def _sample_segments(robot, task, states, axes, dt, window=0, lead=0):
         p1, v1, what = states[i]
         a1 = np.zeros(3)
         if what is not None and what[0] == "release" and window:
-            p1, v1 = p1 - v1 * w + 0.5 * g3 * w**2, v1 - g3 * w  # the segment ends where the arc starts
+            (p1, v1), _ = arc_ends(p1, v1, g3, w)  # the segment ends where the arc starts
             a1 = g3
         inp = InputParameter(k)
         inp.current_position, inp.current_velocity, inp.current_acceleration = list(p0[axes]), list(v0[axes]), list(a_start[axes])
@@ -265,12 +265,13 @@ def _sample_segments(robot, task, states, axes, dt, window=0, lead=0):
         segments.append((first, len(P) - 1))
         p_start, v_start, a_start = p1, v1, np.zeros(3)
         if what is not None and what[0] == "release" and window:
-            for s in range(1, 2 * window + 1):  # the free-flight arc, sampled exactly
-                P.append((p1 + v1 * s * dt + 0.5 * g3 * (s * dt) ** 2)[axes])
-                V.append((v1 + g3 * s * dt)[axes])
-                A.append(g3[axes])
-                pay.append(carried)
-            p_start, v_start, a_start = p1 + v1 * 2 * w + 0.5 * g3 * (2 * w) ** 2, v1 + g3 * 2 * w, g3
+            arc = FreeFlight(p1, v1, g3, 2 * w)  # sampled exactly
+            ps, vs, as_ = arc.sample(dt * np.arange(1, 2 * window + 1))
+            P += list(ps[:, axes])
+            V += list(vs[:, axes])
+            A += list(as_[:, axes])
+            pay += [carried] * (2 * window)
+            p_start, v_start, a_start = ps[-1], vs[-1], g3
         if what is not None:
             kind, obj = what
             index = len(P) - 1
